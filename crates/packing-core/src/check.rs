@@ -1,0 +1,121 @@
+//! Invariant checks from positions alone: no overlap, every sphere stable.
+//!
+//! These never look at stored supports: contacts are recomputed from the
+//! centres with [`CONTACT_TOL`], so a check of a file cannot be fooled by
+//! support columns that disagree with the positions.
+
+use crate::geometry::Vec3;
+use crate::grid::CellGrid;
+use crate::packing::Packing;
+use crate::stability;
+use crate::tolerance::{CONTACT_TOL, OVERLAP_TOL};
+
+/// One overlapping pair, or a sphere overlapping the base (`j = None`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Overlap {
+    /// The first sphere.
+    pub i: u32,
+    /// The second sphere, or `None` for the base.
+    pub j: Option<u32>,
+    /// How far the pair is inside contact: `1 - distance`, or `1/2 - z`.
+    pub depth: f64,
+}
+
+/// What a check found.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CheckReport {
+    /// Spheres checked.
+    pub spheres: usize,
+    /// Touching pairs (sphere-sphere, within the contact tolerance).
+    pub contacts: usize,
+    /// Spheres touching the base.
+    pub on_base: usize,
+    /// Overlaps beyond [`OVERLAP_TOL`].
+    pub overlaps: Vec<Overlap>,
+    /// Spheres that are not stable, with their number of contacts.
+    pub unstable: Vec<(u32, usize)>,
+    /// Largest `1 - distance` over all pairs closer than 1 (0 if none).
+    pub max_depth: f64,
+    /// Non-finite positions.
+    pub non_finite: Vec<u32>,
+}
+
+impl CheckReport {
+    /// Whether nothing overlaps and every sphere is stable.
+    pub fn is_ok(&self) -> bool {
+        self.overlaps.is_empty() && self.unstable.is_empty() && self.non_finite.is_empty()
+    }
+}
+
+/// The contacts (neighbour ids and image centres) of every sphere, from
+/// positions alone, through a cell grid.
+pub fn contact_lists(packing: &Packing, grid: &CellGrid) -> Vec<Vec<(u32, Vec3)>> {
+    (0..packing.len())
+        .map(|i| {
+            let mut v = Vec::new();
+            grid.for_each_within(packing.pos[i], 1.0 + CONTACT_TOL, &packing.pos, |j, q, _| {
+                if j as usize != i {
+                    v.push((j, q));
+                }
+            });
+            v
+        })
+        .collect()
+}
+
+/// Checks overlaps only (valid at any phase of a cycle).
+pub fn check_overlaps(packing: &Packing) -> CheckReport {
+    check(packing, false)
+}
+
+/// Checks overlaps and the stability of every sphere (after a deposit or a
+/// stabilization).
+pub fn check_packing(packing: &Packing) -> CheckReport {
+    check(packing, true)
+}
+
+fn check(packing: &Packing, stability_too: bool) -> CheckReport {
+    let mut rep = CheckReport { spheres: packing.len(), ..Default::default() };
+    for (i, p) in packing.pos.iter().enumerate() {
+        if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
+            rep.non_finite.push(i as u32);
+        }
+    }
+    if !rep.non_finite.is_empty() {
+        return rep;
+    }
+    let grid = CellGrid::from_positions(packing.bbox, 1.0, &packing.pos);
+    let mut normals = Vec::new();
+    for i in 0..packing.len() {
+        let p = packing.pos[i];
+        normals.clear();
+        grid.for_each_within(p, 1.0 + CONTACT_TOL, &packing.pos, |j, q, d| {
+            if j as usize == i {
+                return;
+            }
+            let depth = 1.0 - d;
+            if depth > rep.max_depth {
+                rep.max_depth = depth;
+            }
+            if depth > OVERLAP_TOL && (j as usize) > i {
+                rep.overlaps.push(Overlap { i: i as u32, j: Some(j), depth });
+            }
+            if (j as usize) > i {
+                rep.contacts += 1;
+            }
+            normals.push((p - q).normalize());
+        });
+        let base_depth = 0.5 - p.z;
+        if base_depth > OVERLAP_TOL {
+            rep.overlaps.push(Overlap { i: i as u32, j: None, depth: base_depth });
+        }
+        let on_base = p.z <= 0.5 + CONTACT_TOL;
+        if on_base {
+            rep.on_base += 1;
+        }
+        if stability_too && !stability::is_stable(&normals, on_base) {
+            rep.unstable.push((i as u32, normals.len()));
+        }
+    }
+    rep
+}

@@ -1,0 +1,140 @@
+//! The periodic box and the pair predicates.
+
+use nalgebra::Vector3;
+
+/// A 3-vector of f64, the one vector type of the workspace.
+pub type Vec3 = Vector3<f64>;
+
+/// The smallest supported repeat length. Below it one sphere can touch two
+/// periodic images of another (model.md section 1).
+pub const MIN_BOX: f64 = 3.0;
+
+/// Why a box cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BoxError {
+    /// The repeat length is not a finite number of at least [`MIN_BOX`].
+    #[error("box length L = {0} is not allowed: it must be a finite number >= 3 (below 3 a sphere can touch two images of another)")]
+    TooSmall(f64),
+}
+
+/// A box periodic in x and y with repeat length `l`, open upward, with a hard
+/// base at z = 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeriodicBox {
+    l: f64,
+}
+
+impl PeriodicBox {
+    /// A box of repeat length `l`; `l` must be finite and at least 3.
+    pub fn new(l: f64) -> Result<Self, BoxError> {
+        if l.is_finite() && l >= MIN_BOX {
+            Ok(Self { l })
+        } else {
+            Err(BoxError::TooSmall(l))
+        }
+    }
+
+    /// The repeat length.
+    #[inline]
+    pub fn length(&self) -> f64 {
+        self.l
+    }
+
+    /// Wraps one coordinate into `[0, L)`, returning the wrapped value and the
+    /// number of periods removed (to add to an image counter).
+    #[inline]
+    pub fn wrap_coord(&self, x: f64) -> (f64, i32) {
+        let k = (x / self.l).floor();
+        let mut w = x - k * self.l;
+        let mut k = k as i32;
+        // x slightly below a multiple of L can round to exactly L.
+        if w >= self.l {
+            w -= self.l;
+            k += 1;
+        }
+        if w < 0.0 {
+            w = 0.0;
+        }
+        (w, k)
+    }
+
+    /// The minimum-image version of a separation vector (x and y only).
+    #[inline]
+    pub fn min_image(&self, mut d: Vec3) -> Vec3 {
+        d.x -= self.l * (d.x / self.l).round();
+        d.y -= self.l * (d.y / self.l).round();
+        d
+    }
+
+    /// `r_ij = r_j - r_i` under the minimum image.
+    #[inline]
+    pub fn separation(&self, ri: &Vec3, rj: &Vec3) -> Vec3 {
+        self.min_image(rj - ri)
+    }
+}
+
+/// How two spheres of diameter 1 at centre distance `dist` relate, given a
+/// tolerance `tol`: overlapping below `1 - tol`, touching within `tol` of 1,
+/// apart above `1 + tol`. Never panics: a NaN distance is reported as
+/// overlapping, so that corrupt input cannot pass a check.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PairRelation {
+    /// Centres closer than `1 - tol`.
+    Overlap,
+    /// Centre distance within `tol` of 1.
+    Touch,
+    /// Centres farther than `1 + tol`.
+    Apart,
+}
+
+/// Classifies a centre distance (see [`PairRelation`]).
+#[inline]
+pub fn pair_relation(dist: f64, tol: f64) -> PairRelation {
+    if dist > 1.0 + tol {
+        PairRelation::Apart
+    } else if dist >= 1.0 - tol {
+        PairRelation::Touch
+    } else {
+        PairRelation::Overlap
+    }
+}
+
+/// How a sphere with centre height `z` relates to the base (touching at 1/2).
+#[inline]
+pub fn base_relation(z: f64, tol: f64) -> PairRelation {
+    pair_relation(2.0 * z, 2.0 * tol)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_small_and_non_finite_boxes() {
+        assert!(PeriodicBox::new(2.999).is_err());
+        assert!(PeriodicBox::new(f64::NAN).is_err());
+        assert!(PeriodicBox::new(f64::INFINITY).is_err());
+        assert!(PeriodicBox::new(-8.0).is_err());
+        assert!(PeriodicBox::new(3.0).is_ok());
+    }
+
+    #[test]
+    fn wrap_and_min_image() {
+        let b = PeriodicBox::new(8.0).unwrap();
+        assert_eq!(b.wrap_coord(9.5), (1.5, 1));
+        assert_eq!(b.wrap_coord(-0.5), (7.5, -1));
+        assert_eq!(b.wrap_coord(-1e-17).0 < 8.0, true);
+        let d = b.min_image(Vec3::new(7.5, -7.0, 3.0));
+        assert!((d - Vec3::new(-0.5, 1.0, 3.0)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn relations() {
+        assert_eq!(pair_relation(0.99, 1e-9), PairRelation::Overlap);
+        assert_eq!(pair_relation(1.0 - 1e-10, 1e-9), PairRelation::Touch);
+        assert_eq!(pair_relation(1.01, 1e-9), PairRelation::Apart);
+        assert_eq!(pair_relation(f64::NAN, 1e-9), PairRelation::Overlap);
+        assert_eq!(base_relation(0.5, 1e-9), PairRelation::Touch);
+        assert_eq!(base_relation(0.4, 1e-9), PairRelation::Overlap);
+    }
+}

@@ -1,0 +1,119 @@
+//! A packing: the box, the sphere centres with their image counters, and the
+//! supports each sphere came to rest on.
+
+use crate::geometry::{PeriodicBox, Vec3};
+
+/// The identity of a sphere: its index in the packing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct SphereId(pub u32);
+
+impl SphereId {
+    /// The index into the packing's arrays.
+    #[inline]
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// What a sphere rests on, as the settle kernel left it (model.md section 3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Support {
+    /// Not settled (yet): for example right after a dilation.
+    None,
+    /// Touching the hard base.
+    Base,
+    /// A stable set of three spheres, in increasing id order.
+    Spheres([SphereId; 3]),
+}
+
+impl Support {
+    /// The supporting spheres, if any.
+    pub fn spheres(&self) -> &[SphereId] {
+        match self {
+            Support::Spheres(s) => s,
+            _ => &[],
+        }
+    }
+}
+
+/// Equal spheres in a periodic box. `pos` holds x and y wrapped into
+/// `[0, L)`; `image` counts how many periods each sphere has crossed, so the
+/// unwrapped position `pos + L * image` is exact across boundary crossings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Packing {
+    /// The periodic box.
+    pub bbox: PeriodicBox,
+    /// Wrapped centres.
+    pub pos: Vec<Vec3>,
+    /// Image counters in x and y.
+    pub image: Vec<[i32; 2]>,
+    /// The supports each sphere came to rest on.
+    pub support: Vec<Support>,
+}
+
+impl Packing {
+    /// An empty packing in `bbox`.
+    pub fn new(bbox: PeriodicBox) -> Self {
+        Self { bbox, pos: Vec::new(), image: Vec::new(), support: Vec::new() }
+    }
+
+    /// Number of spheres.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// Whether there are no spheres.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Appends a sphere at `r` (x, y wrapped here) and returns its id.
+    pub fn push(&mut self, r: Vec3, support: Support) -> SphereId {
+        let id = SphereId(self.pos.len() as u32);
+        let (x, ix) = self.bbox.wrap_coord(r.x);
+        let (y, iy) = self.bbox.wrap_coord(r.y);
+        self.pos.push(Vec3::new(x, y, r.z));
+        self.image.push([ix, iy]);
+        self.support.push(support);
+        id
+    }
+
+    /// Moves sphere `i` to `r`, given in any periodic frame: x and y are
+    /// wrapped and the image counter updated by the periods crossed.
+    pub fn set_position(&mut self, i: usize, r: Vec3) {
+        let (x, ix) = self.bbox.wrap_coord(r.x);
+        let (y, iy) = self.bbox.wrap_coord(r.y);
+        self.pos[i] = Vec3::new(x, y, r.z);
+        self.image[i][0] += ix;
+        self.image[i][1] += iy;
+    }
+
+    /// The unwrapped centre of sphere `i`.
+    #[inline]
+    pub fn unwrapped(&self, i: usize) -> Vec3 {
+        let l = self.bbox.length();
+        let p = self.pos[i];
+        Vec3::new(p.x + l * self.image[i][0] as f64, p.y + l * self.image[i][1] as f64, p.z)
+    }
+
+    /// The highest centre, or 0 for an empty packing.
+    pub fn max_height(&self) -> f64 {
+        self.pos.iter().map(|p| p.z).fold(0.0, f64::max)
+    }
+
+    /// Pairs of spheres each of which is among the other's supports: the
+    /// mutual supports that bridges are made of. A sequential deposit has none.
+    pub fn mutual_support_pairs(&self) -> usize {
+        let mut n = 0;
+        for (i, s) in self.support.iter().enumerate() {
+            for j in s.spheres() {
+                if j.index() > i && self.support[j.index()].spheres().contains(&SphereId(i as u32)) {
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
+}

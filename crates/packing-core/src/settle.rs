@@ -1,0 +1,464 @@
+//! The settle kernel: move one sphere downhill, everything else held fixed,
+//! until it is stable (model.md section 3).
+//!
+//! The motion is a chain of exact segments, each chosen by
+//! [`stability::steepest_descent`] from the contacts at its start:
+//!
+//! - **free fall** along a vertical line;
+//! - **rolling on one sphere** `j`: a meridian of the unit sphere around
+//!   `c_j`, down to its equator, where the contact is lost;
+//! - **rolling on two spheres** `j, k`: the circle of points at distance 1
+//!   from both, towards its lowest point, until one reaction vanishes.
+//!
+//! A segment ends at its first event: a new contact (a quadratic along a
+//! line, a trigonometric equation `A cos + B sin = C` along an arc), the base,
+//! or the loss of a contact. Contacts are then found afresh from the grid,
+//! and the centre is put back at distance exactly 1 from each of them, so that
+//! round-off does not accumulate over long chains of rolls.
+//!
+//! **Degenerate equilibria.** On an apex, on the symmetric saddle of two
+//! spheres, on an edge of the support triangle, or on supports whose
+//! horizontal projections are collinear, gravity is balanced to first order
+//! but a horizontal direction is free ([`stability::horizontal_escapes`]).
+//! The sphere rolls off along it. Where several are free, the caller's
+//! [`TieBreak`] picks one: a uniformly random angle on an apex, one of the
+//! equivalent directions otherwise (the k-th of the list, k drawn uniformly).
+//!
+//! **Contacts just left.** A sphere that starts a segment touching a contact
+//! it does not keep moves away from it (the descent is allowed); roots of the
+//! contact equation within [`ANGLE_WINDOW`] of the start belong to that
+//! contact and are not events. Along a line a separating contact can never be
+//! met again.
+//!
+//! **Supports.** A sphere at rest on more than three spheres keeps the triple
+//! chosen by [`stability::support_triple`] (largest smallest reaction).
+
+use crate::geometry::Vec3;
+use crate::grid::CellGrid;
+use crate::packing::{Packing, SphereId, Support};
+use crate::stability::{self, Face};
+use crate::tolerance::{CONTACT_TOL, MAX_SETTLE_EVENTS};
+use std::f64::consts::{FRAC_PI_2, TAU};
+
+/// Roots of a contact equation along an arc closer than this (radians) to the
+/// segment's start are taken to belong to a contact already touching there.
+/// Round-off of 1e-16 in a squared distance moves a tangential root by about
+/// 1e-8; a real re-contact this close would overlap by less than 1e-12.
+pub const ANGLE_WINDOW: f64 = 1e-6;
+
+/// The source of tie-breaking numbers: uniform in `[0, 1)`. The kernel asks
+/// only at degenerate equilibria, so it costs nothing in ordinary segments.
+pub trait TieBreak {
+    /// A number uniform in `[0, 1)`.
+    fn uniform(&mut self) -> f64;
+}
+
+impl<F: FnMut() -> f64> TieBreak for F {
+    fn uniform(&mut self) -> f64 {
+        self()
+    }
+}
+
+/// Why a settle call failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SettleError {
+    /// No rest within [`MAX_SETTLE_EVENTS`] segments.
+    #[error("sphere {sphere} did not come to rest within {events} kernel events; last position {position:?}, contacts {contacts:?}")]
+    NoRest {
+        /// The sphere being settled.
+        sphere: u32,
+        /// How many events were taken.
+        events: usize,
+        /// Its last (unwrapped) position.
+        position: [f64; 3],
+        /// Its contact set at that moment.
+        contacts: Vec<u32>,
+    },
+    /// A non-finite position (corrupt input).
+    #[error("sphere {sphere} has a non-finite position {position:?}")]
+    NonFinite {
+        /// The sphere being settled.
+        sphere: u32,
+        /// Its position.
+        position: [f64; 3],
+    },
+}
+
+/// What a settle call did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SettleOutcome {
+    /// Kernel segments taken (0 when the sphere was already stable).
+    pub segments: usize,
+    /// Height lost, start minus end.
+    pub drop: f64,
+    /// Straight-line distance from start to end (unwrapped).
+    pub displacement: f64,
+    /// What it rests on now.
+    pub support: Support,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Contact {
+    id: u32,
+    /// Centre of the touching image, in the frame of the moving sphere.
+    c: Vec3,
+}
+
+/// The kernel with its scratch buffers; reuse one across calls to avoid
+/// allocation in hot loops.
+#[derive(Debug, Default, Clone)]
+pub struct Settler {
+    contacts: Vec<Contact>,
+    normals: Vec<Vec3>,
+    /// Sphere images the last segment could meet (id, centre in its frame).
+    cands: Vec<(u32, Vec3)>,
+}
+
+/// A segment's path, parametrized by path length `s >= 0`.
+enum Path {
+    Line { p0: Vec3 },
+    /// Meridian of the unit sphere around `c`: `c + sin(theta) h + cos(theta) e_z`.
+    Meridian { c: Vec3, h: Vec3, theta0: f64 },
+    /// Circle `m + rho (cos(phi) e1 + sin(phi) e2)` with `phi = phi0 + sigma psi`.
+    Circle { m: Vec3, rho: f64, e1: Vec3, e2: Vec3, phi0: f64, sigma: f64 },
+}
+
+impl Path {
+    fn at(&self, s: f64) -> Vec3 {
+        match *self {
+            Path::Line { p0 } => Vec3::new(p0.x, p0.y, p0.z - s),
+            Path::Meridian { c, h, theta0 } => {
+                let t = theta0 + s;
+                if t >= FRAC_PI_2 {
+                    // The equator exactly, so the contact just left is level.
+                    Vec3::new(c.x + h.x, c.y + h.y, c.z)
+                } else {
+                    let (sn, cs) = t.sin_cos();
+                    c + h * sn + Vec3::z() * cs
+                }
+            }
+            Path::Circle { m, rho, e1, e2, phi0, sigma } => {
+                let phi = phi0 + sigma * s / rho;
+                let (sn, cs) = phi.sin_cos();
+                m + (e1 * cs + e2 * sn) * rho
+            }
+        }
+    }
+}
+
+/// The first angle `x >= x0` congruent to `x_root` modulo 2 pi. For a contact
+/// touching at the start, roots within [`ANGLE_WINDOW`] of `x0` are its own
+/// (it is being left) and are skipped; for any other sphere a root that
+/// round-off put just before `x0` counts as `x0`.
+#[inline]
+fn first_root(x_root: f64, x0: f64, in_contact: bool) -> f64 {
+    let d = (x_root - x0).rem_euclid(TAU);
+    if in_contact {
+        if d < ANGLE_WINDOW || d > TAU - ANGLE_WINDOW { f64::INFINITY } else { x0 + d }
+    } else if d > TAU - ANGLE_WINDOW {
+        x0
+    } else {
+        x0 + d
+    }
+}
+
+impl Settler {
+    /// A kernel with empty scratch buffers.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Settles sphere `i` of `packing` against all the others where they are,
+    /// updating its position, image counters, support and its grid entry.
+    /// The grid must hold every other sphere of the packing at its current
+    /// place; sphere `i` itself may be absent (it is put at its final place).
+    pub fn settle(
+        &mut self,
+        packing: &mut Packing,
+        grid: &mut CellGrid,
+        i: usize,
+        tie: &mut impl TieBreak,
+    ) -> Result<SettleOutcome, SettleError> {
+        let start = packing.pos[i];
+        if !(start.x.is_finite() && start.y.is_finite() && start.z.is_finite()) {
+            return Err(SettleError::NonFinite { sphere: i as u32, position: start.into() });
+        }
+        let mut p = start;
+        let mut segments = 0;
+        let support = loop {
+            if segments == 0 {
+                self.gather_contacts(packing, grid, i, &p);
+            } else {
+                self.contacts_from_candidates(&p);
+            }
+            if p.z <= 0.5 + CONTACT_TOL {
+                p.z = p.z.max(0.5);
+                break Support::Base;
+            }
+            self.project(&mut p);
+            self.normals.clear();
+            self.normals.extend(self.contacts.iter().map(|c| (p - c.c).normalize()));
+            let (face, dir) = match stability::steepest_descent(&self.normals) {
+                Some(d) => (d.face, d.dir),
+                None => {
+                    let escapes = stability::horizontal_escapes(&self.normals);
+                    if escapes.is_empty() {
+                        let t = stability::support_triple(&self.normals)
+                            .expect("a strictly stable sphere has a support triple");
+                        let mut ids = t.map(|k| SphereId(self.contacts[k].id));
+                        ids.sort();
+                        break Support::Spheres(ids);
+                    }
+                    let e = if escapes.len() == 1 && escapes[0] == Vec3::zeros() {
+                        let a = TAU * tie.uniform();
+                        Vec3::new(a.cos(), a.sin(), 0.0)
+                    } else if escapes.len() == 1 {
+                        escapes[0]
+                    } else {
+                        let k = ((tie.uniform() * escapes.len() as f64) as usize).min(escapes.len() - 1);
+                        escapes[k]
+                    };
+                    (self.escape_face(&e), e)
+                }
+            };
+            segments += 1;
+            if segments > MAX_SETTLE_EVENTS {
+                let l = packing.bbox.length();
+                let q = p + Vec3::new(l * packing.image[i][0] as f64, l * packing.image[i][1] as f64, 0.0);
+                return Err(SettleError::NoRest {
+                    sphere: i as u32,
+                    events: segments - 1,
+                    position: q.into(),
+                    contacts: self.contacts.iter().map(|c| c.id).collect(),
+                });
+            }
+            p = self.segment(packing, grid, i, &p, face, &dir);
+        };
+        let moved = p - start;
+        packing.set_position(i, p);
+        packing.support[i] = support;
+        grid.update(i as u32, &packing.pos[i]);
+        Ok(SettleOutcome { segments, drop: start.z - p.z, displacement: moved.norm(), support })
+    }
+
+    /// The contacts at the end of a segment, from the images it scanned.
+    fn contacts_from_candidates(&mut self, p: &Vec3) {
+        self.contacts.clear();
+        let r2 = (1.0 + CONTACT_TOL) * (1.0 + CONTACT_TOL);
+        self.contacts.extend(
+            self.cands.iter().filter(|(_, q)| (q - p).norm_squared() <= r2).map(|&(id, c)| Contact { id, c }),
+        );
+    }
+
+    /// All spheres (images) within contact tolerance of `p`, except `i`.
+    fn gather_contacts(&mut self, packing: &Packing, grid: &CellGrid, i: usize, p: &Vec3) {
+        self.contacts.clear();
+        let contacts = &mut self.contacts;
+        grid.for_each_within(*p, 1.0 + CONTACT_TOL, &packing.pos, |id, c, _| {
+            if id as usize != i {
+                contacts.push(Contact { id, c });
+            }
+        });
+    }
+
+    /// Puts `p` at distance exactly 1 from every contact (a few Gauss-Seidel
+    /// sweeps; the corrections are at round-off level).
+    fn project(&self, p: &mut Vec3) {
+        for _ in 0..3 {
+            for c in &self.contacts {
+                let w = *p - c.c;
+                let n = w.norm();
+                if n > 0.0 {
+                    *p = c.c + w / n;
+                }
+            }
+        }
+    }
+
+    /// The face along which a degenerate equilibrium is left in the
+    /// horizontal direction `e`: the contacts tangent to `e`. With three or
+    /// more tangent contacts (supports projected onto one line) it keeps the
+    /// two whose horizontal projections lie farthest apart, which bound the
+    /// others.
+    fn escape_face(&self, e: &Vec3) -> Face {
+        let tangent: Vec<usize> = (0..self.normals.len()).filter(|&k| self.normals[k].dot(e).abs() <= 1e-9).collect();
+        match tangent.len() {
+            0 => Face::Free,
+            1 => Face::One(tangent[0]),
+            2 => Face::Two(tangent[0], tangent[1]),
+            _ => {
+                let mut best = (tangent[0], tangent[1], -1.0);
+                for (x, &a) in tangent.iter().enumerate() {
+                    for &b in &tangent[x + 1..] {
+                        let ha = self.normals[a].xy();
+                        let hb = self.normals[b].xy();
+                        let d = (ha - hb).norm();
+                        if d > best.2 {
+                            best = (a, b, d);
+                        }
+                    }
+                }
+                Face::Two(best.0, best.1)
+            }
+        }
+    }
+
+    /// Runs one segment from `p` along `face` in direction `dir` and returns
+    /// the position at its first event. Every sphere image the segment could
+    /// meet is left in `self.cands`, which therefore also holds every contact
+    /// at the returned position.
+    fn segment(&mut self, packing: &Packing, grid: &CellGrid, i: usize, p: &Vec3, face: Face, dir: &Vec3) -> Vec3 {
+        let pos = &packing.pos;
+        let mut cands = std::mem::take(&mut self.cands);
+        cands.clear();
+        let collect = |lo: Vec3, hi: Vec3, cands: &mut Vec<(u32, Vec3)>| {
+            grid.for_each_in_box(lo, hi, pos, |id, q| {
+                if id as usize != i {
+                    cands.push((id, q));
+                }
+            });
+        };
+        let contacts = &self.contacts;
+        let is_contact = |id: u32, q: &Vec3| contacts.iter().any(|c| c.id == id && (c.c - q).norm_squared() < 1e-12);
+        let end = match face {
+            Face::Free => {
+                let mut best = p.z - 0.5;
+                // Search downward in slabs; stop once nothing lower can be met first.
+                let mut top = p.z + 1.0;
+                let mut scanned = 0;
+                loop {
+                    let bottom = top - 2.0;
+                    collect(Vec3::new(p.x - 1.0, p.y - 1.0, bottom), Vec3::new(p.x + 1.0, p.y + 1.0, top), &mut cands);
+                    for (id, q) in &cands[scanned..] {
+                        let w = p - q;
+                        let h2 = w.x * w.x + w.y * w.y;
+                        if h2 >= 1.0 || w.z < 0.0 || is_contact(*id, q) {
+                            continue;
+                        }
+                        let t1 = (w.z - (1.0 - h2).sqrt()).max(0.0);
+                        if t1 < best {
+                            best = t1;
+                        }
+                    }
+                    scanned = cands.len();
+                    if bottom < p.z - best - 1.0 || bottom < -0.5 {
+                        break;
+                    }
+                    top = bottom;
+                }
+                Path::Line { p0: *p }.at(best)
+            }
+            Face::One(a) => {
+                let Contact { id: cid, c } = self.contacts[a];
+                let n = (p - c).normalize();
+                let hd = Vec3::new(dir.x, dir.y, 0.0);
+                let hn = hd.norm();
+                let h = if hn > 0.0 { hd / hn } else { Vec3::x() };
+                let theta0 = (n.dot(&h).max(0.0)).atan2(n.z).clamp(0.0, FRAC_PI_2);
+                let (s0, c0) = theta0.sin_cos();
+                let mut best = FRAC_PI_2 - theta0; // the equator: contact lost
+                let end = c + h;
+                let lo = Vec3::new(p.x.min(end.x) - 1.0, p.y.min(end.y) - 1.0, c.z - 1.0);
+                let hi = Vec3::new(p.x.max(end.x) + 1.0, p.y.max(end.y) + 1.0, p.z + 1.0);
+                collect(lo, hi, &mut cands);
+                for &(id, q) in &cands {
+                    let d = q - c;
+                    let dd = d.norm_squared();
+                    if dd >= 4.0 || (id == cid && dd < 1e-12) {
+                        continue;
+                    }
+                    // Contact where u . D = |D|^2 / 2, u = sin(t) h + cos(t) e_z,
+                    // i.e. where A sin t + B cos t = k.
+                    let (aa, bb) = (h.dot(&d), d.z);
+                    let k = 0.5 * dd;
+                    // Cheap rejection: the largest value of A sin t + B cos t on
+                    // [theta0, pi/2] is at an end unless the peak t = atan2(A, B)
+                    // lies inside.
+                    let peak_inside = aa >= 0.0 && bb >= 0.0 && aa * c0 - bb * s0 >= 0.0;
+                    if !peak_inside && aa * s0 + bb * c0 < k && aa < k {
+                        continue;
+                    }
+                    let r2 = aa * aa + bb * bb;
+                    if k * k > r2 {
+                        continue;
+                    }
+                    let r = r2.sqrt();
+                    let alpha = aa.atan2(bb);
+                    let beta = (k / r).min(1.0).acos();
+                    // f = |D|^2 - 2 r cos(t - alpha) decreases through the root alpha - beta.
+                    let t = first_root(alpha - beta, theta0, is_contact(id, &q));
+                    best = best.min(t - theta0);
+                }
+                Path::Meridian { c, h, theta0 }.at(best)
+            }
+            Face::Two(a, b) => {
+                let (Contact { id: ida, c: ca }, Contact { id: idb, c: cb }) = (self.contacts[a], self.contacts[b]);
+                let dv = cb - ca;
+                let dl = dv.norm();
+                let ax = dv / dl;
+                let m = (ca + cb) * 0.5;
+                let rho = (1.0 - 0.25 * dl * dl).max(0.0).sqrt();
+                let s_ax = (1.0 - ax.z * ax.z).max(0.0).sqrt();
+                let e1 = (Vec3::new(0.0, 0.0, -1.0) + ax * ax.z) / s_ax;
+                let e2 = ax.cross(&e1);
+                let w0 = p - m;
+                let phi0 = w0.dot(&e2).atan2(w0.dot(&e1));
+                let tplus = e2 * phi0.cos() - e1 * phi0.sin();
+                let sigma = if dir.dot(&tplus) >= 0.0 { 1.0 } else { -1.0 };
+                // Angle travelled to the lowest point (phi = 0).
+                let psi_low = (-sigma * phi0).rem_euclid(TAU);
+                let mut best_psi = psi_low;
+                // One reaction vanishes where cos(phi) = -kappa.
+                let kappa = 2.0 * ax.z.abs() * rho / (dl * s_ax);
+                if kappa < 1.0 {
+                    let loss = psi_low - (-kappa).acos();
+                    best_psi = best_psi.min(loss.max(0.0));
+                }
+                // The base: m_z - rho s_ax cos(phi) = 1/2.
+                let cos_base = (m.z - 0.5) / (rho * s_ax);
+                if cos_base <= 1.0 {
+                    let hit = psi_low - cos_base.max(-1.0).acos();
+                    if hit >= 0.0 {
+                        best_psi = best_psi.min(hit);
+                    }
+                }
+                let r1 = rho + 1.0;
+                let lo = Vec3::new(m.x - r1, m.y - r1, m.z - rho * s_ax - 1.0);
+                let hi = Vec3::new(m.x + r1, m.y + r1, p.z + 1.0);
+                collect(lo, hi, &mut cands);
+                for &(id, q) in &cands {
+                    if (id == ida && (q - ca).norm_squared() < 1e-12) || (id == idb && (q - cb).norm_squared() < 1e-12) {
+                        continue;
+                    }
+                    let e = q - m;
+                    let ee = e.norm_squared();
+                    if ee >= r1 * r1 {
+                        continue;
+                    }
+                    // Contact where A cos(phi) + B sin(phi) = kk / (2 rho).
+                    let kk = ee + rho * rho - 1.0;
+                    let (aa, bb) = (e1.dot(&e), e2.dot(&e));
+                    let r2 = aa * aa + bb * bb;
+                    let k = kk / (2.0 * rho);
+                    if k > 0.0 && k * k > r2 {
+                        continue;
+                    }
+                    let r = r2.sqrt();
+                    if r <= 0.0 {
+                        continue;
+                    }
+                    let beta = bb.atan2(aa);
+                    let gamma = (k / r).clamp(-1.0, 1.0).acos();
+                    // f = kk - 2 rho r cos(phi - beta) decreases (in psi) through beta - sigma gamma;
+                    // psi = sigma (phi - phi0).
+                    let phi_e = beta - sigma * gamma;
+                    let psi = first_root(sigma * phi_e, sigma * phi0, is_contact(id, &q)) - sigma * phi0;
+                    best_psi = best_psi.min(psi);
+                }
+                Path::Circle { m, rho, e1, e2, phi0, sigma }.at(best_psi * rho)
+            }
+        };
+        self.cands = cands;
+        end
+    }
+}

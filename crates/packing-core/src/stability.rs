@@ -1,0 +1,265 @@
+//! Stability and the downhill direction of one sphere, from the unit normals
+//! of its contacts (model.md section 2).
+//!
+//! Gravity is `g = -e_z` per unit weight. A direction `d` is *allowed* when it
+//! does not push into any contact: `d . n_i >= 0` for every contact normal
+//! `n_i` (normal = from the other centre towards this one). The sphere moves
+//! along the steepest allowed descent: the projection of `g` onto the cone of
+//! allowed directions. That projection lies on a face of the cone spanned by
+//! at most two active contacts, so it is the largest of the candidate
+//! projections (free, one contact kept, two kept) that is itself allowed:
+//! for a candidate `P_F g` the distance to `g` is `sqrt(1 - |P_F g|^2)`.
+//!
+//! A sphere is *stable* when no allowed direction goes down or sideways,
+//! which is the case exactly when `e_z` lies strictly inside the cone spanned
+//! by the normals. If the projection is zero but `e_z` lies on the cone's
+//! boundary (a sphere on an apex, on the symmetric saddle of two spheres, on
+//! an edge of its support triangle, or on three supports whose horizontal
+//! projections are collinear) there is a horizontal allowed direction: the
+//! equilibrium is unstable and the sphere rolls off along it.
+
+use crate::geometry::Vec3;
+use crate::tolerance::{DIRECTION_TOL, REACTION_TOL};
+
+/// The contacts a motion keeps, as indices into the normals slice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Face {
+    /// No contact kept: free fall.
+    Free,
+    /// Rolling on one contact.
+    One(usize),
+    /// Rolling on two contacts.
+    Two(usize, usize),
+}
+
+/// The steepest allowed descent: the face it keeps and the unit direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Descent {
+    /// The contacts kept during the motion.
+    pub face: Face,
+    /// Unit direction of the motion at the current position.
+    pub dir: Vec3,
+    /// Rate of descent, `-dir_z` times the unprojected length: `|P g|`.
+    pub rate: f64,
+}
+
+/// Rates of descent closer than this are a tie between faces.
+const TIE_RATE: f64 = 1e-9;
+
+/// Whether both reactions of a sphere held by two contacts are positive:
+/// `e_z = la n_a + lb n_b + (tangential part)` with `la, lb > REACTION_TOL`.
+fn pair_reactions_positive(na: &Vec3, nb: &Vec3) -> bool {
+    let c = na.dot(nb);
+    let den = 1.0 - c * c;
+    let la = (na.z - c * nb.z) / den;
+    let lb = (nb.z - c * na.z) / den;
+    la > REACTION_TOL && lb > REACTION_TOL
+}
+
+#[inline]
+fn allowed(d: &Vec3, normals: &[Vec3], skip: &[usize]) -> bool {
+    normals.iter().enumerate().all(|(i, n)| skip.contains(&i) || d.dot(n) >= -DIRECTION_TOL)
+}
+
+/// The steepest allowed descent, or `None` when gravity is balanced to first
+/// order (the projection of `g` onto the allowed cone is shorter than
+/// [`REACTION_TOL`]).
+pub fn steepest_descent(normals: &[Vec3]) -> Option<Descent> {
+    let g = Vec3::new(0.0, 0.0, -1.0);
+    if allowed(&g, normals, &[]) {
+        return Some(Descent { face: Face::Free, dir: g, rate: 1.0 });
+    }
+    let mut best: Option<Descent> = None;
+    let consider = |face: Face, d: Vec3, skip: &[usize], best: &mut Option<Descent>| {
+        let rate = d.norm();
+        if rate <= REACTION_TOL || best.is_some_and(|b| b.rate >= rate) {
+            return;
+        }
+        let dir = d / rate;
+        if allowed(&dir, normals, skip) {
+            *best = Some(Descent { face, dir, rate });
+        }
+    };
+    for (a, na) in normals.iter().enumerate() {
+        // Keeping a contact only helps when gravity pushes into it.
+        if na.z <= 0.0 {
+            continue;
+        }
+        let d = g + na * na.z;
+        consider(Face::One(a), d, &[a], &mut best);
+    }
+    for a in 0..normals.len() {
+        for b in a + 1..normals.len() {
+            let t = normals[a].cross(&normals[b]);
+            let tn = t.norm();
+            if tn <= REACTION_TOL {
+                continue;
+            }
+            let t = t / tn;
+            let d = t * t.dot(&g);
+            let rate = d.norm();
+            if rate <= REACTION_TOL {
+                continue;
+            }
+            // Keeping two contacts never descends faster than keeping one of
+            // them, so a two-contact face beats a one-contact face only where
+            // that one is not allowed, or where the two tie (the sphere is exactly
+            // where a reaction vanishes or a contact is grazed): then the
+            // second order decides, through the sign of both reactions.
+            if let Some(bst) = best {
+                let better = rate > bst.rate + TIE_RATE;
+                let tie = (bst.rate - rate).abs() <= TIE_RATE;
+                let prefer = tie
+                    && matches!(bst.face, Face::One(_))
+                    && pair_reactions_positive(&normals[a], &normals[b]);
+                if !(better || prefer) {
+                    continue;
+                }
+            }
+            let dir = d / rate;
+            if allowed(&dir, normals, &[a, b]) {
+                best = Some(Descent { face: Face::Two(a, b), dir, rate });
+            }
+        }
+    }
+    best
+}
+
+/// Horizontal unit directions along which a first-order equilibrium can be
+/// left without pushing into any contact (second-order descent), merged when
+/// closer than 1e-9. Empty when the sphere is strictly stable. When no
+/// contact constrains a horizontal move (a sphere exactly on an apex) the
+/// answer is `[Vec3::zeros()]`: every horizontal direction is free.
+pub fn horizontal_escapes(normals: &[Vec3]) -> Vec<Vec3> {
+    let constraining: Vec<Vec3> = normals
+        .iter()
+        .map(|n| Vec3::new(n.x, n.y, 0.0))
+        .filter(|h| h.norm() > DIRECTION_TOL)
+        .collect();
+    if constraining.is_empty() {
+        return vec![Vec3::zeros()];
+    }
+    let mut out: Vec<Vec3> = Vec::new();
+    for h in &constraining {
+        let u = h.normalize();
+        for cand in [Vec3::new(-u.y, u.x, 0.0), Vec3::new(u.y, -u.x, 0.0)] {
+            let ok = constraining.iter().all(|k| cand.dot(k) >= -DIRECTION_TOL);
+            if ok && !out.iter().any(|o| (o - cand).norm() < 1e-9) {
+                out.push(cand);
+            }
+        }
+    }
+    out
+}
+
+/// Whether a sphere with these contact normals is stable (model.md section
+/// 2): touching the base, or `e_z` strictly inside the cone of the normals.
+pub fn is_stable(normals: &[Vec3], on_base: bool) -> bool {
+    on_base || (steepest_descent(normals).is_none() && horizontal_escapes(normals).is_empty())
+}
+
+/// The reactions `lambda` with `lambda_a n_a + lambda_b n_b + lambda_c n_c =
+/// e_z` (weight balanced by three contacts), or `None` for coplanar normals.
+pub fn reactions(na: &Vec3, nb: &Vec3, nc: &Vec3) -> Option<[f64; 3]> {
+    let det = na.dot(&nb.cross(nc));
+    if det.abs() <= REACTION_TOL {
+        return None;
+    }
+    let ez = Vec3::z();
+    Some([
+        ez.dot(&nb.cross(nc)) / det,
+        na.dot(&ez.cross(nc)) / det,
+        na.dot(&nb.cross(&ez)) / det,
+    ])
+}
+
+/// The support triple of a stable sphere: among the triples of contacts whose
+/// cone holds `e_z`, the one whose smallest reaction is largest (the first in
+/// index order on ties). This is the documented rule for spheres touching
+/// more than three others.
+pub fn support_triple(normals: &[Vec3]) -> Option<[usize; 3]> {
+    let mut best: Option<([usize; 3], f64)> = None;
+    let m = normals.len();
+    for a in 0..m {
+        for b in a + 1..m {
+            for c in b + 1..m {
+                if let Some(l) = reactions(&normals[a], &normals[b], &normals[c]) {
+                    let lo = l[0].min(l[1]).min(l[2]);
+                    if lo >= -REACTION_TOL && best.is_none_or(|(_, v)| lo > v) {
+                        best = Some(([a, b, c], lo));
+                    }
+                }
+            }
+        }
+    }
+    best.map(|(t, _)| t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit(x: f64, y: f64, z: f64) -> Vec3 {
+        Vec3::new(x, y, z).normalize()
+    }
+
+    #[test]
+    fn no_contact_falls() {
+        let d = steepest_descent(&[]).unwrap();
+        assert_eq!(d.face, Face::Free);
+    }
+
+    #[test]
+    fn one_lower_contact_rolls_away_from_it() {
+        let n = unit(1.0, 0.0, 1.0);
+        let d = steepest_descent(&[n]).unwrap();
+        assert_eq!(d.face, Face::One(0));
+        assert!(d.dir.x > 0.0 && d.dir.z < 0.0 && d.dir.dot(&n).abs() < 1e-15);
+    }
+
+    #[test]
+    fn contact_above_the_equator_is_left() {
+        let d = steepest_descent(&[unit(1.0, 0.0, -0.2)]).unwrap();
+        assert_eq!(d.face, Face::Free);
+    }
+
+    #[test]
+    fn tripod_is_stable_and_apex_is_not() {
+        let s = (8.0f64 / 9.0).sqrt();
+        let tri = [
+            unit(s, 0.0, 1.0 / 3.0),
+            unit(-s / 2.0, s * 3f64.sqrt() / 2.0, 1.0 / 3.0),
+            unit(-s / 2.0, -s * 3f64.sqrt() / 2.0, 1.0 / 3.0),
+        ];
+        assert!(is_stable(&tri, false));
+        assert_eq!(support_triple(&tri), Some([0, 1, 2]));
+        let apex = [Vec3::z()];
+        assert!(steepest_descent(&apex).is_none());
+        assert_eq!(horizontal_escapes(&apex), vec![Vec3::zeros()]);
+        assert!(!is_stable(&apex, false));
+    }
+
+    #[test]
+    fn saddle_and_edge_are_unstable() {
+        let saddle = [unit(0.6, 0.0, 0.8), unit(-0.6, 0.0, 0.8)];
+        assert!(steepest_descent(&saddle).is_none());
+        let e = horizontal_escapes(&saddle);
+        assert_eq!(e.len(), 2, "{e:?}");
+        assert!(e.iter().all(|d| d.x.abs() < 1e-15 && (d.y.abs() - 1.0).abs() < 1e-15));
+        // Third contact on one side: the only escape is away from it.
+        let edge = [saddle[0], saddle[1], unit(0.0, 0.7, 0.7)];
+        assert!(steepest_descent(&edge).is_none());
+        let e = horizontal_escapes(&edge);
+        assert_eq!(e.len(), 1, "{e:?}");
+        assert!(e[0].y < -0.99);
+        assert!(!is_stable(&edge, false));
+    }
+
+    #[test]
+    fn four_in_a_square_is_stable() {
+        let c = 0.5f64.sqrt();
+        let sq = [unit(c, 0.0, c), unit(-c, 0.0, c), unit(0.0, c, c), unit(0.0, -c, c)];
+        assert!(is_stable(&sq, false));
+        assert!(support_triple(&sq).is_some());
+    }
+}

@@ -1,0 +1,38 @@
+//! Every tolerance of the workspace, in one place (model.md section 6).
+//!
+//! Lengths are in sphere diameters. Positions in a bed some 30 diameters tall
+//! carry a round-off of a few 1e-15 per operation; the kernel re-projects the
+//! centre onto its contacts after every event, so errors do not accumulate
+//! beyond about 1e-13. Every tolerance below sits orders of magnitude above
+//! that and orders of magnitude below any physical length of the model
+//! (Monte Carlo steps of 1e-2, gaps after dilation of order eps).
+
+/// Two spheres touch when their centre distance is within this of 1. Four
+/// orders above accumulated round-off; a random gap left by a Monte Carlo
+/// move of size 0.01 falls below it with probability about 1e-7.
+pub const CONTACT_TOL: f64 = 1e-9;
+
+/// Checks report an overlap when a centre distance is below `1 - OVERLAP_TOL`
+/// (or a centre below `0.5 - OVERLAP_TOL`). The kernel keeps overlaps at
+/// round-off level; this is the acceptance bound of issue 2.
+pub const OVERLAP_TOL: f64 = 1e-9;
+
+/// A kernel segment shorter than this is no move (used by the stabilization
+/// phase to decide that a sphere did not move, so round-off cannot keep the
+/// queue going).
+pub const MOVE_TOL: f64 = 1e-9;
+
+/// A direction is "not into" a contact when its component along the contact
+/// normal is above `-DIRECTION_TOL` (unit vectors, so this is an angle).
+pub const DIRECTION_TOL: f64 = 1e-12;
+
+/// A sphere is stable only when the upward vertical is inside the cone of its
+/// contact normals with every reaction above this (unit weight). Reactions
+/// within it of zero are the degenerate equilibria of model.md section 3
+/// (apex, saddle, edge of the support triangle): the sphere rolls off.
+pub const REACTION_TOL: f64 = 1e-9;
+
+/// Bound on kernel events for one settle call. A deposit's settle takes a
+/// handful; a chain of thousands means something is wrong, and the call
+/// returns an error naming the sphere instead of looping.
+pub const MAX_SETTLE_EVENTS: usize = 10_000;
