@@ -1,1 +1,23 @@
-//! placeholder
+//! Measurement passes over stored configurations (model.md section 7).
+//!
+//! Each pass is a compute object: parameters go into its constructor, frames
+//! are fed in with `accumulate`, and `finish` consumes it and returns an
+//! immutable result, so a result can never be read before it is computed.
+//! Passes never mutate a configuration and know nothing of files: the
+//! runner reads frames and writes the results.
+//!
+//! Unless stated, a pass measures the *bulk*: the slab from
+//! [`BULK_MARGIN`] diameters above the base to [`BULK_MARGIN`] below the
+//! bed height z0 of the surface pass ([`surface::SurfaceWidth`]). Every
+//! result records its slab.
+#![warn(missing_docs)]
+
+pub mod coordination;
+pub mod slab;
+pub mod surface;
+pub mod volume;
+
+pub use coordination::{Coordination, CoordinationFrame};
+pub use slab::{BULK_MARGIN, Slab, SlabError};
+pub use surface::{SurfaceFrame, SurfaceWidth};
+pub use volume::{VolumeFraction, VolumeFrame, sphere_volume_between};

@@ -1,0 +1,52 @@
+//! `powder export FILE --format extxyz`: extended XYZ for OVITO.
+
+use crate::store;
+use anyhow::{Context, Result};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Export formats.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Format {
+    /// Extended XYZ: one block per frame, periodic cell in x and y.
+    Extxyz,
+}
+
+/// Arguments of `powder export`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A frame file written by powder.
+    pub file: PathBuf,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "extxyz")]
+    pub format: Format,
+    /// Output file (default: the input with the format's extension).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs the export command.
+pub fn run(a: &Args) -> Result<ExitCode> {
+    let stored = store::read_frames(&a.file)?;
+    let out = a.out.clone().unwrap_or_else(|| a.file.with_extension("extxyz"));
+    let mut text = String::new();
+    for (run, cycle, p) in &stored.frames {
+        let l = p.bbox.length();
+        // The cell's height only frames the picture: pbc is off along z.
+        let h = (p.max_height() + 1.0).ceil();
+        text.push_str(&format!("{}\n", p.len()));
+        text.push_str(&format!(
+            "Lattice=\"{l:?} 0.0 0.0 0.0 {l:?} 0.0 0.0 0.0 {h:?}\" Properties=species:S:1:pos:R:3:radius:R:1:id:I:1 pbc=\"T T F\" run=\"{run}\" cycle={cycle}\n"
+        ));
+        for (i, r) in p.pos.iter().enumerate() {
+            text.push_str(&format!("S {:?} {:?} {:?} 0.5 {i}\n", r.x, r.y, r.z));
+        }
+    }
+    let tmp = out.with_file_name(format!(".{}.tmp-{}", out.file_name().map(|s| s.to_string_lossy()).unwrap_or_default(), std::process::id()));
+    let mut f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    f.write_all(text.as_bytes()).and_then(|_| f.sync_all()).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, &out).with_context(|| format!("cannot move {} into place", out.display()))?;
+    println!("wrote {} ({} frames)", out.display(), stored.frames.len());
+    Ok(ExitCode::SUCCESS)
+}

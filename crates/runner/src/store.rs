@@ -1,0 +1,266 @@
+//! Configurations in Parquet: the frame table (docs/data-format.md).
+//!
+//! One row per sphere per stored cycle. The file's key-value metadata says
+//! that the file is ours (`powder.schema_version`), which kind of table it
+//! holds, the box, the run's parameters and the program version. Files are
+//! written to a temporary name beside the target, synced, then renamed, so an
+//! interrupted write never leaves a file that looks complete.
+
+use anyhow::{Context, Result, anyhow, bail};
+use arrow::array::{
+    Array, ArrayRef, BooleanArray, Float64Array, Int32Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
+use arrow::datatypes::{DataType, Field, Schema, SchemaRef};
+use packing_core::geometry::Vec3;
+use packing_core::{Packing, PeriodicBox, SphereId, Support};
+use parquet::arrow::ArrowWriter;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Version of the table schemas written by this program. Bumped on any
+/// change of columns or of their meaning.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Metadata keys.
+pub mod keys {
+    /// Schema version; its presence marks the file as ours.
+    pub const SCHEMA_VERSION: &str = "powder.schema_version";
+    /// Table kind: `frames`, `cycles`, or an analysis pass name.
+    pub const KIND: &str = "powder.kind";
+    /// `powder <version>`.
+    pub const PROGRAM: &str = "powder.program";
+    /// Box repeat length L.
+    pub const BOX_LENGTH: &str = "powder.box_length";
+    /// The run's parameters, JSON.
+    pub const PARAMS: &str = "powder.params";
+    /// The run id.
+    pub const RUN_ID: &str = "powder.run_id";
+}
+
+/// The program string stored in every file.
+pub fn program() -> String {
+    format!("powder {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// The frame table's schema.
+pub fn frame_schema() -> SchemaRef {
+    Arc::new(Schema::new(vec![
+        Field::new("run_id", DataType::Utf8, false),
+        Field::new("cycle", DataType::UInt64, false),
+        Field::new("id", DataType::UInt32, false),
+        Field::new("x", DataType::Float64, false),
+        Field::new("y", DataType::Float64, false),
+        Field::new("z", DataType::Float64, false),
+        Field::new("image_x", DataType::Int32, false),
+        Field::new("image_y", DataType::Int32, false),
+        Field::new("on_base", DataType::Boolean, false),
+        Field::new("support_a", DataType::UInt32, true),
+        Field::new("support_b", DataType::UInt32, true),
+        Field::new("support_c", DataType::UInt32, true),
+    ]))
+}
+
+/// One frame as a record batch of the frame schema.
+pub fn frame_batch(run_id: &str, cycle: u64, p: &Packing) -> RecordBatch {
+    let n = p.len();
+    let sup = |k: usize| -> UInt32Array {
+        p.support.iter().map(|s| s.spheres().get(k).map(|id| id.0)).collect()
+    };
+    let cols: Vec<ArrayRef> = vec![
+        Arc::new(StringArray::from(vec![run_id; n])),
+        Arc::new(UInt64Array::from(vec![cycle; n])),
+        Arc::new(UInt32Array::from_iter_values(0..n as u32)),
+        Arc::new(Float64Array::from_iter_values(p.pos.iter().map(|r| r.x))),
+        Arc::new(Float64Array::from_iter_values(p.pos.iter().map(|r| r.y))),
+        Arc::new(Float64Array::from_iter_values(p.pos.iter().map(|r| r.z))),
+        Arc::new(Int32Array::from_iter_values(p.image.iter().map(|m| m[0]))),
+        Arc::new(Int32Array::from_iter_values(p.image.iter().map(|m| m[1]))),
+        Arc::new(BooleanArray::from_iter(p.support.iter().map(|s| Some(*s == Support::Base)))),
+        Arc::new(sup(0)),
+        Arc::new(sup(1)),
+        Arc::new(sup(2)),
+    ];
+    RecordBatch::try_new(frame_schema(), cols).expect("frame columns match the frame schema")
+}
+
+/// The metadata every frame file carries.
+pub fn frame_metadata(run_id: &str, box_length: f64, params_json: &str) -> Vec<(String, String)> {
+    vec![
+        (keys::SCHEMA_VERSION.into(), SCHEMA_VERSION.to_string()),
+        (keys::KIND.into(), "frames".into()),
+        (keys::PROGRAM.into(), program()),
+        (keys::BOX_LENGTH.into(), format!("{box_length:?}")),
+        (keys::PARAMS.into(), params_json.into()),
+        (keys::RUN_ID.into(), run_id.into()),
+    ]
+}
+
+/// A temporary path beside `path`, unique to this process.
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+/// Writes record batches of `schema` to `path` atomically (temporary file,
+/// fsync, rename), with zstd compression and the given key-value metadata.
+pub fn write_table_atomic(
+    path: &Path,
+    schema: SchemaRef,
+    batches: &[RecordBatch],
+    metadata: &[(String, String)],
+) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create folder {}", dir.display()))?;
+    }
+    let tmp = temp_path(path);
+    let result = (|| -> Result<()> {
+        let file = File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        let kv = metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect();
+        let props = WriterProperties::builder()
+            .set_compression(Compression::ZSTD(ZstdLevel::try_new(3)?))
+            .set_key_value_metadata(Some(kv))
+            .build();
+        let mut w = ArrowWriter::try_new(file, schema, Some(props))?;
+        for b in batches {
+            w.write(b)?;
+        }
+        let file = w.into_inner()?;
+        file.sync_all()?;
+        Ok(())
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e.context(format!("cannot write {}", path.display())));
+    }
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot move {} into place", path.display()))?;
+    Ok(())
+}
+
+/// A frame file read back.
+#[derive(Debug, Clone)]
+pub struct StoredFrames {
+    /// The file's key-value metadata.
+    pub metadata: BTreeMap<String, String>,
+    /// The frames, in file order: (run id, cycle, packing).
+    pub frames: Vec<(String, u64, Packing)>,
+}
+
+/// Reads the key-value metadata of a Parquet file and checks it is ours.
+pub fn read_metadata(path: &Path) -> Result<BTreeMap<String, String>> {
+    let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
+        .map_err(|e| anyhow!("{}: not a readable Parquet file ({e})", path.display()))?;
+    metadata_of(path, builder.metadata().file_metadata().key_value_metadata())
+}
+
+fn metadata_of(path: &Path, kv: Option<&Vec<KeyValue>>) -> Result<BTreeMap<String, String>> {
+    let md: BTreeMap<String, String> =
+        kv.into_iter().flatten().filter_map(|k| k.value.clone().map(|v| (k.key.clone(), v))).collect();
+    match md.get(keys::SCHEMA_VERSION) {
+        None => bail!("{}: not a powder file (no {} in its metadata)", path.display(), keys::SCHEMA_VERSION),
+        Some(v) if v.parse::<u32>().ok() != Some(SCHEMA_VERSION) => {
+            bail!("{}: schema version {v} is not the supported version {SCHEMA_VERSION}", path.display())
+        }
+        Some(_) => Ok(md),
+    }
+}
+
+fn column<'a, T: 'static>(path: &Path, b: &'a RecordBatch, name: &str) -> Result<&'a T> {
+    b.column_by_name(name)
+        .ok_or_else(|| anyhow!("{}: column `{name}` is missing", path.display()))?
+        .as_any()
+        .downcast_ref::<T>()
+        .ok_or_else(|| anyhow!("{}: column `{name}` has the wrong type", path.display()))
+}
+
+/// Reads a frame file: every frame, as packings. Checks that the file is
+/// ours, of kind `frames`, with the expected columns and sane values (finite
+/// positions, ids 0..n in order within each frame, supports among the ids).
+pub fn read_frames(path: &Path) -> Result<StoredFrames> {
+    let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
+        .map_err(|e| anyhow!("{}: not a readable Parquet file ({e})", path.display()))?;
+    let metadata = metadata_of(path, builder.metadata().file_metadata().key_value_metadata())?;
+    let kind = metadata.get(keys::KIND).map(String::as_str).unwrap_or("");
+    if kind != "frames" {
+        bail!("{}: holds a `{kind}` table, not frames", path.display());
+    }
+    let l: f64 = metadata
+        .get(keys::BOX_LENGTH)
+        .and_then(|s| s.parse().ok())
+        .ok_or_else(|| anyhow!("{}: metadata field {} is missing or not a number", path.display(), keys::BOX_LENGTH))?;
+    let bbox = PeriodicBox::new(l).map_err(|e| anyhow!("{}: metadata field {}: {e}", path.display(), keys::BOX_LENGTH))?;
+    let reader = builder.build().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let mut frames: Vec<(String, u64, Packing)> = Vec::new();
+    for batch in reader {
+        let b = batch.map_err(|e| anyhow!("{}: corrupt data ({e})", path.display()))?;
+        let run = column::<StringArray>(path, &b, "run_id")?;
+        let cycle = column::<UInt64Array>(path, &b, "cycle")?;
+        let id = column::<UInt32Array>(path, &b, "id")?;
+        let (x, y, z) = (
+            column::<Float64Array>(path, &b, "x")?,
+            column::<Float64Array>(path, &b, "y")?,
+            column::<Float64Array>(path, &b, "z")?,
+        );
+        let (ix, iy) = (column::<Int32Array>(path, &b, "image_x")?, column::<Int32Array>(path, &b, "image_y")?);
+        let on_base = column::<BooleanArray>(path, &b, "on_base")?;
+        let sups = [
+            column::<UInt32Array>(path, &b, "support_a")?,
+            column::<UInt32Array>(path, &b, "support_b")?,
+            column::<UInt32Array>(path, &b, "support_c")?,
+        ];
+        for r in 0..b.num_rows() {
+            let (rid, cyc) = (run.value(r), cycle.value(r));
+            let start_new = frames.last().is_none_or(|(fr, fc, _)| *fc != cyc || fr != rid);
+            if start_new {
+                frames.push((rid.to_string(), cyc, Packing::new(bbox)));
+            }
+            let p = &mut frames.last_mut().expect("a frame was just pushed").2;
+            if id.value(r) as usize != p.len() {
+                bail!(
+                    "{}: row {r}: sphere id {} out of order in cycle {cyc} (expected {})",
+                    path.display(),
+                    id.value(r),
+                    p.len()
+                );
+            }
+            let pos = Vec3::new(x.value(r), y.value(r), z.value(r));
+            if !(pos.x.is_finite() && pos.y.is_finite() && pos.z.is_finite()) {
+                bail!("{}: row {r}: sphere {} has a non-finite position", path.display(), id.value(r));
+            }
+            if !(0.0..l).contains(&pos.x) || !(0.0..l).contains(&pos.y) {
+                bail!("{}: row {r}: sphere {} has x or y outside [0, L)", path.display(), id.value(r));
+            }
+            let support = if on_base.value(r) {
+                Support::Base
+            } else if sups.iter().all(|s| s.is_valid(r)) {
+                let mut t = [0u32; 3];
+                for k in 0..3 {
+                    t[k] = sups[k].value(r);
+                }
+                Support::Spheres(t.map(SphereId))
+            } else {
+                Support::None
+            };
+            p.pos.push(pos);
+            p.image.push([ix.value(r), iy.value(r)]);
+            p.support.push(support);
+        }
+    }
+    for (_, cyc, p) in &frames {
+        let n = p.len() as u32;
+        if let Some(bad) = p.support.iter().flat_map(|s| s.spheres()).find(|s| s.0 >= n) {
+            bail!("{}: cycle {cyc}: support id {} is not a sphere of the frame", path.display(), bad.0);
+        }
+    }
+    if frames.is_empty() {
+        bail!("{}: holds no frames", path.display());
+    }
+    Ok(StoredFrames { metadata, frames })
+}
