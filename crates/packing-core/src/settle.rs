@@ -106,24 +106,96 @@ struct Contact {
 
 /// The kernel with its scratch buffers; reuse one across calls to avoid
 /// allocation in hot loops.
-#[derive(Debug, Default, Clone)]
+#[derive(Debug, Clone)]
 pub struct Settler {
+    max_events: usize,
+    /// Positions at the end of each segment of the last call, when tracing.
+    trace: Option<Vec<Vec3>>,
     contacts: Vec<Contact>,
     normals: Vec<Vec3>,
     /// Sphere images the last segment could meet (id, centre in its frame).
     cands: Vec<(u32, Vec3)>,
 }
 
-/// A segment's path, parametrized by path length `s >= 0`.
+/// A segment's path, parametrized by path length `s >= 0`, with the length
+/// at which it ends by itself (contact lost, lowest point, base) unless a new
+/// contact comes first.
+#[derive(Debug, Clone, Copy)]
 enum Path {
+    /// Vertical fall from `p0`.
     Line { p0: Vec3 },
-    /// Meridian of the unit sphere around `c`: `c + sin(theta) h + cos(theta) e_z`.
+    /// Meridian of the unit sphere around `c`: `c + sin(theta) h + cos(theta) e_z`,
+    /// from `theta0` to the equator.
     Meridian { c: Vec3, h: Vec3, theta0: f64 },
-    /// Circle `m + rho (cos(phi) e1 + sin(phi) e2)` with `phi = phi0 + sigma psi`.
-    Circle { m: Vec3, rho: f64, e1: Vec3, e2: Vec3, phi0: f64, sigma: f64 },
+    /// Circle `m + rho (cos(phi) e1 + sin(phi) e2)` with `phi = phi0 + sigma psi`;
+    /// `e1` points to its lowest point, `s_ax` is the horizontal part of its axis.
+    Circle { m: Vec3, rho: f64, e1: Vec3, e2: Vec3, phi0: f64, sigma: f64, s_ax: f64, kappa: f64 },
 }
 
 impl Path {
+    /// The path from `p` that keeps the contacts of `face` (centres `ca`,
+    /// `cb`), starting along `dir`.
+    fn new(p: &Vec3, face: Face, ca: Vec3, cb: Vec3, dir: &Vec3) -> Path {
+        match face {
+            Face::Free => Path::Line { p0: *p },
+            Face::One(_) => {
+                let n = (p - ca).normalize();
+                let hd = Vec3::new(dir.x, dir.y, 0.0);
+                let hn = hd.norm();
+                let h = if hn > 0.0 { hd / hn } else { Vec3::x() };
+                let theta0 = (n.dot(&h).max(0.0)).atan2(n.z).clamp(0.0, FRAC_PI_2);
+                Path::Meridian { c: ca, h, theta0 }
+            }
+            Face::Two(..) => {
+                let dv = cb - ca;
+                let dl = dv.norm();
+                let ax = dv / dl;
+                let m = (ca + cb) * 0.5;
+                let rho = (1.0 - 0.25 * dl * dl).max(0.0).sqrt();
+                let s_ax = (1.0 - ax.z * ax.z).max(0.0).sqrt();
+                let e1 = (Vec3::new(0.0, 0.0, -1.0) + ax * ax.z) / s_ax;
+                let e2 = ax.cross(&e1);
+                let w0 = p - m;
+                let phi0 = w0.dot(&e2).atan2(w0.dot(&e1));
+                let tplus = e2 * phi0.cos() - e1 * phi0.sin();
+                let sigma = if dir.dot(&tplus) >= 0.0 { 1.0 } else { -1.0 };
+                // One reaction vanishes where cos(phi) = -kappa (see `natural_end`).
+                let kappa = 2.0 * ax.z.abs() * rho / (dl * s_ax);
+                Path::Circle { m, rho, e1, e2, phi0, sigma, s_ax, kappa }
+            }
+        }
+    }
+
+    /// The length at which the path ends without meeting a new sphere.
+    fn natural_end(&self) -> f64 {
+        match *self {
+            // The base.
+            Path::Line { p0 } => p0.z - 0.5,
+            // The equator, where the contact is lost (or the base is met).
+            Path::Meridian { theta0, .. } => FRAC_PI_2 - theta0,
+            Path::Circle { m, rho, phi0, sigma, s_ax, kappa, .. } => {
+                // Angle travelled to the lowest point (phi = 0).
+                let psi_low = (-sigma * phi0).rem_euclid(TAU);
+                let mut best = psi_low;
+                // The reaction of the higher contact vanishes at
+                // cos(phi) = -kappa, kappa = 2 |a_z| rho / (|D| s_ax), where
+                // the sphere starts to roll on the lower one alone.
+                if kappa < 1.0 {
+                    best = best.min((psi_low - (-kappa).acos()).max(0.0));
+                }
+                // The base: m_z - rho s_ax cos(phi) = 1/2.
+                let cos_base = (m.z - 0.5) / (rho * s_ax);
+                if cos_base <= 1.0 {
+                    let hit = psi_low - cos_base.max(-1.0).acos();
+                    if hit >= 0.0 {
+                        best = best.min(hit);
+                    }
+                }
+                best * rho
+            }
+        }
+    }
+
     fn at(&self, s: f64) -> Vec3 {
         match *self {
             Path::Line { p0 } => Vec3::new(p0.x, p0.y, p0.z - s),
@@ -137,7 +209,7 @@ impl Path {
                     c + h * sn + Vec3::z() * cs
                 }
             }
-            Path::Circle { m, rho, e1, e2, phi0, sigma } => {
+            Path::Circle { m, rho, e1, e2, phi0, sigma, .. } => {
                 let phi = phi0 + sigma * s / rho;
                 let (sn, cs) = phi.sin_cos();
                 m + (e1 * cs + e2 * sn) * rho
@@ -162,10 +234,35 @@ fn first_root(x_root: f64, x0: f64, in_contact: bool) -> f64 {
     }
 }
 
+impl Default for Settler {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl Settler {
-    /// A kernel with empty scratch buffers.
+    /// A kernel with empty scratch buffers and the event bound
+    /// [`MAX_SETTLE_EVENTS`].
     pub fn new() -> Self {
-        Self::default()
+        Self { max_events: MAX_SETTLE_EVENTS, trace: None, contacts: Vec::new(), normals: Vec::new(), cands: Vec::new() }
+    }
+
+    /// The same kernel with another bound on events per call.
+    pub fn with_max_events(mut self, max_events: usize) -> Self {
+        self.max_events = max_events;
+        self
+    }
+
+    /// The same kernel, recording the position after every segment.
+    pub fn with_trace(mut self) -> Self {
+        self.trace = Some(Vec::new());
+        self
+    }
+
+    /// Positions (in the frame of the start, unwrapped) at the end of each
+    /// segment of the last call; empty unless built [`Settler::with_trace`].
+    pub fn trace(&self) -> &[Vec3] {
+        self.trace.as_deref().unwrap_or(&[])
     }
 
     /// Settles sphere `i` of `packing` against all the others where they are,
@@ -185,6 +282,9 @@ impl Settler {
         }
         let mut p = start;
         let mut segments = 0;
+        if let Some(t) = &mut self.trace {
+            t.clear();
+        }
         let support = loop {
             if segments == 0 {
                 self.gather_contacts(packing, grid, i, &p);
@@ -218,11 +318,11 @@ impl Settler {
                         let k = ((tie.uniform() * escapes.len() as f64) as usize).min(escapes.len() - 1);
                         escapes[k]
                     };
-                    (self.escape_face(&e), e)
+                    (self.escape_face(&p, &e), e)
                 }
             };
             segments += 1;
-            if segments > MAX_SETTLE_EVENTS {
+            if segments > self.max_events {
                 let l = packing.bbox.length();
                 let q = p + Vec3::new(l * packing.image[i][0] as f64, l * packing.image[i][1] as f64, 0.0);
                 return Err(SettleError::NoRest {
@@ -233,6 +333,9 @@ impl Settler {
                 });
             }
             p = self.segment(packing, grid, i, &p, face, &dir);
+            if let Some(t) = &mut self.trace {
+                t.push(p);
+            }
         };
         let moved = p - start;
         packing.set_position(i, p);
@@ -276,30 +379,43 @@ impl Settler {
     }
 
     /// The face along which a degenerate equilibrium is left in the
-    /// horizontal direction `e`: the contacts tangent to `e`. With three or
-    /// more tangent contacts (supports projected onto one line) it keeps the
-    /// two whose horizontal projections lie farthest apart, which bound the
-    /// others.
-    fn escape_face(&self, e: &Vec3) -> Face {
+    /// horizontal direction `e`. Candidates keep contacts tangent to `e`: one
+    /// contact directly below (an apex) or a pair. Each is followed for a
+    /// short probe length; the one that drops furthest without entering any
+    /// other contact is taken (the second-order steepest descent). This
+    /// decides, for example, that a sphere on three supports in one vertical
+    /// plane rolls over the middle one and leaves the outer two.
+    fn escape_face(&self, p: &Vec3, e: &Vec3) -> Face {
+        const PROBE: f64 = 1e-4;
         let tangent: Vec<usize> = (0..self.normals.len()).filter(|&k| self.normals[k].dot(e).abs() <= 1e-9).collect();
-        match tangent.len() {
-            0 => Face::Free,
-            1 => Face::One(tangent[0]),
-            2 => Face::Two(tangent[0], tangent[1]),
-            _ => {
-                let mut best = (tangent[0], tangent[1], -1.0);
-                for (x, &a) in tangent.iter().enumerate() {
-                    for &b in &tangent[x + 1..] {
-                        let ha = self.normals[a].xy();
-                        let hb = self.normals[b].xy();
-                        let d = (ha - hb).norm();
-                        if d > best.2 {
-                            best = (a, b, d);
-                        }
-                    }
-                }
-                Face::Two(best.0, best.1)
+        let mut faces: Vec<Face> = Vec::new();
+        for (x, &a) in tangent.iter().enumerate() {
+            if self.normals[a].xy().norm() <= 1e-9 {
+                faces.push(Face::One(a));
             }
+            for &b in &tangent[x + 1..] {
+                faces.push(Face::Two(a, b));
+            }
+        }
+        let mut best: Option<(Face, f64)> = None;
+        for &face in &faces {
+            let (ca, cb) = self.face_centres(face);
+            let q = Path::new(p, face, ca, cb, e).at(PROBE);
+            let clear = self.contacts.iter().all(|c| (q - c.c).norm() >= 1.0 - 1e-12);
+            let drop = p.z - q.z;
+            if clear && best.is_none_or(|(_, d)| drop > d) {
+                best = Some((face, drop));
+            }
+        }
+        best.map(|(f, _)| f).or(faces.first().copied()).unwrap_or(Face::Free)
+    }
+
+    /// The centres of the contacts a face keeps.
+    fn face_centres(&self, face: Face) -> (Vec3, Vec3) {
+        match face {
+            Face::Free => (Vec3::zeros(), Vec3::zeros()),
+            Face::One(a) => (self.contacts[a].c, self.contacts[a].c),
+            Face::Two(a, b) => (self.contacts[a].c, self.contacts[b].c),
         }
     }
 
@@ -320,9 +436,16 @@ impl Settler {
         };
         let contacts = &self.contacts;
         let is_contact = |id: u32, q: &Vec3| contacts.iter().any(|c| c.id == id && (c.c - q).norm_squared() < 1e-12);
-        let end = match face {
-            Face::Free => {
-                let mut best = p.z - 0.5;
+        let (ca, cb) = self.face_centres(face);
+        let kept = |q: &Vec3| match face {
+            Face::Free => false,
+            Face::One(_) => (q - ca).norm_squared() < 1e-12,
+            Face::Two(..) => (q - ca).norm_squared() < 1e-12 || (q - cb).norm_squared() < 1e-12,
+        };
+        let path = Path::new(p, face, ca, cb, dir);
+        let mut best = path.natural_end();
+        match path {
+            Path::Line { .. } => {
                 // Search downward in slabs; stop once nothing lower can be met first.
                 let mut top = p.z + 1.0;
                 let mut scanned = 0;
@@ -336,9 +459,7 @@ impl Settler {
                             continue;
                         }
                         let t1 = (w.z - (1.0 - h2).sqrt()).max(0.0);
-                        if t1 < best {
-                            best = t1;
-                        }
+                        best = best.min(t1);
                     }
                     scanned = cands.len();
                     if bottom < p.z - best - 1.0 || bottom < -0.5 {
@@ -346,17 +467,9 @@ impl Settler {
                     }
                     top = bottom;
                 }
-                Path::Line { p0: *p }.at(best)
             }
-            Face::One(a) => {
-                let Contact { id: cid, c } = self.contacts[a];
-                let n = (p - c).normalize();
-                let hd = Vec3::new(dir.x, dir.y, 0.0);
-                let hn = hd.norm();
-                let h = if hn > 0.0 { hd / hn } else { Vec3::x() };
-                let theta0 = (n.dot(&h).max(0.0)).atan2(n.z).clamp(0.0, FRAC_PI_2);
+            Path::Meridian { c, h, theta0 } => {
                 let (s0, c0) = theta0.sin_cos();
-                let mut best = FRAC_PI_2 - theta0; // the equator: contact lost
                 let end = c + h;
                 let lo = Vec3::new(p.x.min(end.x) - 1.0, p.y.min(end.y) - 1.0, c.z - 1.0);
                 let hi = Vec3::new(p.x.max(end.x) + 1.0, p.y.max(end.y) + 1.0, p.z + 1.0);
@@ -364,7 +477,7 @@ impl Settler {
                 for &(id, q) in &cands {
                     let d = q - c;
                     let dd = d.norm_squared();
-                    if dd >= 4.0 || (id == cid && dd < 1e-12) {
+                    if dd >= 4.0 || kept(&q) {
                         continue;
                     }
                     // Contact where u . D = |D|^2 / 2, u = sin(t) h + cos(t) e_z,
@@ -382,52 +495,21 @@ impl Settler {
                     if k * k > r2 {
                         continue;
                     }
-                    let r = r2.sqrt();
                     let alpha = aa.atan2(bb);
-                    let beta = (k / r).min(1.0).acos();
+                    let beta = (k / r2.sqrt()).min(1.0).acos();
                     // f = |D|^2 - 2 r cos(t - alpha) decreases through the root alpha - beta.
                     let t = first_root(alpha - beta, theta0, is_contact(id, &q));
                     best = best.min(t - theta0);
                 }
-                Path::Meridian { c, h, theta0 }.at(best)
             }
-            Face::Two(a, b) => {
-                let (Contact { id: ida, c: ca }, Contact { id: idb, c: cb }) = (self.contacts[a], self.contacts[b]);
-                let dv = cb - ca;
-                let dl = dv.norm();
-                let ax = dv / dl;
-                let m = (ca + cb) * 0.5;
-                let rho = (1.0 - 0.25 * dl * dl).max(0.0).sqrt();
-                let s_ax = (1.0 - ax.z * ax.z).max(0.0).sqrt();
-                let e1 = (Vec3::new(0.0, 0.0, -1.0) + ax * ax.z) / s_ax;
-                let e2 = ax.cross(&e1);
-                let w0 = p - m;
-                let phi0 = w0.dot(&e2).atan2(w0.dot(&e1));
-                let tplus = e2 * phi0.cos() - e1 * phi0.sin();
-                let sigma = if dir.dot(&tplus) >= 0.0 { 1.0 } else { -1.0 };
-                // Angle travelled to the lowest point (phi = 0).
-                let psi_low = (-sigma * phi0).rem_euclid(TAU);
-                let mut best_psi = psi_low;
-                // One reaction vanishes where cos(phi) = -kappa.
-                let kappa = 2.0 * ax.z.abs() * rho / (dl * s_ax);
-                if kappa < 1.0 {
-                    let loss = psi_low - (-kappa).acos();
-                    best_psi = best_psi.min(loss.max(0.0));
-                }
-                // The base: m_z - rho s_ax cos(phi) = 1/2.
-                let cos_base = (m.z - 0.5) / (rho * s_ax);
-                if cos_base <= 1.0 {
-                    let hit = psi_low - cos_base.max(-1.0).acos();
-                    if hit >= 0.0 {
-                        best_psi = best_psi.min(hit);
-                    }
-                }
+            Path::Circle { m, rho, e1, e2, phi0, sigma, s_ax, .. } => {
                 let r1 = rho + 1.0;
                 let lo = Vec3::new(m.x - r1, m.y - r1, m.z - rho * s_ax - 1.0);
                 let hi = Vec3::new(m.x + r1, m.y + r1, p.z + 1.0);
                 collect(lo, hi, &mut cands);
+                let mut best_psi = best / rho;
                 for &(id, q) in &cands {
-                    if (id == ida && (q - ca).norm_squared() < 1e-12) || (id == idb && (q - cb).norm_squared() < 1e-12) {
+                    if kept(&q) {
                         continue;
                     }
                     let e = q - m;
@@ -435,30 +517,26 @@ impl Settler {
                     if ee >= r1 * r1 {
                         continue;
                     }
-                    // Contact where A cos(phi) + B sin(phi) = kk / (2 rho).
-                    let kk = ee + rho * rho - 1.0;
+                    // Contact where A cos(phi) + B sin(phi) = k.
                     let (aa, bb) = (e1.dot(&e), e2.dot(&e));
                     let r2 = aa * aa + bb * bb;
-                    let k = kk / (2.0 * rho);
-                    if k > 0.0 && k * k > r2 {
-                        continue;
-                    }
-                    let r = r2.sqrt();
-                    if r <= 0.0 {
+                    let k = (ee + rho * rho - 1.0) / (2.0 * rho);
+                    if (k > 0.0 && k * k > r2) || r2 <= 0.0 {
                         continue;
                     }
                     let beta = bb.atan2(aa);
-                    let gamma = (k / r).clamp(-1.0, 1.0).acos();
-                    // f = kk - 2 rho r cos(phi - beta) decreases (in psi) through beta - sigma gamma;
+                    let gamma = (k / r2.sqrt()).clamp(-1.0, 1.0).acos();
+                    // f decreases (in psi) through phi = beta - sigma gamma, and
                     // psi = sigma (phi - phi0).
                     let phi_e = beta - sigma * gamma;
                     let psi = first_root(sigma * phi_e, sigma * phi0, is_contact(id, &q)) - sigma * phi0;
                     best_psi = best_psi.min(psi);
                 }
-                Path::Circle { m, rho, e1, e2, phi0, sigma }.at(best_psi * rho)
+                best = best_psi * rho;
             }
-        };
+        }
         self.cands = cands;
-        end
+        path.at(best)
     }
+
 }

@@ -246,12 +246,13 @@ mod tests {
         let e = horizontal_escapes(&saddle);
         assert_eq!(e.len(), 2, "{e:?}");
         assert!(e.iter().all(|d| d.x.abs() < 1e-15 && (d.y.abs() - 1.0).abs() < 1e-15));
-        // Third contact on one side: the only escape is away from it.
+        // Third contact on the -y side (its normal points to +y): the only
+        // escape is away from it.
         let edge = [saddle[0], saddle[1], unit(0.0, 0.7, 0.7)];
         assert!(steepest_descent(&edge).is_none());
         let e = horizontal_escapes(&edge);
         assert_eq!(e.len(), 1, "{e:?}");
-        assert!(e[0].y < -0.99);
+        assert!(e[0].y > 0.99);
         assert!(!is_stable(&edge, false));
     }
 
