@@ -1,0 +1,65 @@
+//! Property tests of the kernel over random and adversarial deposits: after
+//! every placed sphere nothing overlaps, every sphere is stable, and the
+//! placed sphere ended below its starting height.
+
+mod common;
+use common::*;
+use packing_core::Settler;
+use packing_core::check::check_packing;
+use proptest::prelude::*;
+
+/// Drops spheres at the given (x, y) fractions of the box, each from above
+/// the current top, checking the invariants after every one.
+fn deposit_checked(l: f64, drops: &[(f64, f64)], ties: &[f64]) -> Result<(), TestCaseError> {
+    let (mut p, mut g) = scene(l, &[]);
+    let mut s = Settler::new();
+    let mut k = 0usize;
+    let mut tie = || {
+        k += 1;
+        ties[k % ties.len()]
+    };
+    for (n, &(fx, fy)) in drops.iter().enumerate() {
+        let start = p.max_height() + 1.5;
+        let out = drop_at(&mut p, &mut g, [fx * l, fy * l, start], &mut tie, &mut s)
+            .map_err(|e| TestCaseError::fail(format!("sphere {n}: {e}")))?;
+        prop_assert!(p.pos[n].z <= start, "sphere {n} rose: {} > {start}", p.pos[n].z);
+        prop_assert!(out.drop >= 0.0);
+        let rep = check_packing(&p);
+        prop_assert!(
+            rep.is_ok() && rep.max_depth < 1e-9,
+            "after sphere {n} at ({fx}, {fy}) in L = {l}: overlaps {:?}, unstable {:?}, deepest {}",
+            rep.overlaps,
+            rep.unstable,
+            rep.max_depth
+        );
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// Random drop points in boxes from the smallest allowed upward.
+    #[test]
+    fn random_deposits_keep_the_invariants(
+        l in 3.0f64..6.5,
+        drops in prop::collection::vec((0.0f64..1.0, 0.0f64..1.0), 1..120),
+        ties in prop::collection::vec(0.0f64..1.0, 1..8),
+    ) {
+        deposit_checked(l, &drops, &ties)?;
+    }
+
+    /// Drop points on a coarse lattice of an integer box: spheres land
+    /// exactly on apexes, saddles and edges, on the base in exact rows, and
+    /// across the periodic boundary at x = 0 or y = 0.
+    #[test]
+    fn lattice_drops_keep_the_invariants(
+        l in 3u32..6,
+        drops in prop::collection::vec((0u32..8, 0u32..8), 1..120),
+        ties in prop::collection::vec(0.0f64..1.0, 1..8),
+    ) {
+        let l = l as f64;
+        let drops: Vec<(f64, f64)> = drops.iter().map(|&(a, b)| (a as f64 / 8.0, b as f64 / 8.0)).collect();
+        deposit_checked(l, &drops, &ties)?;
+    }
+}
