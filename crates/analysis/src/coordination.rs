@@ -34,7 +34,7 @@ pub fn contact_numbers(packing: &Packing) -> Vec<usize> {
     (0..packing.len())
         .map(|i| {
             let mut n = usize::from(packing.pos[i].z <= 0.5 + CONTACT_TOL);
-            grid.for_each_within(packing.pos[i], 1.0 + CONTACT_TOL, &packing.pos, |j, _, _| {
+            grid.for_each_within(packing.pos[i], 1.0 + CONTACT_TOL, |j, _, _| {
                 if j as usize != i {
                     n += 1;
                 }

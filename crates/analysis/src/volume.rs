@@ -76,7 +76,7 @@ mod tests {
         let whole = PI / 6.0;
         assert!((sphere_volume_between(0.0, -1.0, 1.0) - whole).abs() < 1e-15);
         assert_eq!(sphere_volume_between(0.0, 0.6, 2.0), 0.0);
-        for &(zc, lo, hi) in &[(0.3, 0.0, 0.5), (1.0, 0.8, 3.0), (0.0, -0.1, 0.25), (2.0, 1.7, 1.9)] {
+        for &(zc, lo, hi) in &[(0.3f64, 0.0f64, 0.5f64), (1.0, 0.8, 3.0), (0.0, -0.1, 0.25), (2.0, 1.7, 1.9)] {
             let n = 200_000;
             let (a, b) = (lo.max(zc - 0.5), hi.min(zc + 0.5));
             let h = (b - a) / n as f64;

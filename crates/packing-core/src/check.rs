@@ -53,7 +53,7 @@ pub fn contact_lists(packing: &Packing, grid: &CellGrid) -> Vec<Vec<(u32, Vec3)>
     (0..packing.len())
         .map(|i| {
             let mut v = Vec::new();
-            grid.for_each_within(packing.pos[i], 1.0 + CONTACT_TOL, &packing.pos, |j, q, _| {
+            grid.for_each_within(packing.pos[i], 1.0 + CONTACT_TOL, |j, q, _| {
                 if j as usize != i {
                     v.push((j, q));
                 }
@@ -89,7 +89,7 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
     for i in 0..packing.len() {
         let p = packing.pos[i];
         normals.clear();
-        grid.for_each_within(p, 1.0 + CONTACT_TOL, &packing.pos, |j, q, d| {
+        grid.for_each_within(p, 1.0 + CONTACT_TOL, |j, q, d| {
             if j as usize == i {
                 return;
             }

@@ -46,6 +46,11 @@ use std::f64::consts::{FRAC_PI_2, TAU};
 /// 1e-8; a real re-contact this close would overlap by less than 1e-12.
 pub const ANGLE_WINDOW: f64 = 1e-6;
 
+/// Gauss-Seidel sweeps of the re-projection onto the contacts. The errors
+/// it removes are at round-off level and the contact normals are far from
+/// parallel, so one sweep brings them back to round-off; a second makes sure.
+const PROJECTION_SWEEPS: usize = 2;
+
 /// The source of tie-breaking numbers: uniform in `[0, 1)`. The kernel asks
 /// only at degenerate equilibria, so it costs nothing in ordinary segments.
 pub trait TieBreak {
@@ -287,7 +292,7 @@ impl Settler {
         }
         let support = loop {
             if segments == 0 {
-                self.gather_contacts(packing, grid, i, &p);
+                self.gather_contacts(grid, i, &p);
             } else {
                 self.contacts_from_candidates(&p);
             }
@@ -332,7 +337,7 @@ impl Settler {
                     contacts: self.contacts.iter().map(|c| c.id).collect(),
                 });
             }
-            p = self.segment(packing, grid, i, &p, face, &dir);
+            p = self.segment(grid, i, &p, face, &dir);
             if let Some(t) = &mut self.trace {
                 t.push(p);
             }
@@ -354,20 +359,20 @@ impl Settler {
     }
 
     /// All spheres (images) within contact tolerance of `p`, except `i`.
-    fn gather_contacts(&mut self, packing: &Packing, grid: &CellGrid, i: usize, p: &Vec3) {
+    fn gather_contacts(&mut self, grid: &CellGrid, i: usize, p: &Vec3) {
         self.contacts.clear();
         let contacts = &mut self.contacts;
-        grid.for_each_within(*p, 1.0 + CONTACT_TOL, &packing.pos, |id, c, _| {
+        grid.for_each_within(*p, 1.0 + CONTACT_TOL, |id, c, _| {
             if id as usize != i {
                 contacts.push(Contact { id, c });
             }
         });
     }
 
-    /// Puts `p` at distance exactly 1 from every contact (a few Gauss-Seidel
-    /// sweeps; the corrections are at round-off level).
+    /// Puts `p` at distance exactly 1 from every contact (Gauss-Seidel sweeps;
+    /// the corrections are at round-off level).
     fn project(&self, p: &mut Vec3) {
-        for _ in 0..3 {
+        for _ in 0..PROJECTION_SWEEPS {
             for c in &self.contacts {
                 let w = *p - c.c;
                 let n = w.norm();
@@ -423,12 +428,11 @@ impl Settler {
     /// the position at its first event. Every sphere image the segment could
     /// meet is left in `self.cands`, which therefore also holds every contact
     /// at the returned position.
-    fn segment(&mut self, packing: &Packing, grid: &CellGrid, i: usize, p: &Vec3, face: Face, dir: &Vec3) -> Vec3 {
-        let pos = &packing.pos;
+    fn segment(&mut self, grid: &CellGrid, i: usize, p: &Vec3, face: Face, dir: &Vec3) -> Vec3 {
         let mut cands = std::mem::take(&mut self.cands);
         cands.clear();
         let collect = |lo: Vec3, hi: Vec3, cands: &mut Vec<(u32, Vec3)>| {
-            grid.for_each_in_box(lo, hi, pos, |id, q| {
+            grid.for_each_in_box(lo, hi, |id, q| {
                 if id as usize != i {
                     cands.push((id, q));
                 }
@@ -446,8 +450,10 @@ impl Settler {
         let mut best = path.natural_end();
         match path {
             Path::Line { .. } => {
-                // Search downward in slabs; stop once nothing lower can be met first.
-                let mut top = p.z + 1.0;
+                // Search downward in slabs, from the highest centre that can be
+                // met (none above the start, none above the local column tops);
+                // stop once nothing lower can be met first.
+                let mut top = p.z.min(grid.top_near(p.x, p.y, 1.0));
                 let mut scanned = 0;
                 loop {
                     let bottom = top - 2.0;
@@ -462,7 +468,7 @@ impl Settler {
                         best = best.min(t1);
                     }
                     scanned = cands.len();
-                    if bottom < p.z - best - 1.0 || bottom < -0.5 {
+                    if bottom < p.z - best - 1.0 || bottom < -0.5 || top < -0.5 {
                         break;
                     }
                     top = bottom;
@@ -508,6 +514,10 @@ impl Settler {
                 let hi = Vec3::new(m.x + r1, m.y + r1, p.z + 1.0);
                 collect(lo, hi, &mut cands);
                 let mut best_psi = best / rho;
+                // The arc's ends in the (e1, e2) plane, for a cheap rejection.
+                let (u0s, u0c) = phi0.sin_cos();
+                let (u1s, u1c) = (phi0 + sigma * best_psi).sin_cos();
+                let short_arc = best_psi <= std::f64::consts::PI;
                 for &(id, q) in &cands {
                     if kept(&q) {
                         continue;
@@ -523,6 +533,15 @@ impl Settler {
                     let k = (ee + rho * rho - 1.0) / (2.0 * rho);
                     if (k > 0.0 && k * k > r2) || r2 <= 0.0 {
                         continue;
+                    }
+                    // Cheap rejection: on an arc shorter than a half turn the
+                    // largest value of A cos + B sin is at an end unless the
+                    // peak direction (A, B) lies between the ends.
+                    if short_arc {
+                        let peak_inside = sigma * (u0c * bb - u0s * aa) >= 0.0 && sigma * (aa * u1s - bb * u1c) >= 0.0;
+                        if !peak_inside && aa * u0c + bb * u0s < k && aa * u1c + bb * u1s < k {
+                            continue;
+                        }
                     }
                     let beta = bb.atan2(aa);
                     let gamma = (k / r2.sqrt()).clamp(-1.0, 1.0).acos();
@@ -540,3 +559,4 @@ impl Settler {
     }
 
 }
+

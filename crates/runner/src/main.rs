@@ -2,10 +2,7 @@
 //! measure them. Glue only: the physics is in `packing-core`, `shake-sim`
 //! and `analysis`.
 
-mod commands;
-mod progress;
-mod store;
-
+use runner::commands;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -17,7 +17,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1300, value_parser = clap::value_parser!(u32).range(1..), allow_negative_numbers = true)]
     pub n: u32,
     /// Box repeat length L in x and y, in diameters (>= 3; the paper's: 8).
-    #[arg(long = "box", default_value = "8", value_parser = super::parse_box, allow_negative_numbers = true)]
+    #[arg(long = "box", value_name = "L", default_value = "8", value_parser = super::parse_box, allow_negative_numbers = true)]
     pub box_length: f64,
     /// Seed of the random stream.
     #[arg(long, default_value_t = 1)]
