@@ -244,13 +244,23 @@ impl CellGrid {
     /// the frame of the box. Candidates only: filter by distance.
     #[inline]
     pub fn for_each_in_box(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32, Vec3)) {
+        self.find_in_box(lo, hi, |id, q| {
+            f(id, q);
+            false
+        });
+    }
+
+    /// Like [`CellGrid::for_each_in_box`], but stops at the first image for
+    /// which `f` returns true, and says whether there was one.
+    #[inline]
+    pub fn find_in_box(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32, Vec3) -> bool) -> bool {
         if self.nz == 0 || hi.z < 0.0 {
-            return;
+            return false;
         }
         let z0 = self.layer_of(lo.z);
         let z1 = self.layer_of(hi.z).min(self.nz - 1);
         if z0 > z1 {
-            return;
+            return false;
         }
         let n = self.nx as i64;
         let (x0, x1) = ((lo.x / self.hx).floor() as i64, (hi.x / self.hx).floor() as i64);
@@ -265,16 +275,30 @@ impl CellGrid {
                 for c in base + z0..=base + z1 {
                     let k = self.count[c] as usize;
                     for e in &self.slots[c * SLOTS..c * SLOTS + k.min(SLOTS)] {
-                        f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2]));
+                        if f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
+                            return true;
+                        }
                     }
                     if k > SLOTS {
                         for e in &self.spill[&(c as u32)] {
-                            f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2]));
+                            if f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
+                                return true;
+                            }
                         }
                     }
                 }
             }
         }
+        false
+    }
+
+    /// Whether any sphere image other than `skip` has its centre closer than
+    /// `r` to `c` (strictly): the overlap test of trial moves.
+    #[inline]
+    pub fn any_closer_than(&self, c: Vec3, r: f64, skip: u32) -> bool {
+        let d = Vec3::new(r, r, r);
+        let r2 = r * r;
+        self.find_in_box(c - d, c + d, |id, q| id != skip && (q - c).norm_squared() < r2)
     }
 
     /// Calls `f(id, centre, distance)` for every sphere image within distance

@@ -4,10 +4,17 @@
 //! Every random number comes from one named generator
 //! ([`rand_xoshiro::Xoshiro256PlusPlus`]) seeded from the run's seed, and is
 //! drawn in a fixed order, so a run is a pure function of its parameters and
-//! its seed, whatever the number of threads.
+//! its seed, whatever the number of threads. Each cycle draws from its own
+//! stream, derived from the seed and the cycle number ([`rng::cycle_stream`]),
+//! so a run resumed at any cycle continues bit for bit.
 #![warn(missing_docs)]
 
+pub mod consolidate;
+pub mod cycle;
 pub mod deposit;
+pub mod dilate;
 pub mod rng;
+pub mod stabilize;
 
+pub use cycle::{Bed, CycleError, CycleReport, Phase, ShakeCycle, StageParams};
 pub use deposit::{DepositError, DepositParams, deposit};

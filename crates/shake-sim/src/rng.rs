@@ -24,3 +24,10 @@ pub fn stream(seed: u64, purpose: u64) -> Stream {
 pub fn uniform(rng: &mut Stream) -> f64 {
     rng.random::<f64>()
 }
+
+/// The stream of shake cycle `cycle` (counted from 1 over the whole run) of
+/// the run with this seed. Independent of what came before, so a resumed run
+/// draws exactly what an uninterrupted one would.
+pub fn cycle_stream(seed: u64, cycle: u64) -> Stream {
+    stream(seed, 1 + cycle)
+}

@@ -1,0 +1,30 @@
+# The user's verbs. Plain cargo works too: see README.md.
+
+# Deposit the paper's default bed, verify it and measure it.
+deposit *ARGS:
+    cargo run --release -- deposit {{ARGS}}
+
+# Run a scene (deposit + shake cycles), e.g. `just run pipelines/quickstart.toml`.
+run SCENE *ARGS:
+    cargo run --release -- run {{SCENE}} {{ARGS}}
+
+# Verify a stored configuration.
+verify FILE:
+    cargo run --release -- verify {{FILE}}
+
+# The test suite CI runs.
+test:
+    cargo test --workspace
+
+# Slow statistical validations (ignored in the default run).
+validate:
+    cargo test --workspace --release -- --ignored
+
+# Criterion benchmarks of the hot loops.
+bench:
+    cargo bench --workspace
+
+# Format and lint.
+lint:
+    cargo fmt --all -- --check
+    cargo clippy --workspace --all-targets -- -D warnings
