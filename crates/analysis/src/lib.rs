@@ -14,10 +14,12 @@
 
 pub mod coordination;
 pub mod slab;
+pub mod steady;
 pub mod surface;
 pub mod volume;
 
 pub use coordination::{Coordination, CoordinationFrame};
 pub use slab::{BULK_MARGIN, Slab, SlabError};
+pub use steady::{SteadyValue, block_average, transient_cut};
 pub use surface::{SurfaceFrame, SurfaceWidth};
 pub use volume::{VolumeFraction, VolumeFrame, sphere_volume_between};

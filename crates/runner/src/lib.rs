@@ -5,4 +5,5 @@
 
 pub mod commands;
 pub mod progress;
+pub mod scene;
 pub mod store;

@@ -29,6 +29,9 @@ enum Command {
     },
     /// Export a stored configuration for viewers.
     Export(commands::export::Args),
+    /// Run a scene: deposit (or load) a bed and shake it cycle after cycle,
+    /// storing every configuration; resumes a run that was interrupted.
+    Run(commands::run::Args),
 }
 
 fn main() -> ExitCode {
@@ -54,6 +57,7 @@ fn main() -> ExitCode {
         Command::Deposit(a) => commands::deposit::run(&a),
         Command::Verify { file } => commands::verify::run(&file),
         Command::Export(a) => commands::export::run(&a),
+        Command::Run(a) => commands::run::run(&a),
     };
     match result {
         Ok(code) => code,

@@ -115,6 +115,20 @@ pub fn write_table_atomic(
     batches: &[RecordBatch],
     metadata: &[(String, String)],
 ) -> Result<()> {
+    write_table(path, schema, batches, metadata, true)
+}
+
+/// Writes a table atomically (temporary file, rename). With `durable` the
+/// data is synced to disk before the rename, so it also survives a power
+/// loss; without, it survives the process being killed at any instant,
+/// which is all the run's per-cycle parts need.
+pub fn write_table(
+    path: &Path,
+    schema: SchemaRef,
+    batches: &[RecordBatch],
+    metadata: &[(String, String)],
+    durable: bool,
+) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create folder {}", dir.display()))?;
     }
@@ -131,7 +145,9 @@ pub fn write_table_atomic(
             w.write(b)?;
         }
         let file = w.into_inner()?;
-        file.sync_all()?;
+        if durable {
+            file.sync_all()?;
+        }
         Ok(())
     })();
     if let Err(e) = result {
@@ -263,4 +279,26 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
         bail!("{}: holds no frames", path.display());
     }
     Ok(StoredFrames { metadata, frames })
+}
+
+/// Reads every record batch of a Parquet file of ours, with its metadata.
+pub fn read_table(path: &Path) -> Result<(BTreeMap<String, String>, Vec<RecordBatch>)> {
+    let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
+        .map_err(|e| anyhow!("{}: not a readable Parquet file ({e})", path.display()))?;
+    let md = metadata_of(path, builder.metadata().file_metadata().key_value_metadata())?;
+    let reader = builder.build().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let batches = reader
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(|e| anyhow!("{}: corrupt data ({e})", path.display()))?;
+    Ok((md, batches))
+}
+
+/// A record batch from named columns; `nullable` lists the columns that may
+/// hold nulls (the others must not).
+pub fn batch_of(columns: Vec<(&str, ArrayRef)>, nullable: &[&str]) -> RecordBatch {
+    let fields: Vec<Field> =
+        columns.iter().map(|(n, a)| Field::new(*n, a.data_type().clone(), nullable.contains(n))).collect();
+    let schema = Arc::new(Schema::new(fields));
+    RecordBatch::try_new(schema, columns.into_iter().map(|(_, a)| a).collect()).expect("columns of equal length")
 }

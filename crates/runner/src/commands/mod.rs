@@ -2,6 +2,7 @@
 
 pub mod deposit;
 pub mod export;
+pub mod run;
 pub mod verify;
 
 /// Parses a box length, rejecting values the geometry does not support.

@@ -1,0 +1,279 @@
+//! Scene files (TOML in `pipelines/`): parsed into a raw form, then validated
+//! into a resolved [`Scene`] whose errors name the file, the key and the
+//! allowed range.
+//!
+//! ```toml
+//! [system]
+//! n = 1300        # spheres
+//! box = 8.0       # repeat length L in x and y (>= 3)
+//! seed = 1
+//!
+//! [initial]
+//! kind = "deposit"          # or "file", with path = "..." and optional cycle = K
+//!
+//! [[stage]]
+//! name = "shake"
+//! eps = 0.05                # intensity, > 0
+//! cycles = 150
+//! d = 0.01                  # Monte Carlo step
+//! e = 0.01                  # Monte Carlo efficiency threshold, in (0, 1)
+//! batch = 1300              # trials per batch (default: N, one sweep)
+//! lateral = true            # lateral shifts in the dilation
+//! monte_carlo = true        # the consolidation phase
+//!
+//! [output]
+//! store_every = 1           # store every k-th cycle's configuration
+//! ```
+
+use anyhow::{Result, anyhow, bail};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScene {
+    system: RawSystem,
+    initial: Option<RawInitial>,
+    stage: Option<Vec<RawStage>>,
+    output: Option<RawOutput>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSystem {
+    n: i64,
+    #[serde(rename = "box")]
+    box_length: f64,
+    seed: Option<i64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawInitial {
+    kind: String,
+    path: Option<String>,
+    cycle: Option<i64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStage {
+    name: Option<String>,
+    eps: f64,
+    cycles: i64,
+    d: Option<f64>,
+    e: Option<f64>,
+    batch: Option<i64>,
+    lateral: Option<bool>,
+    monte_carlo: Option<bool>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOutput {
+    store_every: Option<i64>,
+}
+
+/// Where the first configuration comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Initial {
+    /// A sequential deposit of the system's spheres with its seed.
+    Deposit,
+    /// A stored frame file; the frame of `cycle`, or the last one.
+    File {
+        /// The frame file.
+        path: PathBuf,
+        /// Which stored cycle to start from (default: the last).
+        cycle: Option<u64>,
+    },
+}
+
+/// One shaking stage, resolved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Stage {
+    /// Name, for tables.
+    pub name: String,
+    /// Intensity eps.
+    pub eps: f64,
+    /// Number of cycles.
+    pub cycles: u64,
+    /// Monte Carlo step d.
+    pub d: f64,
+    /// Monte Carlo threshold e.
+    pub e: f64,
+    /// Trials per batch.
+    pub batch: u64,
+    /// Lateral shifts on.
+    pub lateral: bool,
+    /// Monte Carlo consolidation on.
+    pub monte_carlo: bool,
+}
+
+/// A validated scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    /// The scene's name (its file stem).
+    pub name: String,
+    /// Number of spheres.
+    pub n: usize,
+    /// Box repeat length L.
+    pub box_length: f64,
+    /// Seed.
+    pub seed: u64,
+    /// The first configuration.
+    pub initial: Initial,
+    /// The shaking stages, in order.
+    pub stages: Vec<Stage>,
+    /// Store every k-th cycle (the last cycle is always stored).
+    pub store_every: u64,
+}
+
+impl Scene {
+    /// Total cycles over all stages.
+    pub fn total_cycles(&self) -> u64 {
+        self.stages.iter().map(|s| s.cycles).sum()
+    }
+
+    /// The stage (index) that global cycle `c` (from 1) belongs to.
+    pub fn stage_of(&self, c: u64) -> usize {
+        let mut end = 0;
+        for (k, s) in self.stages.iter().enumerate() {
+            end += s.cycles;
+            if c <= end {
+                return k;
+            }
+        }
+        self.stages.len() - 1
+    }
+}
+
+/// The 1-based line of a byte offset.
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+/// Reads and validates a scene file.
+pub fn load(path: &Path) -> Result<Scene> {
+    let text = std::fs::read_to_string(path).map_err(|e| anyhow!("{}: cannot read ({e})", path.display()))?;
+    parse(&text, path)
+}
+
+/// Parses and validates scene text; `path` names it in errors and gives the
+/// scene its name.
+pub fn parse(text: &str, path: &Path) -> Result<Scene> {
+    let f = path.display();
+    let raw: RawScene = toml::from_str(text).map_err(|e| {
+        let at = e.span().map(|s| format!(" (line {})", line_of(text, s.start))).unwrap_or_default();
+        anyhow!("{f}: {}{at}", e.message().trim().replace('\n', " "))
+    })?;
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
+    let s = &raw.system;
+    if s.n < 1 || s.n > u32::MAX as i64 {
+        bail!("{f}: system.n = {}: must be a whole number from 1 to {}", s.n, u32::MAX);
+    }
+    if !(s.box_length.is_finite() && s.box_length >= 3.0) {
+        bail!("{f}: system.box = {}: must be a number >= 3 (below 3 a sphere can touch two images of another)", s.box_length);
+    }
+    let seed = s.seed.unwrap_or(1);
+    if seed < 0 {
+        bail!("{f}: system.seed = {seed}: must be >= 0");
+    }
+    let n = s.n as usize;
+    let initial = match raw.initial {
+        None => Initial::Deposit,
+        Some(i) => match i.kind.as_str() {
+            "deposit" => {
+                if i.path.is_some() || i.cycle.is_some() {
+                    bail!("{f}: initial.path and initial.cycle go with kind = \"file\"");
+                }
+                Initial::Deposit
+            }
+            "file" => {
+                let p = i.path.ok_or_else(|| anyhow!("{f}: initial.path is required with kind = \"file\""))?;
+                let cycle = match i.cycle {
+                    Some(c) if c < 0 => bail!("{f}: initial.cycle = {c}: must be >= 0"),
+                    c => c.map(|c| c as u64),
+                };
+                Initial::File { path: PathBuf::from(p), cycle }
+            }
+            k => bail!("{f}: initial.kind = \"{k}\": must be \"deposit\" or \"file\""),
+        },
+    };
+    let raw_stages = raw.stage.unwrap_or_default();
+    if raw_stages.is_empty() {
+        bail!("{f}: no [[stage]]: a scene needs at least one shaking stage");
+    }
+    let mut stages = Vec::new();
+    for (k, r) in raw_stages.into_iter().enumerate() {
+        let key = |field: &str| format!("{f}: stage[{k}].{field}");
+        if !(r.eps.is_finite() && r.eps > 0.0 && r.eps <= 100.0) {
+            bail!("{} = {}: must be a number in (0, 100]", key("eps"), r.eps);
+        }
+        if r.cycles < 1 {
+            bail!("{} = {}: must be a whole number >= 1", key("cycles"), r.cycles);
+        }
+        let d = r.d.unwrap_or(0.01);
+        if !(d.is_finite() && d > 0.0 && d <= 1.0) {
+            bail!("{} = {d}: must be a number in (0, 1]", key("d"));
+        }
+        let e = r.e.unwrap_or(0.01);
+        if !(e.is_finite() && e > 0.0 && e < 1.0) {
+            bail!("{} = {e}: must be a number in (0, 1)", key("e"));
+        }
+        let batch = r.batch.unwrap_or(n as i64);
+        if batch < 1 {
+            bail!("{} = {batch}: must be a whole number >= 1", key("batch"));
+        }
+        stages.push(Stage {
+            name: r.name.unwrap_or_else(|| format!("stage{k}")),
+            eps: r.eps,
+            cycles: r.cycles as u64,
+            d,
+            e,
+            batch: batch as u64,
+            lateral: r.lateral.unwrap_or(true),
+            monte_carlo: r.monte_carlo.unwrap_or(true),
+        });
+    }
+    let store_every = raw.output.and_then(|o| o.store_every).unwrap_or(1);
+    if store_every < 1 {
+        bail!("{f}: output.store_every = {store_every}: must be a whole number >= 1");
+    }
+    Ok(Scene { name, n, box_length: s.box_length, seed: seed as u64, initial, stages, store_every: store_every as u64 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(text: &str) -> String {
+        parse(text, Path::new("s.toml")).unwrap_err().to_string()
+    }
+
+    const OK: &str = "[system]\nn = 100\nbox = 5\n[[stage]]\neps = 0.5\ncycles = 3\n";
+
+    #[test]
+    fn defaults_are_filled_in() {
+        let s = parse(OK, Path::new("pipelines/x.toml")).unwrap();
+        assert_eq!((s.name.as_str(), s.n, s.seed, s.store_every), ("x", 100, 1, 1));
+        let st = &s.stages[0];
+        assert_eq!((st.d, st.e, st.batch, st.lateral, st.monte_carlo), (0.01, 0.01, 100, true, true));
+        assert_eq!(s.initial, Initial::Deposit);
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        assert!(err("[system]\nn = 0\nbox = 5\n[[stage]]\neps = 0.5\ncycles = 3\n").contains("system.n = 0"));
+        assert!(err("[system]\nn = 10\nbox = 2\n[[stage]]\neps = 0.5\ncycles = 3\n").contains("system.box = 2"));
+        assert!(err(&OK.replace("eps = 0.5", "eps = -1")).contains("stage[0].eps = -1"));
+        assert!(err(&OK.replace("cycles = 3", "cycles = 0")).contains("stage[0].cycles"));
+        assert!(err(&format!("{OK}e = 1.5\n")).contains("stage[0].e = 1.5"));
+        let unknown = err(&format!("{OK}colour = 3\n"));
+        assert!(unknown.contains("colour") && unknown.contains("s.toml"), "{unknown}");
+        let typed = err(&OK.replace("n = 100", "n = \"many\""));
+        assert!(typed.contains("line 2"), "{typed}");
+        assert!(err("[system]\nn = 10\nbox = 5\n").contains("[[stage]]"));
+        assert!(!unknown.contains('\n') && !typed.contains('\n'));
+    }
+}
