@@ -170,3 +170,143 @@ fn export_writes_extended_xyz_for_ovito() {
     let cols: Vec<&str> = lines[2].split_whitespace().collect();
     assert_eq!((cols.len(), cols[4], cols[5]), (6, "0.5", "0"));
 }
+
+const SMALL_SCENE: &str = r#"
+[system]
+n = 300
+box = 5.0
+seed = 4
+
+[[stage]]
+name = "a"
+eps = 0.3
+cycles = 8
+
+[[stage]]
+name = "b"
+eps = 0.1
+cycles = 8
+monte_carlo = false
+
+[output]
+store_every = 2
+"#;
+
+fn scene_in(dir: &Path) -> PathBuf {
+    let p = dir.join("small.toml");
+    std::fs::write(&p, SMALL_SCENE).unwrap();
+    p
+}
+
+fn run_to_end(scene: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["run", scene.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let o = powder(&args);
+    assert!(o.status.success(), "run failed: {}{}", text(&o.stdout), text(&o.stderr));
+    o
+}
+
+fn tables(dir: &Path) -> Vec<Vec<u8>> {
+    ["frames.parquet", "cycles.parquet"].iter().map(|t| std::fs::read(dir.join(t)).unwrap()).collect()
+}
+
+#[test]
+fn a_run_stores_frames_and_cycles_and_prints_its_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene_in(dir.path());
+    let out = dir.path().join("run");
+    let o = run_to_end(&scene, &out, &[]);
+    let s = text(&o.stdout);
+    assert!(s.contains("phi_bulk") && s.contains("c_bulk") && s.contains("steady over"), "{s}");
+    let frames = store::read_frames(&out.join("frames.parquet")).unwrap();
+    let cycles: Vec<u64> = frames.frames.iter().map(|f| f.1).collect();
+    assert_eq!(cycles, vec![0, 2, 4, 6, 8, 10, 12, 14, 16], "every 2nd cycle and the initial one");
+    for (_, c, p) in &frames.frames {
+        let rep = packing_core::check::check_packing(p);
+        assert!(rep.is_ok(), "cycle {c}: {rep:?}");
+        if *c > 0 {
+            assert!(p.mutual_support_pairs() > 0, "cycle {c} has bridges");
+        } else {
+            assert_eq!(p.mutual_support_pairs(), 0, "the deposit has no bridges");
+        }
+    }
+    let (md, batches) = store::read_table(&out.join("cycles.parquet")).unwrap();
+    assert_eq!(md["powder.kind"], "cycles");
+    assert_eq!(batches.iter().map(|b| b.num_rows()).sum::<usize>(), 17);
+    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["status"], "complete");
+    assert_eq!(manifest["cycles_done"], 16);
+    assert!(!out.join("parts").exists() && !out.join("checkpoint.parquet").exists());
+    // Again: nothing to do, same table.
+    let again = run_to_end(&scene, &out, &[]);
+    assert!(text(&again.stderr).contains("already complete"));
+}
+
+#[test]
+fn one_and_two_threads_give_identical_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene_in(dir.path());
+    let (a, b) = (dir.path().join("t1"), dir.path().join("t2"));
+    run_to_end(&scene, &a, &["--threads", "1"]);
+    run_to_end(&scene, &b, &["--threads", "2"]);
+    assert!(tables(&a) == tables(&b), "frames.parquet and cycles.parquet differ between 1 and 2 threads");
+}
+
+#[test]
+fn kill_and_resume_is_bit_identical_to_an_uninterrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene_in(dir.path());
+    let whole = dir.path().join("whole");
+    run_to_end(&scene, &whole, &[]);
+    let cut = dir.path().join("cut");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_powder"))
+        .args(["run", scene.to_str().unwrap(), "--out", cut.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    loop {
+        let done = std::fs::read_to_string(cut.join("manifest.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|m| m["cycles_done"].as_u64())
+            .unwrap_or(0);
+        if done >= 3 {
+            break;
+        }
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
+        assert!(t0.elapsed().as_secs() < 120, "no progress");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(cut.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["status"], "running", "killed mid-run");
+    assert!(!cut.join("frames.parquet").exists(), "no complete-looking table before the end");
+    let o = run_to_end(&scene, &cut, &[]);
+    assert!(text(&o.stderr).contains("resuming after cycle"), "{}", text(&o.stderr));
+    assert!(tables(&whole) == tables(&cut), "the resumed run differs from the uninterrupted one");
+}
+
+#[test]
+fn bad_scenes_get_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, body: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, body).unwrap();
+        p
+    };
+    let unknown = write("unknown.toml", &SMALL_SCENE.replace("seed = 4", "seed = 4\nspeed = 3"));
+    assert_one_line_error(&powder(&["run", unknown.to_str().unwrap()]), "speed");
+    let neg = write("neg.toml", &SMALL_SCENE.replace("eps = 0.3", "eps = -0.3"));
+    assert_one_line_error(&powder(&["run", neg.to_str().unwrap()]), "stage[0].eps");
+    let missing = dir.path().join("nope.toml");
+    assert_one_line_error(&powder(&["run", missing.to_str().unwrap()]), "nope.toml");
+    // A run folder holding another scene is not overwritten.
+    let scene = scene_in(dir.path());
+    let out = dir.path().join("r");
+    run_to_end(&scene, &out, &[]);
+    let other = write("small.toml", &SMALL_SCENE.replace("cycles = 8\n\n[[stage]]", "cycles = 9\n\n[[stage]]"));
+    assert_one_line_error(&powder(&["run", other.to_str().unwrap(), "--out", out.to_str().unwrap()]), "different scene");
+}

@@ -1,0 +1,59 @@
+//! Benchmark of the Monte Carlo consolidation: shake_sim::consolidation, in
+//! trials per second (every trial counted), for the paper's bed right after
+//! a dilation at eps = 0.5; and of the stabilization that follows.
+
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use shake_sim::consolidate::Consolidation;
+use shake_sim::cycle::{Bed, CycleReport, Phase};
+use shake_sim::dilate::Dilation;
+use shake_sim::rng::cycle_stream;
+use shake_sim::stabilize::Stabilization;
+use shake_sim::{DepositParams, deposit};
+
+fn dilated_bed() -> Bed {
+    let p = deposit(&DepositParams { n: 1300, box_length: 8.0, seed: 1 }, |_| {}).unwrap();
+    let mut bed = Bed::new(p);
+    let mut rep = CycleReport::default();
+    Dilation { eps: 0.5, lateral: true }.apply(&mut bed, &mut cycle_stream(1, 1), &mut rep).unwrap();
+    bed
+}
+
+fn bench(c: &mut Criterion) {
+    let bed = dilated_bed();
+    let trials = 1_000_000u64;
+    let mut g = c.benchmark_group("shake_sim::consolidation");
+    g.throughput(Throughput::Elements(trials));
+    g.sample_size(20);
+    // One batch of 10^6 trials: e above 1 stops after the first batch.
+    g.bench_function("n1300_after_dilation_eps0.5", |b| {
+        b.iter_batched(
+            || bed.clone(),
+            |mut bed| {
+                let mut rep = CycleReport::default();
+                Consolidation { d: 0.01, e: 1.1, batch: Some(trials) }.apply(&mut bed, &mut cycle_stream(1, 2), &mut rep).unwrap();
+                bed
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("shake_sim::stabilization");
+    g.throughput(Throughput::Elements(1300));
+    g.sample_size(20);
+    g.bench_function("n1300_after_dilation_eps0.5", |b| {
+        b.iter_batched(
+            || bed.clone(),
+            |mut bed| {
+                let mut rep = CycleReport::default();
+                Stabilization.apply(&mut bed, &mut cycle_stream(1, 3), &mut rep).unwrap();
+                bed
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
