@@ -5,7 +5,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn powder(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_powder")).args(args).output().expect("powder runs")
+    Command::new(env!("CARGO_BIN_EXE_powder"))
+        .args(args)
+        .output()
+        .expect("powder runs")
 }
 
 fn text(b: &[u8]) -> String {
@@ -14,8 +17,23 @@ fn text(b: &[u8]) -> String {
 
 fn deposit_file(dir: &Path, name: &str, n: &str, l: &str, seed: &str) -> PathBuf {
     let out = dir.join(name);
-    let o = powder(&["deposit", "--n", n, "--box", l, "--seed", seed, "--out", out.to_str().unwrap()]);
-    assert!(o.status.success(), "deposit failed: {}{}", text(&o.stdout), text(&o.stderr));
+    let o = powder(&[
+        "deposit",
+        "--n",
+        n,
+        "--box",
+        l,
+        "--seed",
+        seed,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        o.status.success(),
+        "deposit failed: {}{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
     out
 }
 
@@ -23,19 +41,41 @@ fn deposit_file(dir: &Path, name: &str, n: &str, l: &str, seed: &str) -> PathBuf
 fn deposit_writes_a_verified_measured_file() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("d.parquet");
-    let o = powder(&["deposit", "--n", "600", "--box", "6", "--seed", "4", "--out", out.to_str().unwrap()]);
+    let o = powder(&[
+        "deposit",
+        "--n",
+        "600",
+        "--box",
+        "6",
+        "--seed",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let s = text(&o.stdout);
     assert!(o.status.success(), "{s}{}", text(&o.stderr));
-    for needle in ["0 overlaps", "0 unstable", "bulk volume fraction phi", "bulk coordination c", "width sigma^2"] {
+    for needle in [
+        "0 overlaps",
+        "0 unstable",
+        "bulk volume fraction phi",
+        "bulk coordination c",
+        "width sigma^2",
+    ] {
         assert!(s.contains(needle), "missing `{needle}` in:\n{s}");
     }
     let v = powder(&["verify", out.to_str().unwrap()]);
     assert!(v.status.success(), "{}", text(&v.stdout));
     // Nothing but the output is left in the folder (no temporary files).
-    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names, vec![std::ffi::OsString::from("d.parquet")]);
     let st = store::read_frames(&out).unwrap();
-    assert_eq!(st.metadata.get("powder.schema_version").map(String::as_str), Some("1"));
+    assert_eq!(
+        st.metadata.get("powder.schema_version").map(String::as_str),
+        Some("1")
+    );
     assert!(st.metadata["powder.params"].contains("\"seed\":4"));
     let (_, cycle, p) = &st.frames[0];
     assert_eq!((*cycle, p.len(), p.bbox.length()), (0, 600, 6.0));
@@ -48,7 +88,12 @@ fn same_seed_gives_identical_bits_and_another_seed_does_not() {
     let b = store::read_frames(&deposit_file(dir.path(), "b.parquet", "500", "5", "9")).unwrap();
     let c = store::read_frames(&deposit_file(dir.path(), "c.parquet", "500", "5", "10")).unwrap();
     let bits = |s: &store::StoredFrames| -> Vec<u64> {
-        s.frames[0].2.pos.iter().flat_map(|r| [r.x.to_bits(), r.y.to_bits(), r.z.to_bits()]).collect()
+        s.frames[0]
+            .2
+            .pos
+            .iter()
+            .flat_map(|r| [r.x.to_bits(), r.y.to_bits(), r.z.to_bits()])
+            .collect()
     };
     assert_eq!(bits(&a), bits(&b));
     assert_eq!(a.frames[0].2, b.frames[0].2, "supports and images too");
@@ -58,15 +103,28 @@ fn same_seed_gives_identical_bits_and_another_seed_does_not() {
 #[test]
 fn parquet_round_trip_is_bit_exact() {
     let dir = tempfile::tempdir().unwrap();
-    let params = shake_sim::DepositParams { n: 400, box_length: 4.5, seed: 2 };
+    let params = shake_sim::DepositParams {
+        n: 400,
+        box_length: 4.5,
+        seed: 2,
+    };
     let p = shake_sim::deposit(&params, |_| {}).unwrap();
     let path = dir.path().join("rt.parquet");
     let md = store::frame_metadata("rt", 4.5, "{}");
-    store::write_table_atomic(&path, store::frame_schema(), &[store::frame_batch("rt", 7, &p)], &md).unwrap();
+    store::write_table_atomic(
+        &path,
+        store::frame_schema(),
+        &[store::frame_batch("rt", 7, &p)],
+        &md,
+    )
+    .unwrap();
     let back = store::read_frames(&path).unwrap();
     assert_eq!(back.frames.len(), 1);
     assert_eq!(back.frames[0].1, 7);
-    assert_eq!(back.frames[0].2, p, "positions, images and supports come back bit for bit");
+    assert_eq!(
+        back.frames[0].2, p,
+        "positions, images and supports come back bit for bit"
+    );
 }
 
 /// Rewrites a stored deposit after `edit`, keeping its metadata.
@@ -74,8 +132,18 @@ fn tamper(src: &Path, dst: &Path, edit: impl FnOnce(&mut packing_core::Packing))
     let st = store::read_frames(src).unwrap();
     let (run, cycle, mut p) = st.frames.into_iter().next().unwrap();
     edit(&mut p);
-    let md: Vec<(String, String)> = st.metadata.into_iter().filter(|(k, _)| k.starts_with("powder.")).collect();
-    store::write_table_atomic(dst, store::frame_schema(), &[store::frame_batch(&run, cycle, &p)], &md).unwrap();
+    let md: Vec<(String, String)> = st
+        .metadata
+        .into_iter()
+        .filter(|(k, _)| k.starts_with("powder."))
+        .collect();
+    store::write_table_atomic(
+        dst,
+        store::frame_schema(),
+        &[store::frame_batch(&run, cycle, &p)],
+        &md,
+    )
+    .unwrap();
 }
 
 #[test]
@@ -92,8 +160,16 @@ fn verify_catches_a_sphere_moved_into_an_overlap() {
     });
     let o = powder(&["verify", bad.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o.stdout));
-    assert!(text(&o.stdout).contains("overlap: spheres"), "{}", text(&o.stdout));
-    assert!(text(&o.stderr).contains("overlap.parquet"), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).contains("overlap: spheres"),
+        "{}",
+        text(&o.stdout)
+    );
+    assert!(
+        text(&o.stderr).contains("overlap.parquet"),
+        "{}",
+        text(&o.stderr)
+    );
 }
 
 #[test]
@@ -103,12 +179,18 @@ fn verify_catches_a_sphere_lifted_by_a_tenth() {
     let bad = dir.path().join("lifted.parquet");
     // The top sphere: nothing rests on it, so lifting it only unsupports it.
     tamper(&src, &bad, |p| {
-        let top = (0..p.len()).max_by(|&a, &b| p.pos[a].z.total_cmp(&p.pos[b].z)).unwrap();
+        let top = (0..p.len())
+            .max_by(|&a, &b| p.pos[a].z.total_cmp(&p.pos[b].z))
+            .unwrap();
         p.pos[top].z += 0.1;
     });
     let o = powder(&["verify", bad.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o.stdout));
-    assert!(text(&o.stdout).contains("unstable: sphere"), "{}", text(&o.stdout));
+    assert!(
+        text(&o.stdout).contains("unstable: sphere"),
+        "{}",
+        text(&o.stdout)
+    );
 }
 
 /// Bad input: one line on stderr naming the field or file, non-zero exit.
@@ -135,7 +217,10 @@ fn bad_arguments_get_one_line_errors() {
 fn bad_files_get_one_line_errors() {
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("missing.parquet");
-    assert_one_line_error(&powder(&["verify", missing.to_str().unwrap()]), "missing.parquet");
+    assert_one_line_error(
+        &powder(&["verify", missing.to_str().unwrap()]),
+        "missing.parquet",
+    );
     let junk = dir.path().join("junk.parquet");
     std::fs::write(&junk, b"PAR1 this is not parquet").unwrap();
     assert_one_line_error(&powder(&["verify", junk.to_str().unwrap()]), "junk.parquet");
@@ -150,8 +235,14 @@ fn bad_files_get_one_line_errors() {
     let st = store::read_frames(&good).unwrap();
     let b = store::frame_batch("x", 0, &st.frames[0].2);
     store::write_table_atomic(&foreign, store::frame_schema(), &[b], &[]).unwrap();
-    assert_one_line_error(&powder(&["verify", foreign.to_str().unwrap()]), "not a powder file");
-    assert_one_line_error(&powder(&["export", foreign.to_str().unwrap()]), "foreign.parquet");
+    assert_one_line_error(
+        &powder(&["verify", foreign.to_str().unwrap()]),
+        "not a powder file",
+    );
+    assert_one_line_error(
+        &powder(&["export", foreign.to_str().unwrap()]),
+        "foreign.parquet",
+    );
 }
 
 #[test]
@@ -159,14 +250,29 @@ fn export_writes_extended_xyz_for_ovito() {
     let dir = tempfile::tempdir().unwrap();
     let f = deposit_file(dir.path(), "e.parquet", "100", "4", "1");
     let out = dir.path().join("e.xyz");
-    let o = powder(&["export", f.to_str().unwrap(), "--format", "extxyz", "--out", out.to_str().unwrap()]);
+    let o = powder(&[
+        "export",
+        f.to_str().unwrap(),
+        "--format",
+        "extxyz",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let t = std::fs::read_to_string(&out).unwrap();
     let lines: Vec<&str> = t.lines().collect();
     assert_eq!(lines.len(), 102);
     assert_eq!(lines[0], "100");
-    assert!(lines[1].starts_with("Lattice=\"4.0 0.0 0.0 0.0 4.0 0.0 0.0 0.0 "), "{}", lines[1]);
-    assert!(lines[1].contains("pbc=\"T T F\"") && lines[1].contains("radius:R:1") && lines[1].contains("id:I:1"));
+    assert!(
+        lines[1].starts_with("Lattice=\"4.0 0.0 0.0 0.0 4.0 0.0 0.0 0.0 "),
+        "{}",
+        lines[1]
+    );
+    assert!(
+        lines[1].contains("pbc=\"T T F\"")
+            && lines[1].contains("radius:R:1")
+            && lines[1].contains("id:I:1")
+    );
     let cols: Vec<&str> = lines[2].split_whitespace().collect();
     assert_eq!((cols.len(), cols[4], cols[5]), (6, "0.5", "0"));
 }
@@ -199,15 +305,28 @@ fn scene_in(dir: &Path) -> PathBuf {
 }
 
 fn run_to_end(scene: &Path, out: &Path, extra: &[&str]) -> Output {
-    let mut args = vec!["run", scene.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    let mut args = vec![
+        "run",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
     args.extend_from_slice(extra);
     let o = powder(&args);
-    assert!(o.status.success(), "run failed: {}{}", text(&o.stdout), text(&o.stderr));
+    assert!(
+        o.status.success(),
+        "run failed: {}{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
     o
 }
 
 fn tables(dir: &Path) -> Vec<Vec<u8>> {
-    ["frames.parquet", "cycles.parquet"].iter().map(|t| std::fs::read(dir.join(t)).unwrap()).collect()
+    ["frames.parquet", "cycles.parquet"]
+        .iter()
+        .map(|t| std::fs::read(dir.join(t)).unwrap())
+        .collect()
 }
 
 #[test]
@@ -217,10 +336,17 @@ fn a_run_stores_frames_and_cycles_and_prints_its_table() {
     let out = dir.path().join("run");
     let o = run_to_end(&scene, &out, &[]);
     let s = text(&o.stdout);
-    assert!(s.contains("phi_bulk") && s.contains("c_bulk") && s.contains("steady over"), "{s}");
+    assert!(
+        s.contains("phi_bulk") && s.contains("c_bulk") && s.contains("steady over"),
+        "{s}"
+    );
     let frames = store::read_frames(&out.join("frames.parquet")).unwrap();
     let cycles: Vec<u64> = frames.frames.iter().map(|f| f.1).collect();
-    assert_eq!(cycles, vec![0, 2, 4, 6, 8, 10, 12, 14, 16], "every 2nd cycle and the initial one");
+    assert_eq!(
+        cycles,
+        vec![0, 2, 4, 6, 8, 10, 12, 14, 16],
+        "every 2nd cycle and the initial one"
+    );
     for (_, c, p) in &frames.frames {
         let rep = packing_core::check::check_packing(p);
         assert!(rep.is_ok(), "cycle {c}: {rep:?}");
@@ -233,7 +359,8 @@ fn a_run_stores_frames_and_cycles_and_prints_its_table() {
     let (md, batches) = store::read_table(&out.join("cycles.parquet")).unwrap();
     assert_eq!(md["powder.kind"], "cycles");
     assert_eq!(batches.iter().map(|b| b.num_rows()).sum::<usize>(), 17);
-    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["status"], "complete");
     assert_eq!(manifest["cycles_done"], 16);
     assert!(!out.join("parts").exists() && !out.join("checkpoint.parquet").exists());
@@ -249,7 +376,10 @@ fn one_and_two_threads_give_identical_files() {
     let (a, b) = (dir.path().join("t1"), dir.path().join("t2"));
     run_to_end(&scene, &a, &["--threads", "1"]);
     run_to_end(&scene, &b, &["--threads", "2"]);
-    assert!(tables(&a) == tables(&b), "frames.parquet and cycles.parquet differ between 1 and 2 threads");
+    assert!(
+        tables(&a) == tables(&b),
+        "frames.parquet and cycles.parquet differ between 1 and 2 threads"
+    );
 }
 
 #[test]
@@ -260,7 +390,12 @@ fn kill_and_resume_is_bit_identical_to_an_uninterrupted_run() {
     run_to_end(&scene, &whole, &[]);
     let cut = dir.path().join("cut");
     let mut child = Command::new(env!("CARGO_BIN_EXE_powder"))
-        .args(["run", scene.to_str().unwrap(), "--out", cut.to_str().unwrap()])
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            cut.to_str().unwrap(),
+        ])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -275,18 +410,32 @@ fn kill_and_resume_is_bit_identical_to_an_uninterrupted_run() {
         if done >= 3 {
             break;
         }
-        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before it could be killed"
+        );
         assert!(t0.elapsed().as_secs() < 120, "no progress");
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(cut.join("manifest.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cut.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(m["status"], "running", "killed mid-run");
-    assert!(!cut.join("frames.parquet").exists(), "no complete-looking table before the end");
+    assert!(
+        !cut.join("frames.parquet").exists(),
+        "no complete-looking table before the end"
+    );
     let o = run_to_end(&scene, &cut, &[]);
-    assert!(text(&o.stderr).contains("resuming after cycle"), "{}", text(&o.stderr));
-    assert!(tables(&whole) == tables(&cut), "the resumed run differs from the uninterrupted one");
+    assert!(
+        text(&o.stderr).contains("resuming after cycle"),
+        "{}",
+        text(&o.stderr)
+    );
+    assert!(
+        tables(&whole) == tables(&cut),
+        "the resumed run differs from the uninterrupted one"
+    );
 }
 
 #[test]
@@ -297,7 +446,10 @@ fn bad_scenes_get_one_line_errors() {
         std::fs::write(&p, body).unwrap();
         p
     };
-    let unknown = write("unknown.toml", &SMALL_SCENE.replace("seed = 4", "seed = 4\nspeed = 3"));
+    let unknown = write(
+        "unknown.toml",
+        &SMALL_SCENE.replace("seed = 4", "seed = 4\nspeed = 3"),
+    );
     assert_one_line_error(&powder(&["run", unknown.to_str().unwrap()]), "speed");
     let neg = write("neg.toml", &SMALL_SCENE.replace("eps = 0.3", "eps = -0.3"));
     assert_one_line_error(&powder(&["run", neg.to_str().unwrap()]), "stage[0].eps");
@@ -307,6 +459,17 @@ fn bad_scenes_get_one_line_errors() {
     let scene = scene_in(dir.path());
     let out = dir.path().join("r");
     run_to_end(&scene, &out, &[]);
-    let other = write("small.toml", &SMALL_SCENE.replace("cycles = 8\n\n[[stage]]", "cycles = 9\n\n[[stage]]"));
-    assert_one_line_error(&powder(&["run", other.to_str().unwrap(), "--out", out.to_str().unwrap()]), "different scene");
+    let other = write(
+        "small.toml",
+        &SMALL_SCENE.replace("cycles = 8\n\n[[stage]]", "cycles = 9\n\n[[stage]]"),
+    );
+    assert_one_line_error(
+        &powder(&[
+            "run",
+            other.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        "different scene",
+    );
 }

@@ -54,7 +54,10 @@ pub struct Coordination {
 impl Coordination {
     /// A pass over the bulk slab with the given margin.
     pub fn new(margin: f64) -> Self {
-        Self { margin, rows: Vec::new() }
+        Self {
+            margin,
+            rows: Vec::new(),
+        }
     }
 
     /// Measures one frame.
@@ -74,7 +77,13 @@ impl Coordination {
             }
         }
         let mean = total as f64 / count.max(1) as f64;
-        self.rows.push(CoordinationFrame { cycle, slab, spheres: count, mean, histogram });
+        self.rows.push(CoordinationFrame {
+            cycle,
+            slab,
+            spheres: count,
+            mean,
+            histogram,
+        });
         Ok(())
     }
 

@@ -41,7 +41,11 @@ pub fn block_average(values: &[f64]) -> SteadyValue {
         (var / v.len() as f64).sqrt()
     };
     if n < 2 {
-        return SteadyValue { mean, error: f64::NAN, count: n };
+        return SteadyValue {
+            mean,
+            error: f64::NAN,
+            count: n,
+        };
     }
     let mut level: Vec<f64> = values.to_vec();
     let mut error = naive(&level);
@@ -49,7 +53,11 @@ pub fn block_average(values: &[f64]) -> SteadyValue {
         level = level.chunks_exact(2).map(|c| 0.5 * (c[0] + c[1])).collect();
         error = error.max(naive(&level));
     }
-    SteadyValue { mean, error, count: n }
+    SteadyValue {
+        mean,
+        error,
+        count: n,
+    }
 }
 
 #[cfg(test)]
@@ -59,7 +67,9 @@ mod tests {
     #[test]
     fn uncorrelated_values_give_the_naive_error() {
         // Alternating values: no positive correlation; mean 1, naive error.
-        let v: Vec<f64> = (0..64).map(|k| if k % 2 == 0 { 0.0 } else { 2.0 }).collect();
+        let v: Vec<f64> = (0..64)
+            .map(|k| if k % 2 == 0 { 0.0 } else { 2.0 })
+            .collect();
         let s = block_average(&v);
         assert_eq!(s.mean, 1.0);
         let naive = (64.0f64 / 63.0 / 64.0).sqrt();

@@ -39,9 +39,23 @@ pub fn surface_of(packing: &Packing) -> SurfaceFrame {
     }
     let used: Vec<f64> = top.iter().copied().filter(|t| t.is_finite()).collect();
     let n = used.len();
-    let z0 = if n > 0 { used.iter().sum::<f64>() / n as f64 } else { f64::NAN };
-    let sigma2 = if n > 0 { used.iter().map(|t| (t - z0) * (t - z0)).sum::<f64>() / n as f64 } else { f64::NAN };
-    SurfaceFrame { cycle: 0, z0, sigma2, squares: n, empty_squares: k * k - n }
+    let z0 = if n > 0 {
+        used.iter().sum::<f64>() / n as f64
+    } else {
+        f64::NAN
+    };
+    let sigma2 = if n > 0 {
+        used.iter().map(|t| (t - z0) * (t - z0)).sum::<f64>() / n as f64
+    } else {
+        f64::NAN
+    };
+    SurfaceFrame {
+        cycle: 0,
+        z0,
+        sigma2,
+        squares: n,
+        empty_squares: k * k - n,
+    }
 }
 
 /// The surface-width pass: one [`SurfaceFrame`] per frame accumulated.
@@ -58,7 +72,10 @@ impl SurfaceWidth {
 
     /// Measures one frame.
     pub fn accumulate(&mut self, cycle: u64, packing: &Packing) {
-        self.rows.push(SurfaceFrame { cycle, ..surface_of(packing) });
+        self.rows.push(SurfaceFrame {
+            cycle,
+            ..surface_of(packing)
+        });
     }
 
     /// The per-frame results, in the order accumulated.
@@ -84,14 +101,23 @@ mod tests {
                 let h = 0.5 + ((ix + 2 * iy) % 3) as f64;
                 hs.push(h);
                 // A lower sphere in the same square must not count.
-                p.push(Vec3::new(ix as f64 + 0.5, iy as f64 + 0.5, h), Support::None);
-                p.push(Vec3::new(ix as f64 + 0.2, iy as f64 + 0.7, h - 0.3), Support::None);
+                p.push(
+                    Vec3::new(ix as f64 + 0.5, iy as f64 + 0.5, h),
+                    Support::None,
+                );
+                p.push(
+                    Vec3::new(ix as f64 + 0.2, iy as f64 + 0.7, h - 0.3),
+                    Support::None,
+                );
             }
         }
         let s = surface_of(&p);
         let mean = hs.iter().sum::<f64>() / 16.0;
         let var = hs.iter().map(|h| (h - mean).powi(2)).sum::<f64>() / 16.0;
-        assert!((s.z0 - mean).abs() < 1e-14 && (s.sigma2 - var).abs() < 1e-14, "{s:?} vs {mean} {var}");
+        assert!(
+            (s.z0 - mean).abs() < 1e-14 && (s.sigma2 - var).abs() < 1e-14,
+            "{s:?} vs {mean} {var}"
+        );
         assert_eq!((s.squares, s.empty_squares), (16, 0));
     }
 }

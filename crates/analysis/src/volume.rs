@@ -41,7 +41,11 @@ pub struct VolumeFraction {
 /// Volume fraction of `packing` in `slab`.
 pub fn volume_fraction_in(packing: &Packing, slab: Slab) -> f64 {
     let l = packing.bbox.length();
-    let v: f64 = packing.pos.iter().map(|p| sphere_volume_between(p.z, slab.lo, slab.hi)).sum();
+    let v: f64 = packing
+        .pos
+        .iter()
+        .map(|p| sphere_volume_between(p.z, slab.lo, slab.hi))
+        .sum();
     v / (l * l * slab.thickness())
 }
 
@@ -49,13 +53,20 @@ impl VolumeFraction {
     /// A pass over the bulk slab with the given margin (see
     /// [`crate::BULK_MARGIN`]).
     pub fn new(margin: f64) -> Self {
-        Self { margin, rows: Vec::new() }
+        Self {
+            margin,
+            rows: Vec::new(),
+        }
     }
 
     /// Measures one frame.
     pub fn accumulate(&mut self, cycle: u64, packing: &Packing) -> Result<(), SlabError> {
         let slab = Slab::bulk(packing, self.margin)?;
-        self.rows.push(VolumeFrame { cycle, slab, phi: volume_fraction_in(packing, slab) });
+        self.rows.push(VolumeFrame {
+            cycle,
+            slab,
+            phi: volume_fraction_in(packing, slab),
+        });
         Ok(())
     }
 
@@ -76,7 +87,12 @@ mod tests {
         let whole = PI / 6.0;
         assert!((sphere_volume_between(0.0, -1.0, 1.0) - whole).abs() < 1e-15);
         assert_eq!(sphere_volume_between(0.0, 0.6, 2.0), 0.0);
-        for &(zc, lo, hi) in &[(0.3f64, 0.0f64, 0.5f64), (1.0, 0.8, 3.0), (0.0, -0.1, 0.25), (2.0, 1.7, 1.9)] {
+        for &(zc, lo, hi) in &[
+            (0.3f64, 0.0f64, 0.5f64),
+            (1.0, 0.8, 3.0),
+            (0.0, -0.1, 0.25),
+            (2.0, 1.7, 1.9),
+        ] {
             let n = 200_000;
             let (a, b) = (lo.max(zc - 0.5), hi.min(zc + 0.5));
             let h = (b - a) / n as f64;
@@ -87,7 +103,10 @@ mod tests {
                 })
                 .sum();
             let exact = sphere_volume_between(zc, lo, hi);
-            assert!((exact - num).abs() < 1e-10, "zc={zc} [{lo},{hi}]: {exact} vs {num}");
+            assert!(
+                (exact - num).abs() < 1e-10,
+                "zc={zc} [{lo},{hi}]: {exact} vs {num}"
+            );
         }
         // Two slabs that split the sphere add up to the whole.
         let s = sphere_volume_between(0.37, -5.0, 0.2) + sphere_volume_between(0.37, 0.2, 5.0);

@@ -15,7 +15,9 @@ fn bed(n: usize, l: f64) -> Packing {
     let mut s = Settler::new();
     let mut state = 99u64;
     let mut rnd = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
     for _ in 0..n {
@@ -41,7 +43,9 @@ fn bench_neighbours(c: &mut Criterion) {
             black_box(total)
         })
     });
-    g.bench_function("build_n20000", |b| b.iter(|| CellGrid::from_positions(p.bbox, 1.0, black_box(&p.pos))));
+    g.bench_function("build_n20000", |b| {
+        b.iter(|| CellGrid::from_positions(p.bbox, 1.0, black_box(&p.pos)))
+    });
     g.finish();
 }
 

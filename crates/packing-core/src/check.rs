@@ -75,7 +75,10 @@ pub fn check_packing(packing: &Packing) -> CheckReport {
 }
 
 fn check(packing: &Packing, stability_too: bool) -> CheckReport {
-    let mut rep = CheckReport { spheres: packing.len(), ..Default::default() };
+    let mut rep = CheckReport {
+        spheres: packing.len(),
+        ..Default::default()
+    };
     for (i, p) in packing.pos.iter().enumerate() {
         if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
             rep.non_finite.push(i as u32);
@@ -98,7 +101,11 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
                 rep.max_depth = depth;
             }
             if depth > OVERLAP_TOL && (j as usize) > i {
-                rep.overlaps.push(Overlap { i: i as u32, j: Some(j), depth });
+                rep.overlaps.push(Overlap {
+                    i: i as u32,
+                    j: Some(j),
+                    depth,
+                });
             }
             if (j as usize) > i {
                 rep.contacts += 1;
@@ -107,7 +114,11 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
         });
         let base_depth = 0.5 - p.z;
         if base_depth > OVERLAP_TOL {
-            rep.overlaps.push(Overlap { i: i as u32, j: None, depth: base_depth });
+            rep.overlaps.push(Overlap {
+                i: i as u32,
+                j: None,
+                depth: base_depth,
+            });
         }
         let on_base = p.z <= 0.5 + CONTACT_TOL;
         if on_base {

@@ -13,7 +13,9 @@ pub const MIN_BOX: f64 = 3.0;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BoxError {
     /// The repeat length is not a finite number of at least [`MIN_BOX`].
-    #[error("box length L = {0} is not allowed: it must be a finite number >= 3 (below 3 a sphere can touch two images of another)")]
+    #[error(
+        "box length L = {0} is not allowed: it must be a finite number >= 3 (below 3 a sphere can touch two images of another)"
+    )]
     TooSmall(f64),
 }
 

@@ -124,7 +124,8 @@ impl CellGrid {
                 let new = col * new_cap + iz;
                 count[new] = self.count[old];
                 let k = (self.count[old] as usize).min(SLOTS);
-                slots[new * SLOTS..new * SLOTS + k].copy_from_slice(&self.slots[old * SLOTS..old * SLOTS + k]);
+                slots[new * SLOTS..new * SLOTS + k]
+                    .copy_from_slice(&self.slots[old * SLOTS..old * SLOTS + k]);
                 if let Some(v) = self.spill.remove(&(old as u32)) {
                     spill.insert(new as u32, v);
                 }
@@ -147,7 +148,10 @@ impl CellGrid {
         self.nz = self.nz.max(iz + 1);
         let col = self.column_of(p);
         let c = col * self.nz_cap + iz;
-        let e = Entry { p: [p.x, p.y, p.z], id };
+        let e = Entry {
+            p: [p.x, p.y, p.z],
+            id,
+        };
         let k = self.count[c] as usize;
         if k < SLOTS {
             self.slots[c * SLOTS + k] = e;
@@ -168,7 +172,9 @@ impl CellGrid {
     /// Removes sphere `id`, if present.
     pub fn remove(&mut self, id: u32) {
         let i = id as usize;
-        let Some(&c) = self.cell_of.get(i) else { return };
+        let Some(&c) = self.cell_of.get(i) else {
+            return;
+        };
         if c == ABSENT {
             return;
         }
@@ -179,7 +185,10 @@ impl CellGrid {
         if let Some(k) = inline.iter().position(|e| e.id == id) {
             // Fill the hole with the last entry: from the spill if any.
             let last = if n > SLOTS {
-                let v = self.spill.get_mut(&(c as u32)).expect("spilled entries exist");
+                let v = self
+                    .spill
+                    .get_mut(&(c as u32))
+                    .expect("spilled entries exist");
                 let e = v.pop().expect("spill is not empty");
                 if v.is_empty() {
                     self.spill.remove(&(c as u32));
@@ -207,10 +216,20 @@ impl CellGrid {
         let c = col * self.nz_cap + iz;
         if iz < self.nz_cap && self.cell_of.get(id as usize).copied() == Some(c as u32) {
             let n = self.count[c] as usize;
-            let e = Entry { p: [p.x, p.y, p.z], id };
-            if let Some(k) = self.slots[c * SLOTS..c * SLOTS + n.min(SLOTS)].iter().position(|e| e.id == id) {
+            let e = Entry {
+                p: [p.x, p.y, p.z],
+                id,
+            };
+            if let Some(k) = self.slots[c * SLOTS..c * SLOTS + n.min(SLOTS)]
+                .iter()
+                .position(|e| e.id == id)
+            {
                 self.slots[c * SLOTS + k] = e;
-            } else if let Some(x) = self.spill.get_mut(&(c as u32)).and_then(|v| v.iter_mut().find(|e| e.id == id)) {
+            } else if let Some(x) = self
+                .spill
+                .get_mut(&(c as u32))
+                .and_then(|v| v.iter_mut().find(|e| e.id == id))
+            {
                 *x = e;
             }
             if p.z > self.column_top[col] {
@@ -227,8 +246,14 @@ impl CellGrid {
     /// negative infinity if those columns are empty.
     pub fn top_near(&self, x: f64, y: f64, r: f64) -> f64 {
         let mut top = f64::NEG_INFINITY;
-        let (x0, x1) = (((x - r) / self.hx).floor() as i64, ((x + r) / self.hx).floor() as i64);
-        let (y0, y1) = (((y - r) / self.hx).floor() as i64, ((y + r) / self.hx).floor() as i64);
+        let (x0, x1) = (
+            ((x - r) / self.hx).floor() as i64,
+            ((x + r) / self.hx).floor() as i64,
+        );
+        let (y0, y1) = (
+            ((y - r) / self.hx).floor() as i64,
+            ((y + r) / self.hx).floor() as i64,
+        );
         let n = self.nx as i64;
         for iy in y0..=y1 {
             for ix in x0..=x1 {
@@ -263,8 +288,14 @@ impl CellGrid {
             return false;
         }
         let n = self.nx as i64;
-        let (x0, x1) = ((lo.x / self.hx).floor() as i64, (hi.x / self.hx).floor() as i64);
-        let (y0, y1) = ((lo.y / self.hx).floor() as i64, (hi.y / self.hx).floor() as i64);
+        let (x0, x1) = (
+            (lo.x / self.hx).floor() as i64,
+            (hi.x / self.hx).floor() as i64,
+        );
+        let (y0, y1) = (
+            (lo.y / self.hx).floor() as i64,
+            (hi.y / self.hx).floor() as i64,
+        );
         for iy in y0..=y1 {
             let wy = iy.rem_euclid(n);
             let sy = ((iy - wy) / n) as f64 * self.l;
@@ -298,7 +329,9 @@ impl CellGrid {
     pub fn any_closer_than(&self, c: Vec3, r: f64, skip: u32) -> bool {
         let d = Vec3::new(r, r, r);
         let r2 = r * r;
-        self.find_in_box(c - d, c + d, |id, q| id != skip && (q - c).norm_squared() < r2)
+        self.find_in_box(c - d, c + d, |id, q| {
+            id != skip && (q - c).norm_squared() < r2
+        })
     }
 
     /// Calls `f(id, centre, distance)` for every sphere image within distance
@@ -330,14 +363,34 @@ mod tests {
             let mut pos = Vec::new();
             let mut s: u64 = 12345;
             let mut next = || {
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 (s >> 11) as f64 / (1u64 << 53) as f64
             };
             for _ in 0..300 {
-                let edge = |u: f64| if u < 0.5 { u * 0.2 } else { l - (1.0 - u) * 0.2 };
-                let x = if next() < 0.5 { edge(next()) } else { next() * l };
-                let y = if next() < 0.5 { edge(next()) } else { next() * l };
-                pos.push(Vec3::new(x.min(l * (1.0 - 1e-16)), y.min(l * (1.0 - 1e-16)), next() * 6.0));
+                let edge = |u: f64| {
+                    if u < 0.5 {
+                        u * 0.2
+                    } else {
+                        l - (1.0 - u) * 0.2
+                    }
+                };
+                let x = if next() < 0.5 {
+                    edge(next())
+                } else {
+                    next() * l
+                };
+                let y = if next() < 0.5 {
+                    edge(next())
+                } else {
+                    next() * l
+                };
+                pos.push(Vec3::new(
+                    x.min(l * (1.0 - 1e-16)),
+                    y.min(l * (1.0 - 1e-16)),
+                    next() * 6.0,
+                ));
             }
             let grid = CellGrid::from_positions(bbox, 1.0, &pos);
             let r = 1.0;
@@ -368,7 +421,9 @@ mod tests {
     #[test]
     fn crowded_cells_spill_and_stay_consistent() {
         let bbox = PeriodicBox::new(3.0).unwrap();
-        let mut pos: Vec<Vec3> = (0..10).map(|k| Vec3::new(0.5 + 0.01 * k as f64, 0.5, 0.5)).collect();
+        let mut pos: Vec<Vec3> = (0..10)
+            .map(|k| Vec3::new(0.5 + 0.01 * k as f64, 0.5, 0.5))
+            .collect();
         let mut g = CellGrid::from_positions(bbox, 1.0, &pos);
         let count = |g: &CellGrid, c: Vec3| {
             let mut v = Vec::new();
@@ -381,12 +436,19 @@ mod tests {
         g.remove(8);
         pos[3] = Vec3::new(0.52, 0.5, 40.5); // forces a re-layout to more layers
         g.update(3, &pos[3]);
-        assert_eq!(count(&g, Vec3::new(0.5, 0.5, 0.5)), vec![0, 2, 4, 5, 6, 7, 9]);
+        assert_eq!(
+            count(&g, Vec3::new(0.5, 0.5, 0.5)),
+            vec![0, 2, 4, 5, 6, 7, 9]
+        );
         assert_eq!(count(&g, pos[3]), vec![3]);
         pos[5].z = 0.55;
         g.update(5, &pos[5]);
         let mut z5 = 0.0;
-        g.for_each_within(pos[5], 0.01, |j, q, _| if j == 5 { z5 = q.z });
+        g.for_each_within(pos[5], 0.01, |j, q, _| {
+            if j == 5 {
+                z5 = q.z
+            }
+        });
         assert_eq!(z5, 0.55, "the grid's copy follows the update");
     }
 

@@ -54,7 +54,12 @@ pub struct Packing {
 impl Packing {
     /// An empty packing in `bbox`.
     pub fn new(bbox: PeriodicBox) -> Self {
-        Self { bbox, pos: Vec::new(), image: Vec::new(), support: Vec::new() }
+        Self {
+            bbox,
+            pos: Vec::new(),
+            image: Vec::new(),
+            support: Vec::new(),
+        }
     }
 
     /// Number of spheres.
@@ -95,7 +100,11 @@ impl Packing {
     pub fn unwrapped(&self, i: usize) -> Vec3 {
         let l = self.bbox.length();
         let p = self.pos[i];
-        Vec3::new(p.x + l * self.image[i][0] as f64, p.y + l * self.image[i][1] as f64, p.z)
+        Vec3::new(
+            p.x + l * self.image[i][0] as f64,
+            p.y + l * self.image[i][1] as f64,
+            p.z,
+        )
     }
 
     /// The highest centre, or 0 for an empty packing.
@@ -109,7 +118,11 @@ impl Packing {
         let mut n = 0;
         for (i, s) in self.support.iter().enumerate() {
             for j in s.spheres() {
-                if j.index() > i && self.support[j.index()].spheres().contains(&SphereId(i as u32)) {
+                if j.index() > i
+                    && self.support[j.index()]
+                        .spheres()
+                        .contains(&SphereId(i as u32))
+                {
                     n += 1;
                 }
             }

@@ -68,7 +68,9 @@ impl<F: FnMut() -> f64> TieBreak for F {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SettleError {
     /// No rest within [`MAX_SETTLE_EVENTS`] segments.
-    #[error("sphere {sphere} did not come to rest within {events} kernel events; last position {position:?}, contacts {contacts:?}")]
+    #[error(
+        "sphere {sphere} did not come to rest within {events} kernel events; last position {position:?}, contacts {contacts:?}"
+    )]
     NoRest {
         /// The sphere being settled.
         sphere: u32,
@@ -134,7 +136,16 @@ enum Path {
     Meridian { c: Vec3, h: Vec3, theta0: f64 },
     /// Circle `m + rho (cos(phi) e1 + sin(phi) e2)` with `phi = phi0 + sigma psi`;
     /// `e1` points to its lowest point, `s_ax` is the horizontal part of its axis.
-    Circle { m: Vec3, rho: f64, e1: Vec3, e2: Vec3, phi0: f64, sigma: f64, s_ax: f64, kappa: f64 },
+    Circle {
+        m: Vec3,
+        rho: f64,
+        e1: Vec3,
+        e2: Vec3,
+        phi0: f64,
+        sigma: f64,
+        s_ax: f64,
+        kappa: f64,
+    },
 }
 
 impl Path {
@@ -166,7 +177,16 @@ impl Path {
                 let sigma = if dir.dot(&tplus) >= 0.0 { 1.0 } else { -1.0 };
                 // One reaction vanishes where cos(phi) = -kappa (see `natural_end`).
                 let kappa = 2.0 * ax.z.abs() * rho / (dl * s_ax);
-                Path::Circle { m, rho, e1, e2, phi0, sigma, s_ax, kappa }
+                Path::Circle {
+                    m,
+                    rho,
+                    e1,
+                    e2,
+                    phi0,
+                    sigma,
+                    s_ax,
+                    kappa,
+                }
             }
         }
     }
@@ -178,7 +198,15 @@ impl Path {
             Path::Line { p0 } => p0.z - 0.5,
             // The equator, where the contact is lost (or the base is met).
             Path::Meridian { theta0, .. } => FRAC_PI_2 - theta0,
-            Path::Circle { m, rho, phi0, sigma, s_ax, kappa, .. } => {
+            Path::Circle {
+                m,
+                rho,
+                phi0,
+                sigma,
+                s_ax,
+                kappa,
+                ..
+            } => {
                 // Angle travelled to the lowest point (phi = 0).
                 let psi_low = (-sigma * phi0).rem_euclid(TAU);
                 let mut best = psi_low;
@@ -214,7 +242,15 @@ impl Path {
                     c + h * sn + Vec3::z() * cs
                 }
             }
-            Path::Circle { m, rho, e1, e2, phi0, sigma, .. } => {
+            Path::Circle {
+                m,
+                rho,
+                e1,
+                e2,
+                phi0,
+                sigma,
+                ..
+            } => {
                 let phi = phi0 + sigma * s / rho;
                 let (sn, cs) = phi.sin_cos();
                 m + (e1 * cs + e2 * sn) * rho
@@ -231,7 +267,11 @@ impl Path {
 fn first_root(x_root: f64, x0: f64, in_contact: bool) -> f64 {
     let d = (x_root - x0).rem_euclid(TAU);
     if in_contact {
-        if d < ANGLE_WINDOW || d > TAU - ANGLE_WINDOW { f64::INFINITY } else { x0 + d }
+        if d < ANGLE_WINDOW || d > TAU - ANGLE_WINDOW {
+            f64::INFINITY
+        } else {
+            x0 + d
+        }
     } else if d > TAU - ANGLE_WINDOW {
         x0
     } else {
@@ -249,7 +289,13 @@ impl Settler {
     /// A kernel with empty scratch buffers and the event bound
     /// [`MAX_SETTLE_EVENTS`].
     pub fn new() -> Self {
-        Self { max_events: MAX_SETTLE_EVENTS, trace: None, contacts: Vec::new(), normals: Vec::new(), cands: Vec::new() }
+        Self {
+            max_events: MAX_SETTLE_EVENTS,
+            trace: None,
+            contacts: Vec::new(),
+            normals: Vec::new(),
+            cands: Vec::new(),
+        }
     }
 
     /// The same kernel with another bound on events per call.
@@ -283,7 +329,10 @@ impl Settler {
     ) -> Result<SettleOutcome, SettleError> {
         let start = packing.pos[i];
         if !(start.x.is_finite() && start.y.is_finite() && start.z.is_finite()) {
-            return Err(SettleError::NonFinite { sphere: i as u32, position: start.into() });
+            return Err(SettleError::NonFinite {
+                sphere: i as u32,
+                position: start.into(),
+            });
         }
         let mut p = start;
         let mut segments = 0;
@@ -302,7 +351,8 @@ impl Settler {
             }
             self.project(&mut p);
             self.normals.clear();
-            self.normals.extend(self.contacts.iter().map(|c| (p - c.c).normalize()));
+            self.normals
+                .extend(self.contacts.iter().map(|c| (p - c.c).normalize()));
             let (face, dir) = match stability::steepest_descent(&self.normals) {
                 Some(d) => (d.face, d.dir),
                 None => {
@@ -320,7 +370,8 @@ impl Settler {
                     } else if escapes.len() == 1 {
                         escapes[0]
                     } else {
-                        let k = ((tie.uniform() * escapes.len() as f64) as usize).min(escapes.len() - 1);
+                        let k = ((tie.uniform() * escapes.len() as f64) as usize)
+                            .min(escapes.len() - 1);
                         escapes[k]
                     };
                     (self.escape_face(&p, &e), e)
@@ -329,7 +380,11 @@ impl Settler {
             segments += 1;
             if segments > self.max_events {
                 let l = packing.bbox.length();
-                let q = p + Vec3::new(l * packing.image[i][0] as f64, l * packing.image[i][1] as f64, 0.0);
+                let q = p + Vec3::new(
+                    l * packing.image[i][0] as f64,
+                    l * packing.image[i][1] as f64,
+                    0.0,
+                );
                 return Err(SettleError::NoRest {
                     sphere: i as u32,
                     events: segments - 1,
@@ -346,7 +401,12 @@ impl Settler {
         packing.set_position(i, p);
         packing.support[i] = support;
         grid.update(i as u32, &packing.pos[i]);
-        Ok(SettleOutcome { segments, drop: start.z - p.z, displacement: moved.norm(), support })
+        Ok(SettleOutcome {
+            segments,
+            drop: start.z - p.z,
+            displacement: moved.norm(),
+            support,
+        })
     }
 
     /// The contacts at the end of a segment, from the images it scanned.
@@ -354,7 +414,10 @@ impl Settler {
         self.contacts.clear();
         let r2 = (1.0 + CONTACT_TOL) * (1.0 + CONTACT_TOL);
         self.contacts.extend(
-            self.cands.iter().filter(|(_, q)| (q - p).norm_squared() <= r2).map(|&(id, c)| Contact { id, c }),
+            self.cands
+                .iter()
+                .filter(|(_, q)| (q - p).norm_squared() <= r2)
+                .map(|&(id, c)| Contact { id, c }),
         );
     }
 
@@ -392,7 +455,9 @@ impl Settler {
     /// plane rolls over the middle one and leaves the outer two.
     fn escape_face(&self, p: &Vec3, e: &Vec3) -> Face {
         const PROBE: f64 = 1e-4;
-        let tangent: Vec<usize> = (0..self.normals.len()).filter(|&k| self.normals[k].dot(e).abs() <= 1e-9).collect();
+        let tangent: Vec<usize> = (0..self.normals.len())
+            .filter(|&k| self.normals[k].dot(e).abs() <= 1e-9)
+            .collect();
         let mut faces: Vec<Face> = Vec::new();
         for (x, &a) in tangent.iter().enumerate() {
             if self.normals[a].xy().norm() <= 1e-9 {
@@ -406,13 +471,18 @@ impl Settler {
         for &face in &faces {
             let (ca, cb) = self.face_centres(face);
             let q = Path::new(p, face, ca, cb, e).at(PROBE);
-            let clear = self.contacts.iter().all(|c| (q - c.c).norm() >= 1.0 - 1e-12);
+            let clear = self
+                .contacts
+                .iter()
+                .all(|c| (q - c.c).norm() >= 1.0 - 1e-12);
             let drop = p.z - q.z;
             if clear && best.is_none_or(|(_, d)| drop > d) {
                 best = Some((face, drop));
             }
         }
-        best.map(|(f, _)| f).or(faces.first().copied()).unwrap_or(Face::Free)
+        best.map(|(f, _)| f)
+            .or(faces.first().copied())
+            .unwrap_or(Face::Free)
     }
 
     /// The centres of the contacts a face keeps.
@@ -439,7 +509,11 @@ impl Settler {
             });
         };
         let contacts = &self.contacts;
-        let is_contact = |id: u32, q: &Vec3| contacts.iter().any(|c| c.id == id && (c.c - q).norm_squared() < 1e-12);
+        let is_contact = |id: u32, q: &Vec3| {
+            contacts
+                .iter()
+                .any(|c| c.id == id && (c.c - q).norm_squared() < 1e-12)
+        };
         let (ca, cb) = self.face_centres(face);
         let kept = |q: &Vec3| match face {
             Face::Free => false,
@@ -457,7 +531,11 @@ impl Settler {
                 let mut scanned = 0;
                 loop {
                     let bottom = top - 2.0;
-                    collect(Vec3::new(p.x - 1.0, p.y - 1.0, bottom), Vec3::new(p.x + 1.0, p.y + 1.0, top), &mut cands);
+                    collect(
+                        Vec3::new(p.x - 1.0, p.y - 1.0, bottom),
+                        Vec3::new(p.x + 1.0, p.y + 1.0, top),
+                        &mut cands,
+                    );
                     for (id, q) in &cands[scanned..] {
                         let w = p - q;
                         let h2 = w.x * w.x + w.y * w.y;
@@ -508,7 +586,16 @@ impl Settler {
                     best = best.min(t - theta0);
                 }
             }
-            Path::Circle { m, rho, e1, e2, phi0, sigma, s_ax, .. } => {
+            Path::Circle {
+                m,
+                rho,
+                e1,
+                e2,
+                phi0,
+                sigma,
+                s_ax,
+                ..
+            } => {
                 let r1 = rho + 1.0;
                 let lo = Vec3::new(m.x - r1, m.y - r1, m.z - rho * s_ax - 1.0);
                 let hi = Vec3::new(m.x + r1, m.y + r1, p.z + 1.0);
@@ -538,7 +625,8 @@ impl Settler {
                     // largest value of A cos + B sin is at an end unless the
                     // peak direction (A, B) lies between the ends.
                     if short_arc {
-                        let peak_inside = sigma * (u0c * bb - u0s * aa) >= 0.0 && sigma * (aa * u1s - bb * u1c) >= 0.0;
+                        let peak_inside = sigma * (u0c * bb - u0s * aa) >= 0.0
+                            && sigma * (aa * u1s - bb * u1c) >= 0.0;
                         if !peak_inside && aa * u0c + bb * u0s < k && aa * u1c + bb * u1s < k {
                             continue;
                         }
@@ -548,7 +636,8 @@ impl Settler {
                     // f decreases (in psi) through phi = beta - sigma gamma, and
                     // psi = sigma (phi - phi0).
                     let phi_e = beta - sigma * gamma;
-                    let psi = first_root(sigma * phi_e, sigma * phi0, is_contact(id, &q)) - sigma * phi0;
+                    let psi =
+                        first_root(sigma * phi_e, sigma * phi0, is_contact(id, &q)) - sigma * phi0;
                     best_psi = best_psi.min(psi);
                 }
                 best = best_psi * rho;
@@ -557,6 +646,4 @@ impl Settler {
         self.cands = cands;
         path.at(best)
     }
-
 }
-

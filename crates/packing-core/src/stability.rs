@@ -58,7 +58,10 @@ fn pair_reactions_positive(na: &Vec3, nb: &Vec3) -> bool {
 
 #[inline]
 fn allowed(d: &Vec3, normals: &[Vec3], skip: &[usize]) -> bool {
-    normals.iter().enumerate().all(|(i, n)| skip.contains(&i) || d.dot(n) >= -DIRECTION_TOL)
+    normals
+        .iter()
+        .enumerate()
+        .all(|(i, n)| skip.contains(&i) || d.dot(n) >= -DIRECTION_TOL)
 }
 
 /// The steepest allowed descent, or `None` when gravity is balanced to first
@@ -67,7 +70,11 @@ fn allowed(d: &Vec3, normals: &[Vec3], skip: &[usize]) -> bool {
 pub fn steepest_descent(normals: &[Vec3]) -> Option<Descent> {
     let g = Vec3::new(0.0, 0.0, -1.0);
     if allowed(&g, normals, &[]) {
-        return Some(Descent { face: Face::Free, dir: g, rate: 1.0 });
+        return Some(Descent {
+            face: Face::Free,
+            dir: g,
+            rate: 1.0,
+        });
     }
     let mut best: Option<Descent> = None;
     let consider = |face: Face, d: Vec3, skip: &[usize], best: &mut Option<Descent>| {
@@ -118,7 +125,11 @@ pub fn steepest_descent(normals: &[Vec3]) -> Option<Descent> {
             }
             let dir = d / rate;
             if allowed(&dir, normals, &[a, b]) {
-                best = Some(Descent { face: Face::Two(a, b), dir, rate });
+                best = Some(Descent {
+                    face: Face::Two(a, b),
+                    dir,
+                    rate,
+                });
             }
         }
     }
@@ -245,7 +256,10 @@ mod tests {
         assert!(steepest_descent(&saddle).is_none());
         let e = horizontal_escapes(&saddle);
         assert_eq!(e.len(), 2, "{e:?}");
-        assert!(e.iter().all(|d| d.x.abs() < 1e-15 && (d.y.abs() - 1.0).abs() < 1e-15));
+        assert!(
+            e.iter()
+                .all(|d| d.x.abs() < 1e-15 && (d.y.abs() - 1.0).abs() < 1e-15)
+        );
         // Third contact on the -y side (its normal points to +y): the only
         // escape is away from it.
         let edge = [saddle[0], saddle[1], unit(0.0, 0.7, 0.7)];
@@ -259,7 +273,12 @@ mod tests {
     #[test]
     fn four_in_a_square_is_stable() {
         let c = 0.5f64.sqrt();
-        let sq = [unit(c, 0.0, c), unit(-c, 0.0, c), unit(0.0, c, c), unit(0.0, -c, c)];
+        let sq = [
+            unit(c, 0.0, c),
+            unit(-c, 0.0, c),
+            unit(0.0, c, c),
+            unit(0.0, -c, c),
+        ];
         assert!(is_stable(&sq, false));
         assert!(support_triple(&sq).is_some());
     }

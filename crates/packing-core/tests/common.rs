@@ -37,6 +37,16 @@ pub fn dist(p: &Packing, i: usize, j: usize) -> f64 {
 /// No overlap deeper than `1e-12` anywhere, and sphere `i` stable.
 pub fn assert_rests(p: &Packing, i: usize) {
     let rep = check_packing(p);
-    assert!(rep.overlaps.is_empty() && rep.max_depth < 1e-12, "overlaps: {:?}, deepest {}", rep.overlaps, rep.max_depth);
-    assert!(!rep.unstable.iter().any(|(k, _)| *k as usize == i), "sphere {i} is not stable: {:?} at {:?}", rep.unstable, p.pos[i]);
+    assert!(
+        rep.overlaps.is_empty() && rep.max_depth < 1e-12,
+        "overlaps: {:?}, deepest {}",
+        rep.overlaps,
+        rep.max_depth
+    );
+    assert!(
+        !rep.unstable.iter().any(|(k, _)| *k as usize == i),
+        "sphere {i} is not stable: {:?} at {:?}",
+        rep.unstable,
+        p.pos[i]
+    );
 }

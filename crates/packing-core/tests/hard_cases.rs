@@ -3,9 +3,9 @@
 
 mod common;
 use common::*;
-use packing_core::Support;
-use packing_core::Settler;
 use packing_core::SettleError;
+use packing_core::Settler;
+use packing_core::Support;
 
 /// A sphere dropped exactly onto the apex of another is in an unstable
 /// equilibrium; it must roll off (in the direction the tie-break draws) and
@@ -19,11 +19,17 @@ fn apex_landing_rolls_off() {
         let out = drop_at(&mut p, &mut g, [3.0, 3.0, 4.0], &mut tie, &mut s).unwrap();
         assert_eq!(out.support, Support::Base);
         assert!((p.pos[1].z - 0.5).abs() < 1e-15);
-        assert!((dist(&p, 0, 1) - 1.0).abs() < 1e-12, "it rests touching the sphere it rolled off");
+        assert!(
+            (dist(&p, 0, 1) - 1.0).abs() < 1e-12,
+            "it rests touching the sphere it rolled off"
+        );
         // It rolled off in the drawn direction.
         let a = std::f64::consts::TAU * u;
         let d = p.bbox.separation(&p.pos[0], &p.pos[1]);
-        assert!((d.x - a.cos()).abs() < 1e-9 && (d.y - a.sin()).abs() < 1e-9, "direction {d:?} for u = {u}");
+        assert!(
+            (d.x - a.cos()).abs() < 1e-9 && (d.y - a.sin()).abs() < 1e-9,
+            "direction {d:?} for u = {u}"
+        );
         // First segment: the fall ends exactly on the apex.
         assert!((s.trace()[0] - packing_core::geometry::Vec3::new(3.0, 3.0, 1.5)).norm() < 1e-12);
         assert_rests(&p, 1);
@@ -41,14 +47,21 @@ fn symmetric_saddle_rolls_off() {
         let mut s = Settler::new().with_trace();
         let out = drop_at(&mut p, &mut g, [2.6, 3.0, 4.0], &mut tie, &mut s).unwrap();
         let land = s.trace()[0];
-        assert!((land.z - (0.5 + 0.64f64.sqrt())).abs() < 1e-12, "lands on the saddle: {land:?}");
+        assert!(
+            (land.z - (0.5 + 0.64f64.sqrt())).abs() < 1e-12,
+            "lands on the saddle: {land:?}"
+        );
         assert_eq!(out.support, Support::Base);
         assert!((dist(&p, 0, 2) - 1.0).abs() < 1e-12 && (dist(&p, 1, 2) - 1.0).abs() < 1e-12);
         sides.push((p.pos[2].y - 3.0).signum());
         assert_rests(&p, 2);
     }
     sides.sort_by(f64::total_cmp);
-    assert_eq!(sides, vec![-1.0, 1.0], "the two draws of the tie-break give the two sides");
+    assert_eq!(
+        sides,
+        vec![-1.0, 1.0],
+        "the two draws of the tie-break give the two sides"
+    );
 }
 
 /// A centre landing exactly over an edge of its support triangle: the third
@@ -64,8 +77,15 @@ fn centre_on_an_edge_of_the_support_triangle() {
         let mut s = Settler::new().with_trace();
         let out = drop_at(&mut p, &mut g, [2.8, 3.0, 4.0], &mut tie, &mut s).unwrap();
         let land = s.trace()[0];
-        assert!((land - packing_core::geometry::Vec3::new(2.8, 3.0, 1.1)).norm() < 1e-12, "{land:?}");
-        assert!(p.pos[3].y < 3.0, "rolled away from the third sphere: {:?}", p.pos[3]);
+        assert!(
+            (land - packing_core::geometry::Vec3::new(2.8, 3.0, 1.1)).norm() < 1e-12,
+            "{land:?}"
+        );
+        assert!(
+            p.pos[3].y < 3.0,
+            "rolled away from the third sphere: {:?}",
+            p.pos[3]
+        );
         assert_eq!(out.support, Support::Base);
         assert_rests(&p, 3);
     }
@@ -84,9 +104,16 @@ fn three_collinear_supports() {
         let mut s = Settler::new().with_trace();
         drop_at(&mut p, &mut g, [2.95, 3.0, 4.0], &mut tie, &mut s).unwrap();
         let land = s.trace()[0];
-        assert!((land.z - 1.5).abs() < 1e-12, "lands touching all three: {land:?}");
+        assert!(
+            (land.z - 1.5).abs() < 1e-12,
+            "lands touching all three: {land:?}"
+        );
         assert!((dist(&p, 0, 3) - 1.0).abs() < 1e-9 || dist(&p, 0, 3) > 1.0);
-        assert!((p.pos[3].y - 3.0).abs() > 0.1, "it left the plane: {:?}", p.pos[3]);
+        assert!(
+            (p.pos[3].y - 3.0).abs() > 0.1,
+            "it left the plane: {:?}",
+            p.pos[3]
+        );
         assert_rests(&p, 3);
     }
 }
@@ -108,7 +135,10 @@ fn three_contacts_at_the_same_instant() {
     let mut tie = || panic!("no tie to break");
     let mut s = Settler::new();
     let out = drop_at(&mut p, &mut g, [cx, cy, 4.0], &mut tie, &mut s).unwrap();
-    assert_eq!(out.support, Support::Spheres([0, 1, 2].map(packing_core::SphereId)));
+    assert_eq!(
+        out.support,
+        Support::Spheres([0, 1, 2].map(packing_core::SphereId))
+    );
     assert_eq!(out.segments, 1);
     assert!((p.pos[3].z - (0.5 + (1.0 - r * r).sqrt())).abs() < 1e-12);
     assert_rests(&p, 3);
@@ -125,9 +155,18 @@ fn rolling_across_the_periodic_boundary_against_an_image() {
     let mut s = Settler::new();
     let out = drop_at(&mut p, &mut g, [0.05, 2.0, 4.0], &mut tie, &mut s).unwrap();
     assert_eq!(out.support, Support::Base);
-    assert_eq!(p.image[2], [-1, 0], "crossed x = 0 once: {:?} {:?}", p.pos[2], p.image[2]);
+    assert_eq!(
+        p.image[2],
+        [-1, 0],
+        "crossed x = 0 once: {:?} {:?}",
+        p.pos[2],
+        p.image[2]
+    );
     let unwrapped = p.unwrapped(2);
-    assert!((unwrapped.x - (-0.25)).abs() < 1e-12, "midway between A and C's image: {unwrapped:?}");
+    assert!(
+        (unwrapped.x - (-0.25)).abs() < 1e-12,
+        "midway between A and C's image: {unwrapped:?}"
+    );
     assert!(((unwrapped.y - 2.0).abs() - (1.0f64 - 0.55 * 0.55).sqrt()).abs() < 1e-12);
     assert!((dist(&p, 0, 2) - 1.0).abs() < 1e-12 && (dist(&p, 1, 2) - 1.0).abs() < 1e-12);
     assert_rests(&p, 2);
@@ -144,7 +183,11 @@ fn no_recapture_by_the_sphere_just_left() {
     let out = drop_at(&mut p, &mut g, [3.3, 3.0, 6.0], &mut tie, &mut s).unwrap();
     assert_eq!(out.support, Support::Base);
     assert_eq!(s.trace().len(), 3, "fall, roll, fall: {:?}", s.trace());
-    assert!((p.pos[1] - packing_core::geometry::Vec3::new(4.0, 3.0, 0.5)).norm() < 1e-12, "{:?}", p.pos[1]);
+    assert!(
+        (p.pos[1] - packing_core::geometry::Vec3::new(4.0, 3.0, 0.5)).norm() < 1e-12,
+        "{:?}",
+        p.pos[1]
+    );
 }
 
 /// Long chains of rolls in a narrow, deep column stay exact: the centre is
@@ -154,7 +197,9 @@ fn long_chains_of_rolls_stay_exact() {
     let (mut p, mut g) = scene(3.0, &[]);
     let mut state: u64 = 7;
     let mut rnd = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
     let mut s = Settler::new();
@@ -166,7 +211,12 @@ fn long_chains_of_rolls_stay_exact() {
         most = most.max(out.segments);
     }
     let rep = packing_core::check::check_packing(&p);
-    assert!(rep.is_ok() && rep.max_depth < 1e-12, "{:?} deepest {}", rep.unstable, rep.max_depth);
+    assert!(
+        rep.is_ok() && rep.max_depth < 1e-12,
+        "{:?} deepest {}",
+        rep.unstable,
+        rep.max_depth
+    );
     assert!(most >= 4, "some settles took several segments ({most})");
 }
 
@@ -179,7 +229,9 @@ fn unfinished_settle_is_an_error_not_an_overlap() {
     let mut s = Settler::new().with_max_events(1);
     let err = drop_at(&mut p, &mut g, [3.3, 3.0, 6.0], &mut tie, &mut s).unwrap_err();
     match err {
-        SettleError::NoRest { sphere, contacts, .. } => {
+        SettleError::NoRest {
+            sphere, contacts, ..
+        } => {
             assert_eq!(sphere, 1);
             assert_eq!(contacts, vec![0], "it was rolling on sphere 0");
         }
@@ -190,7 +242,12 @@ fn unfinished_settle_is_an_error_not_an_overlap() {
 }
 
 fn err_message_names_sphere() -> bool {
-    let e = SettleError::NoRest { sphere: 17, events: 3, position: [1.0, 2.0, 3.0], contacts: vec![4, 5] };
+    let e = SettleError::NoRest {
+        sphere: 17,
+        events: 3,
+        position: [1.0, 2.0, 3.0],
+        contacts: vec![4, 5],
+    };
     let m = e.to_string();
     m.contains("sphere 17") && m.contains("[4, 5]")
 }

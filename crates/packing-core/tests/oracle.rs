@@ -7,13 +7,18 @@ use common::*;
 use packing_core::Settler;
 use packing_core::geometry::Vec3;
 use parry3d_f64::math::{Pose, Vector};
-use parry3d_f64::query::{NonlinearRigidMotion, ShapeCastOptions, cast_shapes, cast_shapes_nonlinear};
+use parry3d_f64::query::{
+    NonlinearRigidMotion, ShapeCastOptions, cast_shapes, cast_shapes_nonlinear,
+};
 use parry3d_f64::shape::Ball;
 
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
 }
@@ -29,7 +34,11 @@ fn obstacles(rng: &mut Lcg, c: Vec3, keep: &[Vec3], p: Vec3, count: usize) -> Ve
     let mut tries = 0;
     while out.len() < count && tries < 2000 {
         tries += 1;
-        let q = c + Vec3::new(4.0 * rng.next() - 2.0, 4.0 * rng.next() - 2.0, 3.0 * rng.next() - 2.5);
+        let q = c + Vec3::new(
+            4.0 * rng.next() - 2.0,
+            4.0 * rng.next() - 2.0,
+            3.0 * rng.next() - 2.5,
+        );
         if q.z < 0.5 || (q - p).norm() < 1.05 {
             continue;
         }
@@ -47,7 +56,9 @@ fn parry_first_hit(motion: &NonlinearRigidMotion, obstacles: &[Vec3], end: f64) 
         .iter()
         .filter_map(|q| {
             let still = NonlinearRigidMotion::constant_position(Pose::from_translation(v(*q)));
-            cast_shapes_nonlinear(motion, &ball, &still, &ball, 0.0, end, true).unwrap().map(|h| h.time_of_impact)
+            cast_shapes_nonlinear(motion, &ball, &still, &ball, 0.0, end, true)
+                .unwrap()
+                .map(|h| h.time_of_impact)
         })
         .reduce(f64::min)
 }
@@ -83,7 +94,10 @@ fn fall_events_match_parry_linear_cast() {
         let mut tie = || 0.5;
         drop_at(&mut pk, &mut g, [p.x, p.y, p.z], &mut tie, &mut s).unwrap();
         let kernel = p.z - s.trace()[0].z;
-        assert!((kernel - toi).abs() < 1e-6, "fall from {p:?}: kernel {kernel}, parry {toi}; obstacles {obs:?}");
+        assert!(
+            (kernel - toi).abs() < 1e-6,
+            "fall from {p:?}: kernel {kernel}, parry {toi}; obstacles {obs:?}"
+        );
         compared += 1;
     }
     assert!(compared > 100, "only {compared} falls compared");
@@ -102,9 +116,16 @@ fn one_sphere_roll_events_match_parry_nonlinear_cast() {
         // Skip configurations where an obstacle blocks the fall that follows
         // the roll in a way the comparison does not cover: only the roll matters.
         let axis = Vec3::z().cross(&h);
-        let motion = NonlinearRigidMotion::new(Pose::from_translation(v(p)), v(a - p), Vector::ZERO, v(axis));
+        let motion = NonlinearRigidMotion::new(
+            Pose::from_translation(v(p)),
+            v(a - p),
+            Vector::ZERO,
+            v(axis),
+        );
         let end = std::f64::consts::FRAC_PI_2 - th;
-        let Some(toi) = parry_first_hit(&motion, &obs, end) else { continue };
+        let Some(toi) = parry_first_hit(&motion, &obs, end) else {
+            continue;
+        };
         let mut fixed = vec![[a.x, a.y, a.z]];
         fixed.extend(obs.iter().map(|q| [q.x, q.y, q.z]));
         let (mut pk, mut g) = scene(10.0, &fixed);
@@ -113,8 +134,14 @@ fn one_sphere_roll_events_match_parry_nonlinear_cast() {
         drop_at(&mut pk, &mut g, [p.x, p.y, p.z], &mut tie, &mut s).unwrap();
         let q = s.trace()[0] - a;
         let kernel = (p - a).angle(&q);
-        assert!((q.norm() - 1.0).abs() < 1e-12, "first segment rolls on the sphere");
-        assert!((kernel - toi).abs() < 1e-6, "roll from {p:?}: kernel {kernel}, parry {toi}");
+        assert!(
+            (q.norm() - 1.0).abs() < 1e-12,
+            "first segment rolls on the sphere"
+        );
+        assert!(
+            (kernel - toi).abs() < 1e-6,
+            "roll from {p:?}: kernel {kernel}, parry {toi}"
+        );
         compared += 1;
     }
     assert!(compared > 100, "only {compared} rolls compared");
@@ -146,24 +173,38 @@ fn two_sphere_roll_events_match_parry_nonlinear_cast() {
         let mut tie = || 0.5;
         drop_at(&mut pk, &mut g, [p.x, p.y, p.z], &mut tie, &mut s).unwrap();
         let q = s.trace()[0];
-        if ((q - a).norm() - 1.0).abs() > 1e-12 || ((q - b).norm() - 1.0).abs() > 1e-12 || (q - p).norm() < 1e-9 {
+        if ((q - a).norm() - 1.0).abs() > 1e-12
+            || ((q - b).norm() - 1.0).abs() > 1e-12
+            || (q - p).norm() < 1e-9
+        {
             continue; // the first segment was not a roll on both
         }
         // Rolling towards the lowest point: phi decreases from phi0 > 0, a
         // rotation by -1 about the axis through m (right-handed in (e1, e2)).
         let axis = e1.cross(&e2) * -1.0;
-        let motion = NonlinearRigidMotion::new(Pose::from_translation(v(p)), v(m - p), Vector::ZERO, v(axis));
+        let motion = NonlinearRigidMotion::new(
+            Pose::from_translation(v(p)),
+            v(m - p),
+            Vector::ZERO,
+            v(axis),
+        );
         let end = phi0; // to the lowest point at most
         let toi = parry_first_hit(&motion, &obs, end);
         let kernel = (p - m).angle(&(q - m));
         match toi {
             Some(t) if t < kernel + 1e-6 => {
-                assert!((kernel - t).abs() < 1e-6, "circle roll from {p:?}: kernel {kernel}, parry {t}");
+                assert!(
+                    (kernel - t).abs() < 1e-6,
+                    "circle roll from {p:?}: kernel {kernel}, parry {t}"
+                );
                 compared += 1;
             }
             // The kernel stopped earlier: a reaction vanished or the base was
             // met; then no obstacle may be met before.
-            Some(t) => assert!(t > kernel, "kernel passed through an obstacle at {t} < {kernel}"),
+            Some(t) => assert!(
+                t > kernel,
+                "kernel passed through an obstacle at {t} < {kernel}"
+            ),
             None => {}
         }
     }

@@ -22,7 +22,11 @@ fn deposit_checked(l: f64, drops: &[(f64, f64)], ties: &[f64]) -> Result<(), Tes
         let start = p.max_height() + 1.5;
         let out = drop_at(&mut p, &mut g, [fx * l, fy * l, start], &mut tie, &mut s)
             .map_err(|e| TestCaseError::fail(format!("sphere {n}: {e}")))?;
-        prop_assert!(p.pos[n].z <= start, "sphere {n} rose: {} > {start}", p.pos[n].z);
+        prop_assert!(
+            p.pos[n].z <= start,
+            "sphere {n} rose: {} > {start}",
+            p.pos[n].z
+        );
         prop_assert!(out.drop >= 0.0);
         let rep = check_packing(&p);
         prop_assert!(

@@ -2,8 +2,8 @@
 //! measure them. Glue only: the physics is in `packing-core`, `shake-sim`
 //! and `analysis`.
 
-use runner::commands;
 use clap::{Parser, Subcommand};
+use runner::commands;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -23,14 +23,22 @@ impl Progress {
         let bar = std::io::stderr().is_terminal().then(|| {
             let b = ProgressBar::new(total);
             b.set_style(
-                ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {pos}/{len} {per_sec} eta {eta}")
-                    .expect("a valid progress template")
-                    .progress_chars("=> "),
+                ProgressStyle::with_template(
+                    "{spinner} {msg} [{bar:30}] {pos}/{len} {per_sec} eta {eta}",
+                )
+                .expect("a valid progress template")
+                .progress_chars("=> "),
             );
             b.set_message(label.to_string());
             b
         });
-        Self { bar, label: label.into(), total, last_line: Instant::now(), start: Instant::now() }
+        Self {
+            bar,
+            label: label.into(),
+            total,
+            last_line: Instant::now(),
+            start: Instant::now(),
+        }
     }
 
     /// Reports `done` units finished, with an optional status message.
@@ -43,7 +51,12 @@ impl Progress {
         } else if self.last_line.elapsed() >= LINE_EVERY {
             self.last_line = Instant::now();
             let rate = done as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
-            eprintln!("{} {done}/{} ({rate:.1}/s){}", self.label, self.total, msg.map(|m| format!(" {m}")).unwrap_or_default());
+            eprintln!(
+                "{} {done}/{} ({rate:.1}/s){}",
+                self.label,
+                self.total,
+                msg.map(|m| format!(" {m}")).unwrap_or_default()
+            );
         }
     }
 

@@ -155,7 +155,8 @@ fn line_of(text: &str, offset: usize) -> usize {
 
 /// Reads and validates a scene file.
 pub fn load(path: &Path) -> Result<Scene> {
-    let text = std::fs::read_to_string(path).map_err(|e| anyhow!("{}: cannot read ({e})", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| anyhow!("{}: cannot read ({e})", path.display()))?;
     parse(&text, path)
 }
 
@@ -164,16 +165,29 @@ pub fn load(path: &Path) -> Result<Scene> {
 pub fn parse(text: &str, path: &Path) -> Result<Scene> {
     let f = path.display();
     let raw: RawScene = toml::from_str(text).map_err(|e| {
-        let at = e.span().map(|s| format!(" (line {})", line_of(text, s.start))).unwrap_or_default();
+        let at = e
+            .span()
+            .map(|s| format!(" (line {})", line_of(text, s.start)))
+            .unwrap_or_default();
         anyhow!("{f}: {}{at}", e.message().trim().replace('\n', " "))
     })?;
-    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scene".into());
     let s = &raw.system;
     if s.n < 1 || s.n > u32::MAX as i64 {
-        bail!("{f}: system.n = {}: must be a whole number from 1 to {}", s.n, u32::MAX);
+        bail!(
+            "{f}: system.n = {}: must be a whole number from 1 to {}",
+            s.n,
+            u32::MAX
+        );
     }
     if !(s.box_length.is_finite() && s.box_length >= 3.0) {
-        bail!("{f}: system.box = {}: must be a number >= 3 (below 3 a sphere can touch two images of another)", s.box_length);
+        bail!(
+            "{f}: system.box = {}: must be a number >= 3 (below 3 a sphere can touch two images of another)",
+            s.box_length
+        );
     }
     let seed = s.seed.unwrap_or(1);
     if seed < 0 {
@@ -190,12 +204,17 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
                 Initial::Deposit
             }
             "file" => {
-                let p = i.path.ok_or_else(|| anyhow!("{f}: initial.path is required with kind = \"file\""))?;
+                let p = i
+                    .path
+                    .ok_or_else(|| anyhow!("{f}: initial.path is required with kind = \"file\""))?;
                 let cycle = match i.cycle {
                     Some(c) if c < 0 => bail!("{f}: initial.cycle = {c}: must be >= 0"),
                     c => c.map(|c| c as u64),
                 };
-                Initial::File { path: PathBuf::from(p), cycle }
+                Initial::File {
+                    path: PathBuf::from(p),
+                    cycle,
+                }
             }
             k => bail!("{f}: initial.kind = \"{k}\": must be \"deposit\" or \"file\""),
         },
@@ -211,7 +230,11 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
             bail!("{} = {}: must be a number in (0, 100]", key("eps"), r.eps);
         }
         if r.cycles < 1 {
-            bail!("{} = {}: must be a whole number >= 1", key("cycles"), r.cycles);
+            bail!(
+                "{} = {}: must be a whole number >= 1",
+                key("cycles"),
+                r.cycles
+            );
         }
         let d = r.d.unwrap_or(0.01);
         if !(d.is_finite() && d > 0.0 && d <= 1.0) {
@@ -240,7 +263,15 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
     if store_every < 1 {
         bail!("{f}: output.store_every = {store_every}: must be a whole number >= 1");
     }
-    Ok(Scene { name, n, box_length: s.box_length, seed: seed as u64, initial, stages, store_every: store_every as u64 })
+    Ok(Scene {
+        name,
+        n,
+        box_length: s.box_length,
+        seed: seed as u64,
+        initial,
+        stages,
+        store_every: store_every as u64,
+    })
 }
 
 #[cfg(test)]
@@ -256,21 +287,36 @@ mod tests {
     #[test]
     fn defaults_are_filled_in() {
         let s = parse(OK, Path::new("pipelines/x.toml")).unwrap();
-        assert_eq!((s.name.as_str(), s.n, s.seed, s.store_every), ("x", 100, 1, 1));
+        assert_eq!(
+            (s.name.as_str(), s.n, s.seed, s.store_every),
+            ("x", 100, 1, 1)
+        );
         let st = &s.stages[0];
-        assert_eq!((st.d, st.e, st.batch, st.lateral, st.monte_carlo), (0.01, 0.01, 100, true, true));
+        assert_eq!(
+            (st.d, st.e, st.batch, st.lateral, st.monte_carlo),
+            (0.01, 0.01, 100, true, true)
+        );
         assert_eq!(s.initial, Initial::Deposit);
     }
 
     #[test]
     fn errors_name_the_key() {
-        assert!(err("[system]\nn = 0\nbox = 5\n[[stage]]\neps = 0.5\ncycles = 3\n").contains("system.n = 0"));
-        assert!(err("[system]\nn = 10\nbox = 2\n[[stage]]\neps = 0.5\ncycles = 3\n").contains("system.box = 2"));
+        assert!(
+            err("[system]\nn = 0\nbox = 5\n[[stage]]\neps = 0.5\ncycles = 3\n")
+                .contains("system.n = 0")
+        );
+        assert!(
+            err("[system]\nn = 10\nbox = 2\n[[stage]]\neps = 0.5\ncycles = 3\n")
+                .contains("system.box = 2")
+        );
         assert!(err(&OK.replace("eps = 0.5", "eps = -1")).contains("stage[0].eps = -1"));
         assert!(err(&OK.replace("cycles = 3", "cycles = 0")).contains("stage[0].cycles"));
         assert!(err(&format!("{OK}e = 1.5\n")).contains("stage[0].e = 1.5"));
         let unknown = err(&format!("{OK}colour = 3\n"));
-        assert!(unknown.contains("colour") && unknown.contains("s.toml"), "{unknown}");
+        assert!(
+            unknown.contains("colour") && unknown.contains("s.toml"),
+            "{unknown}"
+        );
         let typed = err(&OK.replace("n = 100", "n = \"many\""));
         assert!(typed.contains("line 2"), "{typed}");
         assert!(err("[system]\nn = 10\nbox = 5\n").contains("[[stage]]"));

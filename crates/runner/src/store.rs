@@ -8,7 +8,8 @@
 
 use anyhow::{Context, Result, anyhow, bail};
 use arrow::array::{
-    Array, ArrayRef, BooleanArray, Float64Array, Int32Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+    Array, ArrayRef, BooleanArray, Float64Array, Int32Array, RecordBatch, StringArray, UInt32Array,
+    UInt64Array,
 };
 use arrow::datatypes::{DataType, Field, Schema, SchemaRef};
 use packing_core::geometry::Vec3;
@@ -70,7 +71,10 @@ pub fn frame_schema() -> SchemaRef {
 pub fn frame_batch(run_id: &str, cycle: u64, p: &Packing) -> RecordBatch {
     let n = p.len();
     let sup = |k: usize| -> UInt32Array {
-        p.support.iter().map(|s| s.spheres().get(k).map(|id| id.0)).collect()
+        p.support
+            .iter()
+            .map(|s| s.spheres().get(k).map(|id| id.0))
+            .collect()
     };
     let cols: Vec<ArrayRef> = vec![
         Arc::new(StringArray::from(vec![run_id; n])),
@@ -81,7 +85,9 @@ pub fn frame_batch(run_id: &str, cycle: u64, p: &Packing) -> RecordBatch {
         Arc::new(Float64Array::from_iter_values(p.pos.iter().map(|r| r.z))),
         Arc::new(Int32Array::from_iter_values(p.image.iter().map(|m| m[0]))),
         Arc::new(Int32Array::from_iter_values(p.image.iter().map(|m| m[1]))),
-        Arc::new(BooleanArray::from_iter(p.support.iter().map(|s| Some(*s == Support::Base)))),
+        Arc::new(BooleanArray::from_iter(
+            p.support.iter().map(|s| Some(*s == Support::Base)),
+        )),
         Arc::new(sup(0)),
         Arc::new(sup(1)),
         Arc::new(sup(2)),
@@ -103,7 +109,10 @@ pub fn frame_metadata(run_id: &str, box_length: f64, params_json: &str) -> Vec<(
 
 /// A temporary path beside `path`, unique to this process.
 fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
 }
 
@@ -130,12 +139,17 @@ pub fn write_table(
     durable: bool,
 ) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create folder {}", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create folder {}", dir.display()))?;
     }
     let tmp = temp_path(path);
     let result = (|| -> Result<()> {
-        let file = File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-        let kv = metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect();
+        let file =
+            File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        let kv = metadata
+            .iter()
+            .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
+            .collect();
         let props = WriterProperties::builder()
             .set_compression(Compression::ZSTD(ZstdLevel::try_new(3)?))
             .set_key_value_metadata(Some(kv))
@@ -154,7 +168,8 @@ pub fn write_table(
         let _ = std::fs::remove_file(&tmp);
         return Err(e.context(format!("cannot write {}", path.display())));
     }
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot move {} into place", path.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot move {} into place", path.display()))?;
     Ok(())
 }
 
@@ -172,16 +187,29 @@ pub fn read_metadata(path: &Path) -> Result<BTreeMap<String, String>> {
     let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file)
         .map_err(|e| anyhow!("{}: not a readable Parquet file ({e})", path.display()))?;
-    metadata_of(path, builder.metadata().file_metadata().key_value_metadata())
+    metadata_of(
+        path,
+        builder.metadata().file_metadata().key_value_metadata(),
+    )
 }
 
 fn metadata_of(path: &Path, kv: Option<&Vec<KeyValue>>) -> Result<BTreeMap<String, String>> {
-    let md: BTreeMap<String, String> =
-        kv.into_iter().flatten().filter_map(|k| k.value.clone().map(|v| (k.key.clone(), v))).collect();
+    let md: BTreeMap<String, String> = kv
+        .into_iter()
+        .flatten()
+        .filter_map(|k| k.value.clone().map(|v| (k.key.clone(), v)))
+        .collect();
     match md.get(keys::SCHEMA_VERSION) {
-        None => bail!("{}: not a powder file (no {} in its metadata)", path.display(), keys::SCHEMA_VERSION),
+        None => bail!(
+            "{}: not a powder file (no {} in its metadata)",
+            path.display(),
+            keys::SCHEMA_VERSION
+        ),
         Some(v) if v.parse::<u32>().ok() != Some(SCHEMA_VERSION) => {
-            bail!("{}: schema version {v} is not the supported version {SCHEMA_VERSION}", path.display())
+            bail!(
+                "{}: schema version {v} is not the supported version {SCHEMA_VERSION}",
+                path.display()
+            )
         }
         Some(_) => Ok(md),
     }
@@ -202,7 +230,10 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
     let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file)
         .map_err(|e| anyhow!("{}: not a readable Parquet file ({e})", path.display()))?;
-    let metadata = metadata_of(path, builder.metadata().file_metadata().key_value_metadata())?;
+    let metadata = metadata_of(
+        path,
+        builder.metadata().file_metadata().key_value_metadata(),
+    )?;
     let kind = metadata.get(keys::KIND).map(String::as_str).unwrap_or("");
     if kind != "frames" {
         bail!("{}: holds a `{kind}` table, not frames", path.display());
@@ -210,9 +241,23 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
     let l: f64 = metadata
         .get(keys::BOX_LENGTH)
         .and_then(|s| s.parse().ok())
-        .ok_or_else(|| anyhow!("{}: metadata field {} is missing or not a number", path.display(), keys::BOX_LENGTH))?;
-    let bbox = PeriodicBox::new(l).map_err(|e| anyhow!("{}: metadata field {}: {e}", path.display(), keys::BOX_LENGTH))?;
-    let reader = builder.build().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        .ok_or_else(|| {
+            anyhow!(
+                "{}: metadata field {} is missing or not a number",
+                path.display(),
+                keys::BOX_LENGTH
+            )
+        })?;
+    let bbox = PeriodicBox::new(l).map_err(|e| {
+        anyhow!(
+            "{}: metadata field {}: {e}",
+            path.display(),
+            keys::BOX_LENGTH
+        )
+    })?;
+    let reader = builder
+        .build()
+        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
     let mut frames: Vec<(String, u64, Packing)> = Vec::new();
     for batch in reader {
         let b = batch.map_err(|e| anyhow!("{}: corrupt data ({e})", path.display()))?;
@@ -224,7 +269,10 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
             column::<Float64Array>(path, &b, "y")?,
             column::<Float64Array>(path, &b, "z")?,
         );
-        let (ix, iy) = (column::<Int32Array>(path, &b, "image_x")?, column::<Int32Array>(path, &b, "image_y")?);
+        let (ix, iy) = (
+            column::<Int32Array>(path, &b, "image_x")?,
+            column::<Int32Array>(path, &b, "image_y")?,
+        );
         let on_base = column::<BooleanArray>(path, &b, "on_base")?;
         let sups = [
             column::<UInt32Array>(path, &b, "support_a")?,
@@ -233,7 +281,9 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
         ];
         for r in 0..b.num_rows() {
             let (rid, cyc) = (run.value(r), cycle.value(r));
-            let start_new = frames.last().is_none_or(|(fr, fc, _)| *fc != cyc || fr != rid);
+            let start_new = frames
+                .last()
+                .is_none_or(|(fr, fc, _)| *fc != cyc || fr != rid);
             if start_new {
                 frames.push((rid.to_string(), cyc, Packing::new(bbox)));
             }
@@ -248,10 +298,18 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
             }
             let pos = Vec3::new(x.value(r), y.value(r), z.value(r));
             if !(pos.x.is_finite() && pos.y.is_finite() && pos.z.is_finite()) {
-                bail!("{}: row {r}: sphere {} has a non-finite position", path.display(), id.value(r));
+                bail!(
+                    "{}: row {r}: sphere {} has a non-finite position",
+                    path.display(),
+                    id.value(r)
+                );
             }
             if !(0.0..l).contains(&pos.x) || !(0.0..l).contains(&pos.y) {
-                bail!("{}: row {r}: sphere {} has x or y outside [0, L)", path.display(), id.value(r));
+                bail!(
+                    "{}: row {r}: sphere {} has x or y outside [0, L)",
+                    path.display(),
+                    id.value(r)
+                );
             }
             let support = if on_base.value(r) {
                 Support::Base
@@ -271,8 +329,17 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
     }
     for (_, cyc, p) in &frames {
         let n = p.len() as u32;
-        if let Some(bad) = p.support.iter().flat_map(|s| s.spheres()).find(|s| s.0 >= n) {
-            bail!("{}: cycle {cyc}: support id {} is not a sphere of the frame", path.display(), bad.0);
+        if let Some(bad) = p
+            .support
+            .iter()
+            .flat_map(|s| s.spheres())
+            .find(|s| s.0 >= n)
+        {
+            bail!(
+                "{}: cycle {cyc}: support id {} is not a sphere of the frame",
+                path.display(),
+                bad.0
+            );
         }
     }
     if frames.is_empty() {
@@ -286,8 +353,13 @@ pub fn read_table(path: &Path) -> Result<(BTreeMap<String, String>, Vec<RecordBa
     let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file)
         .map_err(|e| anyhow!("{}: not a readable Parquet file ({e})", path.display()))?;
-    let md = metadata_of(path, builder.metadata().file_metadata().key_value_metadata())?;
-    let reader = builder.build().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let md = metadata_of(
+        path,
+        builder.metadata().file_metadata().key_value_metadata(),
+    )?;
+    let reader = builder
+        .build()
+        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
     let batches = reader
         .collect::<std::result::Result<Vec<_>, _>>()
         .map_err(|e| anyhow!("{}: corrupt data ({e})", path.display()))?;
@@ -297,8 +369,11 @@ pub fn read_table(path: &Path) -> Result<(BTreeMap<String, String>, Vec<RecordBa
 /// A record batch from named columns; `nullable` lists the columns that may
 /// hold nulls (the others must not).
 pub fn batch_of(columns: Vec<(&str, ArrayRef)>, nullable: &[&str]) -> RecordBatch {
-    let fields: Vec<Field> =
-        columns.iter().map(|(n, a)| Field::new(*n, a.data_type().clone(), nullable.contains(n))).collect();
+    let fields: Vec<Field> = columns
+        .iter()
+        .map(|(n, a)| Field::new(*n, a.data_type().clone(), nullable.contains(n)))
+        .collect();
     let schema = Arc::new(Schema::new(fields));
-    RecordBatch::try_new(schema, columns.into_iter().map(|(_, a)| a).collect()).expect("columns of equal length")
+    RecordBatch::try_new(schema, columns.into_iter().map(|(_, a)| a).collect())
+        .expect("columns of equal length")
 }

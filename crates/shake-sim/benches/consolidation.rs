@@ -11,10 +11,23 @@ use shake_sim::stabilize::Stabilization;
 use shake_sim::{DepositParams, deposit};
 
 fn dilated_bed() -> Bed {
-    let p = deposit(&DepositParams { n: 1300, box_length: 8.0, seed: 1 }, |_| {}).unwrap();
+    let p = deposit(
+        &DepositParams {
+            n: 1300,
+            box_length: 8.0,
+            seed: 1,
+        },
+        |_| {},
+    )
+    .unwrap();
     let mut bed = Bed::new(p);
     let mut rep = CycleReport::default();
-    Dilation { eps: 0.5, lateral: true }.apply(&mut bed, &mut cycle_stream(1, 1), &mut rep).unwrap();
+    Dilation {
+        eps: 0.5,
+        lateral: true,
+    }
+    .apply(&mut bed, &mut cycle_stream(1, 1), &mut rep)
+    .unwrap();
     bed
 }
 
@@ -30,7 +43,13 @@ fn bench(c: &mut Criterion) {
             || bed.clone(),
             |mut bed| {
                 let mut rep = CycleReport::default();
-                Consolidation { d: 0.01, e: 1.1, batch: Some(trials) }.apply(&mut bed, &mut cycle_stream(1, 2), &mut rep).unwrap();
+                Consolidation {
+                    d: 0.01,
+                    e: 1.1,
+                    batch: Some(trials),
+                }
+                .apply(&mut bed, &mut cycle_stream(1, 2), &mut rep)
+                .unwrap();
                 bed
             },
             BatchSize::LargeInput,
@@ -46,7 +65,9 @@ fn bench(c: &mut Criterion) {
             || bed.clone(),
             |mut bed| {
                 let mut rep = CycleReport::default();
-                Stabilization.apply(&mut bed, &mut cycle_stream(1, 3), &mut rep).unwrap();
+                Stabilization
+                    .apply(&mut bed, &mut cycle_stream(1, 3), &mut rep)
+                    .unwrap();
                 bed
             },
             BatchSize::LargeInput,

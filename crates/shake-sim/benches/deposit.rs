@@ -10,7 +10,17 @@ fn bench_deposit(c: &mut Criterion) {
         g.throughput(Throughput::Elements(n as u64));
         g.sample_size(samples);
         g.bench_function(format!("n{n}_L{l}"), |b| {
-            b.iter(|| deposit(black_box(&DepositParams { n, box_length: l, seed: 1 }), |_| {}).unwrap())
+            b.iter(|| {
+                deposit(
+                    black_box(&DepositParams {
+                        n,
+                        box_length: l,
+                        seed: 1,
+                    }),
+                    |_| {},
+                )
+                .unwrap()
+            })
         });
     }
     g.finish();

@@ -51,14 +51,25 @@ struct Neighbours {
 
 impl Neighbours {
     fn wrapped(&self, u: &Vec3) -> Vec3 {
-        Vec3::new(self.bbox.wrap_coord(u.x).0, self.bbox.wrap_coord(u.y).0, u.z)
+        Vec3::new(
+            self.bbox.wrap_coord(u.x).0,
+            self.bbox.wrap_coord(u.y).0,
+            u.z,
+        )
     }
 
     fn build(bbox: packing_core::PeriodicBox, upos: &[Vec3]) -> Self {
-        let wrapped: Vec<Vec3> =
-            upos.iter().map(|u| Vec3::new(bbox.wrap_coord(u.x).0, bbox.wrap_coord(u.y).0, u.z)).collect();
+        let wrapped: Vec<Vec3> = upos
+            .iter()
+            .map(|u| Vec3::new(bbox.wrap_coord(u.x).0, bbox.wrap_coord(u.y).0, u.z))
+            .collect();
         let grid = packing_core::CellGrid::from_positions(bbox, 1.0, &wrapped);
-        let mut nb = Self { bbox, lists: vec![Vec::new(); upos.len()], refs: upos.to_vec(), grid };
+        let mut nb = Self {
+            bbox,
+            lists: vec![Vec::new(); upos.len()],
+            refs: upos.to_vec(),
+            grid,
+        };
         for i in 0..upos.len() {
             let found = nb.query(i);
             nb.lists[i] = found;
@@ -111,7 +122,12 @@ impl Phase for Consolidation {
         "consolidation"
     }
 
-    fn apply(&mut self, bed: &mut Bed, rng: &mut Stream, report: &mut CycleReport) -> Result<(), CycleError> {
+    fn apply(
+        &mut self,
+        bed: &mut Bed,
+        rng: &mut Stream,
+        report: &mut CycleReport,
+    ) -> Result<(), CycleError> {
         let n = bed.packing.len();
         let batch = self.batch.unwrap_or(n as u64).max(1);
         // Moves are made on unwrapped positions, checked against neighbour
@@ -129,7 +145,12 @@ impl Phase for Consolidation {
                 if az >= 0.0 {
                     continue;
                 }
-                let r = upos[i] + Vec3::new((2.0 * a[0] - 1.0) * self.d, (2.0 * a[1] - 1.0) * self.d, az * self.d);
+                let r = upos[i]
+                    + Vec3::new(
+                        (2.0 * a[0] - 1.0) * self.d,
+                        (2.0 * a[1] - 1.0) * self.d,
+                        az * self.d,
+                    );
                 if r.z < 0.5 || nb.overlaps(i, &r, &upos) {
                     continue;
                 }

@@ -28,7 +28,11 @@ impl Bed {
     /// A bed over an existing packing.
     pub fn new(packing: Packing) -> Self {
         let grid = CellGrid::from_positions(packing.bbox, 1.0, &packing.pos);
-        Self { packing, grid, settler: Settler::new() }
+        Self {
+            packing,
+            grid,
+            settler: Settler::new(),
+        }
     }
 
     /// Rebuilds the grid after every position changed.
@@ -51,7 +55,9 @@ pub enum CycleError {
     #[error(transparent)]
     Settle(#[from] SettleError),
     /// Stabilization did not finish within its bound.
-    #[error("stabilization did not finish after {settles} settle calls; most resettled spheres (id, count): {worst:?}")]
+    #[error(
+        "stabilization did not finish after {settles} settle calls; most resettled spheres (id, count): {worst:?}"
+    )]
     Stuck {
         /// Settle calls made.
         settles: u64,
@@ -92,7 +98,12 @@ pub trait Phase: Send {
     fn name(&self) -> &'static str;
     /// Applies the phase to the bed, drawing from `rng`, and records what it
     /// did in `report`.
-    fn apply(&mut self, bed: &mut Bed, rng: &mut Stream, report: &mut CycleReport) -> Result<(), CycleError>;
+    fn apply(
+        &mut self,
+        bed: &mut Bed,
+        rng: &mut Stream,
+        report: &mut CycleReport,
+    ) -> Result<(), CycleError>;
 }
 
 /// Parameters of a shaking stage.
@@ -118,7 +129,14 @@ impl Default for StageParams {
     /// The paper's parameters at eps = 0.05: d = e = 0.01, a batch of one
     /// sweep, every effect on.
     fn default() -> Self {
-        Self { eps: 0.05, d: 0.01, e: 0.01, batch: None, lateral: true, monte_carlo: true }
+        Self {
+            eps: 0.05,
+            d: 0.01,
+            e: 0.01,
+            batch: None,
+            lateral: true,
+            monte_carlo: true,
+        }
     }
 }
 
@@ -131,9 +149,16 @@ impl ShakeCycle {
     /// The cycle a stage asks for: dilation, then consolidation if asked,
     /// then stabilization.
     pub fn new(p: &StageParams) -> Self {
-        let mut phases: Vec<Box<dyn Phase>> = vec![Box::new(Dilation { eps: p.eps, lateral: p.lateral })];
+        let mut phases: Vec<Box<dyn Phase>> = vec![Box::new(Dilation {
+            eps: p.eps,
+            lateral: p.lateral,
+        })];
         if p.monte_carlo {
-            phases.push(Box::new(Consolidation { d: p.d, e: p.e, batch: p.batch }));
+            phases.push(Box::new(Consolidation {
+                d: p.d,
+                e: p.e,
+                batch: p.batch,
+            }));
         }
         phases.push(Box::new(Stabilization::default()));
         Self { phases }
@@ -151,12 +176,18 @@ impl ShakeCycle {
 
     /// Runs one cycle on `bed`.
     pub fn run(&mut self, bed: &mut Bed, rng: &mut Stream) -> Result<CycleReport, CycleError> {
-        let mut report =
-            CycleReport { phi_bed_dilated: f64::NAN, phi_bed_consolidated: f64::NAN, mc_last_acceptance: f64::NAN, ..Default::default() };
+        let mut report = CycleReport {
+            phi_bed_dilated: f64::NAN,
+            phi_bed_consolidated: f64::NAN,
+            mc_last_acceptance: f64::NAN,
+            ..Default::default()
+        };
         for phase in &mut self.phases {
             let t = Instant::now();
             phase.apply(bed, rng, &mut report)?;
-            report.seconds.push((phase.name(), t.elapsed().as_secs_f64()));
+            report
+                .seconds
+                .push((phase.name(), t.elapsed().as_secs_f64()));
         }
         report.mutual_supports = bed.packing.mutual_support_pairs() as u64;
         Ok(report)

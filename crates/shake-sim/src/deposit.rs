@@ -20,7 +20,11 @@ pub struct DepositParams {
 impl Default for DepositParams {
     /// The paper's default bed: N = 1300 in L = 8, about 20 diameters deep.
     fn default() -> Self {
-        Self { n: 1300, box_length: 8.0, seed: 1 }
+        Self {
+            n: 1300,
+            box_length: 8.0,
+            seed: 1,
+        }
     }
 }
 
@@ -45,7 +49,10 @@ const DROP_CLEARANCE: f64 = 1.5;
 
 /// Deposits `params.n` spheres sequentially. `progress(k)` is called after
 /// every 1024 spheres and at the end with the number placed.
-pub fn deposit(params: &DepositParams, mut progress: impl FnMut(usize)) -> Result<Packing, DepositError> {
+pub fn deposit(
+    params: &DepositParams,
+    mut progress: impl FnMut(usize),
+) -> Result<Packing, DepositError> {
     if params.n == 0 {
         return Err(DepositError::NoSpheres);
     }
@@ -73,4 +80,3 @@ pub fn deposit(params: &DepositParams, mut progress: impl FnMut(usize)) -> Resul
     progress(params.n);
     Ok(packing)
 }
-

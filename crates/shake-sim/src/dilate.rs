@@ -24,9 +24,19 @@ impl Phase for Dilation {
         "dilation"
     }
 
-    fn apply(&mut self, bed: &mut Bed, rng: &mut Stream, report: &mut CycleReport) -> Result<(), CycleError> {
+    fn apply(
+        &mut self,
+        bed: &mut Bed,
+        rng: &mut Stream,
+        report: &mut CycleReport,
+    ) -> Result<(), CycleError> {
         let s = 1.0 + self.eps;
-        for (p, sup) in bed.packing.pos.iter_mut().zip(bed.packing.support.iter_mut()) {
+        for (p, sup) in bed
+            .packing
+            .pos
+            .iter_mut()
+            .zip(bed.packing.support.iter_mut())
+        {
             p.z *= s;
             // Every contact is broken: nothing rests on anything now.
             *sup = Support::None;

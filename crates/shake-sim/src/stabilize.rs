@@ -45,7 +45,12 @@ impl Phase for Stabilization {
         "stabilization"
     }
 
-    fn apply(&mut self, bed: &mut Bed, rng: &mut Stream, report: &mut CycleReport) -> Result<(), CycleError> {
+    fn apply(
+        &mut self,
+        bed: &mut Bed,
+        rng: &mut Stream,
+        report: &mut CycleReport,
+    ) -> Result<(), CycleError> {
         let n = bed.packing.len();
         // leaning[j]: spheres whose supports include j.
         let mut leaning: Vec<Vec<u32>> = vec![Vec::new(); n];
@@ -55,8 +60,9 @@ impl Phase for Stabilization {
             }
         }
         let mut queued = vec![true; n];
-        let mut heap: BinaryHeap<Reverse<Key>> =
-            (0..n).map(|i| Reverse(Key(bed.packing.pos[i].z, i as u32))).collect();
+        let mut heap: BinaryHeap<Reverse<Key>> = (0..n)
+            .map(|i| Reverse(Key(bed.packing.pos[i].z, i as u32)))
+            .collect();
         let mut count = vec![0u32; n];
         let bound = MAX_SETTLES_PER_SPHERE * n as u64;
         let mut tie = || rng::uniform(rng);
@@ -64,13 +70,22 @@ impl Phase for Stabilization {
             let i = i as usize;
             queued[i] = false;
             if report.settles >= bound {
-                let mut worst: Vec<(u32, u32)> = count.iter().enumerate().map(|(k, &c)| (k as u32, c)).collect();
+                let mut worst: Vec<(u32, u32)> = count
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &c)| (k as u32, c))
+                    .collect();
                 worst.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
                 worst.truncate(8);
-                return Err(CycleError::Stuck { settles: report.settles, worst });
+                return Err(CycleError::Stuck {
+                    settles: report.settles,
+                    worst,
+                });
             }
             let old = bed.packing.support[i];
-            let out = bed.settler.settle(&mut bed.packing, &mut bed.grid, i, &mut tie)?;
+            let out = bed
+                .settler
+                .settle(&mut bed.packing, &mut bed.grid, i, &mut tie)?;
             report.settles += 1;
             if count[i] > 0 {
                 report.resettles += 1;

@@ -20,45 +20,97 @@ impl<P: Phase> Phase for Checked<P> {
     fn name(&self) -> &'static str {
         self.inner.name()
     }
-    fn apply(&mut self, bed: &mut Bed, rng: &mut Stream, report: &mut CycleReport) -> Result<(), CycleError> {
+    fn apply(
+        &mut self,
+        bed: &mut Bed,
+        rng: &mut Stream,
+        report: &mut CycleReport,
+    ) -> Result<(), CycleError> {
         let height_before: f64 = bed.packing.pos.iter().map(|p| p.z).sum();
         self.inner.apply(bed, rng, report)?;
-        let rep = if self.stable_after { check_packing(&bed.packing) } else { check_overlaps(&bed.packing) };
-        assert!(rep.is_ok() && rep.max_depth < 1e-9, "after {}: {:?}", self.name(), rep);
+        let rep = if self.stable_after {
+            check_packing(&bed.packing)
+        } else {
+            check_overlaps(&bed.packing)
+        };
+        assert!(
+            rep.is_ok() && rep.max_depth < 1e-9,
+            "after {}: {:?}",
+            self.name(),
+            rep
+        );
         let height_after: f64 = bed.packing.pos.iter().map(|p| p.z).sum();
         if self.stable_after {
-            assert!(height_after <= height_before + 1e-9 * bed.packing.len() as f64, "stabilization raised the bed");
+            assert!(
+                height_after <= height_before + 1e-9 * bed.packing.len() as f64,
+                "stabilization raised the bed"
+            );
         }
         // The grid follows every move.
         let fresh = packing_core::CellGrid::from_positions(bed.packing.bbox, 1.0, &bed.packing.pos);
         for (i, p) in bed.packing.pos.iter().enumerate().step_by(97) {
             let (mut a, mut b) = (Vec::new(), Vec::new());
-            bed.grid.for_each_within(*p, 1.5, |j, q, _| a.push((j, q.x.to_bits(), q.z.to_bits())));
+            bed.grid
+                .for_each_within(*p, 1.5, |j, q, _| a.push((j, q.x.to_bits(), q.z.to_bits())));
             fresh.for_each_within(*p, 1.5, |j, q, _| b.push((j, q.x.to_bits(), q.z.to_bits())));
             a.sort();
             b.sort();
-            assert_eq!(a, b, "grid out of step around sphere {i} after {}", self.name());
+            assert_eq!(
+                a,
+                b,
+                "grid out of step around sphere {i} after {}",
+                self.name()
+            );
         }
         Ok(())
     }
 }
 
 fn checked_cycle(p: &StageParams) -> ShakeCycle {
-    let mut phases: Vec<Box<dyn Phase>> =
-        vec![Box::new(Checked { inner: Dilation { eps: p.eps, lateral: p.lateral }, stable_after: false })];
+    let mut phases: Vec<Box<dyn Phase>> = vec![Box::new(Checked {
+        inner: Dilation {
+            eps: p.eps,
+            lateral: p.lateral,
+        },
+        stable_after: false,
+    })];
     if p.monte_carlo {
-        phases.push(Box::new(Checked { inner: Consolidation { d: p.d, e: p.e, batch: p.batch }, stable_after: false }));
+        phases.push(Box::new(Checked {
+            inner: Consolidation {
+                d: p.d,
+                e: p.e,
+                batch: p.batch,
+            },
+            stable_after: false,
+        }));
     }
-    phases.push(Box::new(Checked { inner: Stabilization, stable_after: true }));
+    phases.push(Box::new(Checked {
+        inner: Stabilization,
+        stable_after: true,
+    }));
     ShakeCycle::from_phases(phases)
 }
 
 fn shake(eps: f64, monte_carlo: bool, cycles: u64) -> (Bed, Vec<CycleReport>) {
-    let p0 = deposit(&DepositParams { n: 600, box_length: 6.0, seed: 3 }, |_| {}).unwrap();
+    let p0 = deposit(
+        &DepositParams {
+            n: 600,
+            box_length: 6.0,
+            seed: 3,
+        },
+        |_| {},
+    )
+    .unwrap();
     let mut bed = Bed::new(p0);
-    let params = StageParams { eps, monte_carlo, ..StageParams::default() };
+    let params = StageParams {
+        eps,
+        monte_carlo,
+        ..StageParams::default()
+    };
     let mut cycle = checked_cycle(&params);
-    let reports = (1..=cycles).map(|c| cycle.run(&mut bed, &mut cycle_stream(3, c)).unwrap()).collect();
+    let reports = (1..=cycles)
+        .map(|c| cycle.run(&mut bed, &mut cycle_stream(3, c)).unwrap())
+        .collect();
     (bed, reports)
 }
 
@@ -67,31 +119,58 @@ fn every_phase_keeps_the_invariants_at_large_eps() {
     let (_, r) = shake(0.5, true, 3);
     for c in &r {
         assert!(c.mc_trials > 0 && c.mc_last_acceptance < 0.01);
-        assert!(c.phi_bed_dilated < c.phi_bed_consolidated, "consolidation compacts: {c:?}");
+        assert!(
+            c.phi_bed_dilated < c.phi_bed_consolidated,
+            "consolidation compacts: {c:?}"
+        );
         assert!(c.settles >= 600);
     }
-    assert!(r.last().unwrap().mutual_supports > 0, "shaking makes bridges: {:?}", r.last());
+    assert!(
+        r.last().unwrap().mutual_supports > 0,
+        "shaking makes bridges: {:?}",
+        r.last()
+    );
 }
 
 #[test]
 fn every_phase_keeps_the_invariants_at_small_eps_and_without_monte_carlo() {
     shake(0.05, true, 3);
     let (_, r) = shake(0.5, false, 2);
-    assert!(r.iter().all(|c| c.mc_trials == 0 && c.phi_bed_consolidated.is_nan()));
+    assert!(
+        r.iter()
+            .all(|c| c.mc_trials == 0 && c.phi_bed_consolidated.is_nan())
+    );
 }
 
 #[test]
 fn the_cycle_has_only_the_phases_asked_for() {
     let all = ShakeCycle::new(&StageParams::default());
-    assert_eq!(all.phase_names(), vec!["dilation", "consolidation", "stabilization"]);
-    let no_mc = ShakeCycle::new(&StageParams { monte_carlo: false, ..StageParams::default() });
+    assert_eq!(
+        all.phase_names(),
+        vec!["dilation", "consolidation", "stabilization"]
+    );
+    let no_mc = ShakeCycle::new(&StageParams {
+        monte_carlo: false,
+        ..StageParams::default()
+    });
     assert_eq!(no_mc.phase_names(), vec!["dilation", "stabilization"]);
 }
 
 #[test]
 fn a_cycle_is_a_pure_function_of_its_stream() {
-    let p0 = deposit(&DepositParams { n: 400, box_length: 5.0, seed: 8 }, |_| {}).unwrap();
-    let params = StageParams { eps: 0.3, ..StageParams::default() };
+    let p0 = deposit(
+        &DepositParams {
+            n: 400,
+            box_length: 5.0,
+            seed: 8,
+        },
+        |_| {},
+    )
+    .unwrap();
+    let params = StageParams {
+        eps: 0.3,
+        ..StageParams::default()
+    };
     let run = || {
         let mut bed = Bed::new(p0.clone());
         let mut c = ShakeCycle::new(&params);

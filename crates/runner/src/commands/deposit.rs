@@ -29,9 +29,16 @@ pub struct Args {
 
 /// Runs the deposit command.
 pub fn run(a: &Args) -> Result<ExitCode> {
-    let params = DepositParams { n: a.n as usize, box_length: a.box_length, seed: a.seed };
+    let params = DepositParams {
+        n: a.n as usize,
+        box_length: a.box_length,
+        seed: a.seed,
+    };
     let run_id = format!("deposit-n{}-L{}-seed{}", a.n, a.box_length, a.seed);
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("data/deposits/{run_id}.parquet")));
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("data/deposits/{run_id}.parquet")));
     let mut bar = Progress::new("deposit", params.n as u64);
     let t0 = Instant::now();
     let packing = deposit(&params, |k| bar.update(k as u64, None)).context("deposit failed")?;
@@ -47,7 +54,13 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     store::write_table_atomic(&out, store::frame_schema(), &[batch], &md)?;
 
     let rep = check_packing(&packing);
-    println!("deposited {} spheres in L = {} (seed {}) in {secs:.3} s ({:.0} spheres/s)", params.n, params.box_length, params.seed, params.n as f64 / secs);
+    println!(
+        "deposited {} spheres in L = {} (seed {}) in {secs:.3} s ({:.0} spheres/s)",
+        params.n,
+        params.box_length,
+        params.seed,
+        params.n as f64 / secs
+    );
     println!("wrote {}", out.display());
     println!(
         "verify: {} overlaps beyond tolerance, {} unstable spheres, deepest overlap {:.2e}, {} contacts, {} on the base",
@@ -58,10 +71,16 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         rep.on_base
     );
     let surf = surface_of(&packing);
-    println!("surface: bed height z0 = {:.4}, width sigma^2 = {:.4} ({} squares)", surf.z0, surf.sigma2, surf.squares);
+    println!(
+        "surface: bed height z0 = {:.4}, width sigma^2 = {:.4} ({} squares)",
+        surf.z0, surf.sigma2, surf.squares
+    );
     let mut vf = VolumeFraction::new(BULK_MARGIN);
     let mut co = Coordination::new(BULK_MARGIN);
-    match vf.accumulate(0, &packing).and_then(|_| co.accumulate(0, &packing)) {
+    match vf
+        .accumulate(0, &packing)
+        .and_then(|_| co.accumulate(0, &packing))
+    {
         Ok(()) => {
             let v = vf.finish()[0];
             let c = co.finish().remove(0);
@@ -71,9 +90,18 @@ pub fn run(a: &Args) -> Result<ExitCode> {
                 .filter(|&k| c.histogram[k] > 0)
                 .map(|k| format!("P({k}) = {:.3}", c.p(k)))
                 .collect();
-            println!("bulk coordination c = {:.4} over {} spheres; {}", c.mean, c.spheres, pn.join(", "));
+            println!(
+                "bulk coordination c = {:.4} over {} spheres; {}",
+                c.mean,
+                c.spheres,
+                pn.join(", ")
+            );
         }
         Err(e) => println!("bulk: not measured ({e})"),
     }
-    Ok(if rep.is_ok() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    Ok(if rep.is_ok() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }

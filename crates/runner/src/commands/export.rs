@@ -29,7 +29,10 @@ pub struct Args {
 /// Runs the export command.
 pub fn run(a: &Args) -> Result<ExitCode> {
     let stored = store::read_frames(&a.file)?;
-    let out = a.out.clone().unwrap_or_else(|| a.file.with_extension("extxyz"));
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| a.file.with_extension("extxyz"));
     let mut text = String::new();
     for (run, cycle, p) in &stored.frames {
         let l = p.bbox.length();
@@ -43,10 +46,20 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             text.push_str(&format!("S {:?} {:?} {:?} 0.5 {i}\n", r.x, r.y, r.z));
         }
     }
-    let tmp = out.with_file_name(format!(".{}.tmp-{}", out.file_name().map(|s| s.to_string_lossy()).unwrap_or_default(), std::process::id()));
-    let mut f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-    f.write_all(text.as_bytes()).and_then(|_| f.sync_all()).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, &out).with_context(|| format!("cannot move {} into place", out.display()))?;
+    let tmp = out.with_file_name(format!(
+        ".{}.tmp-{}",
+        out.file_name()
+            .map(|s| s.to_string_lossy())
+            .unwrap_or_default(),
+        std::process::id()
+    ));
+    let mut f =
+        std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    f.write_all(text.as_bytes())
+        .and_then(|_| f.sync_all())
+        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, &out)
+        .with_context(|| format!("cannot move {} into place", out.display()))?;
     println!("wrote {} ({} frames)", out.display(), stored.frames.len());
     Ok(ExitCode::SUCCESS)
 }

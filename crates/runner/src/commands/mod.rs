@@ -8,5 +8,7 @@ pub mod verify;
 /// Parses a box length, rejecting values the geometry does not support.
 pub fn parse_box(s: &str) -> Result<f64, String> {
     let l: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
-    packing_core::PeriodicBox::new(l).map(|b| b.length()).map_err(|e| e.to_string())
+    packing_core::PeriodicBox::new(l)
+        .map(|b| b.length())
+        .map_err(|e| e.to_string())
 }

@@ -23,7 +23,9 @@
 use crate::progress::Progress;
 use crate::scene::{self, Initial, Scene, Stage};
 use crate::store::{self, batch_of};
-use analysis::{BULK_MARGIN, Coordination, VolumeFraction, block_average, surface::surface_of, transient_cut};
+use analysis::{
+    BULK_MARGIN, Coordination, VolumeFraction, block_average, surface::surface_of, transient_cut,
+};
 use anyhow::{Context, Result, anyhow, bail};
 use arrow::array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array};
 use packing_core::Packing;
@@ -94,11 +96,17 @@ pub struct CycleRow {
 /// Runs the run command.
 pub fn run(a: &Args) -> Result<ExitCode> {
     if let Some(t) = a.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(t as usize).build_global().ok();
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t as usize)
+            .build_global()
+            .ok();
     }
     let scene = scene::load(&a.scene)?;
     let run_id = format!("{}-seed{}", scene.name, scene.seed);
-    let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("data/runs").join(&run_id));
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("data/runs").join(&run_id));
     let rows = execute(&scene, &run_id, &dir, true)?;
     print_summary(&scene, &dir, &rows);
     Ok(ExitCode::SUCCESS)
@@ -113,7 +121,8 @@ fn write_manifest(dir: &Path, m: &Manifest) -> Result<()> {
     let tmp = dir.join(".manifest.json.tmp");
     let text = serde_json::to_string_pretty(m)?;
     std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, &path).with_context(|| format!("cannot move {} into place", path.display()))?;
+    std::fs::rename(&tmp, &path)
+        .with_context(|| format!("cannot move {} into place", path.display()))?;
     Ok(())
 }
 
@@ -123,13 +132,16 @@ pub fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
     if !path.exists() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(&path).with_context(|| format!("{}: cannot read", path.display()))?;
-    let m: Manifest = serde_json::from_str(&text).map_err(|e| anyhow!("{}: not a powder manifest ({e})", path.display()))?;
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let m: Manifest = serde_json::from_str(&text)
+        .map_err(|e| anyhow!("{}: not a powder manifest ({e})", path.display()))?;
     Ok(Some(m))
 }
 
 fn part(dir: &Path, table: &str, cycle: u64) -> PathBuf {
-    dir.join("parts").join(format!("{table}-{cycle:06}.parquet"))
+    dir.join("parts")
+        .join(format!("{table}-{cycle:06}.parquet"))
 }
 
 /// Cycles of the parts of `table` present in the run folder, sorted.
@@ -141,7 +153,10 @@ fn part_cycles(dir: &Path, table: &str) -> Result<Vec<u64>> {
     }
     for e in std::fs::read_dir(&pdir).with_context(|| format!("cannot list {}", pdir.display()))? {
         let name = e?.file_name().to_string_lossy().into_owned();
-        if let Some(c) = name.strip_prefix(&format!("{table}-")).and_then(|s| s.strip_suffix(".parquet")) {
+        if let Some(c) = name
+            .strip_prefix(&format!("{table}-"))
+            .and_then(|s| s.strip_suffix(".parquet"))
+        {
             if let Ok(c) = c.parse() {
                 out.push(c);
             }
@@ -153,38 +168,69 @@ fn part_cycles(dir: &Path, table: &str) -> Result<Vec<u64>> {
 
 /// The stage parameters of a scene stage.
 fn stage_params(s: &Stage) -> StageParams {
-    StageParams { eps: s.eps, d: s.d, e: s.e, batch: Some(s.batch), lateral: s.lateral, monte_carlo: s.monte_carlo }
+    StageParams {
+        eps: s.eps,
+        d: s.d,
+        e: s.e,
+        batch: Some(s.batch),
+        lateral: s.lateral,
+        monte_carlo: s.monte_carlo,
+    }
 }
 
 /// The first configuration of a run.
 fn initial_packing(scene: &Scene) -> Result<Packing> {
     match &scene.initial {
         Initial::Deposit => {
-            let params = DepositParams { n: scene.n, box_length: scene.box_length, seed: scene.seed };
+            let params = DepositParams {
+                n: scene.n,
+                box_length: scene.box_length,
+                seed: scene.seed,
+            };
             let mut bar = Progress::new("deposit", scene.n as u64);
-            let p = deposit(&params, |k| bar.update(k as u64, None)).context("initial deposit failed")?;
+            let p = deposit(&params, |k| bar.update(k as u64, None))
+                .context("initial deposit failed")?;
             bar.finish();
             Ok(p)
         }
         Initial::File { path, cycle } => {
             let st = store::read_frames(path)?;
             let (_, c, p) = match cycle {
-                Some(c) => st
+                Some(c) => st.frames.into_iter().find(|f| f.1 == *c).ok_or_else(|| {
+                    anyhow!(
+                        "{}: has no frame of cycle {c} (initial.cycle)",
+                        path.display()
+                    )
+                })?,
+                None => st
                     .frames
                     .into_iter()
-                    .find(|f| f.1 == *c)
-                    .ok_or_else(|| anyhow!("{}: has no frame of cycle {c} (initial.cycle)", path.display()))?,
-                None => st.frames.into_iter().last().expect("read_frames never returns no frames"),
+                    .last()
+                    .expect("read_frames never returns no frames"),
             };
             if p.len() != scene.n {
-                bail!("{}: cycle {c} has {} spheres but system.n = {}", path.display(), p.len(), scene.n);
+                bail!(
+                    "{}: cycle {c} has {} spheres but system.n = {}",
+                    path.display(),
+                    p.len(),
+                    scene.n
+                );
             }
             if p.bbox.length() != scene.box_length {
-                bail!("{}: box length {} differs from system.box = {}", path.display(), p.bbox.length(), scene.box_length);
+                bail!(
+                    "{}: box length {} differs from system.box = {}",
+                    path.display(),
+                    p.bbox.length(),
+                    scene.box_length
+                );
             }
             let rep = packing_core::check::check_overlaps(&p);
             if !rep.is_ok() {
-                bail!("{}: cycle {c} has {} overlaps; it cannot start a run", path.display(), rep.overlaps.len());
+                bail!(
+                    "{}: cycle {c} has {} overlaps; it cannot start a run",
+                    path.display(),
+                    rep.overlaps.len()
+                );
             }
             Ok(p)
         }
@@ -224,14 +270,29 @@ fn opt(v: f64) -> Option<f64> {
 
 /// `cycles.parquet` rows as a record batch.
 pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
-    let f = |g: &dyn Fn(&CycleRow) -> Option<f64>| -> ArrayRef { Arc::new(rows.iter().map(g).collect::<Float64Array>()) };
+    let f = |g: &dyn Fn(&CycleRow) -> Option<f64>| -> ArrayRef {
+        Arc::new(rows.iter().map(g).collect::<Float64Array>())
+    };
     let u = |g: &dyn Fn(&CycleReport) -> u64| -> ArrayRef {
-        Arc::new(rows.iter().map(|r| r.report.as_ref().map(g)).collect::<UInt64Array>())
+        Arc::new(
+            rows.iter()
+                .map(|r| r.report.as_ref().map(g))
+                .collect::<UInt64Array>(),
+        )
     };
     let cols: Vec<(&str, ArrayRef)> = vec![
-        ("run_id", Arc::new(StringArray::from(vec![run_id; rows.len()]))),
-        ("cycle", Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.cycle)))),
-        ("stage", Arc::new(UInt32Array::from_iter_values(rows.iter().map(|r| r.stage)))),
+        (
+            "run_id",
+            Arc::new(StringArray::from(vec![run_id; rows.len()])),
+        ),
+        (
+            "cycle",
+            Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.cycle))),
+        ),
+        (
+            "stage",
+            Arc::new(UInt32Array::from_iter_values(rows.iter().map(|r| r.stage))),
+        ),
         ("eps", f(&|r| opt(r.eps))),
         ("phi_bulk", f(&|r| r.phi_bulk)),
         ("coordination_bulk", f(&|r| r.coordination_bulk)),
@@ -239,13 +300,25 @@ pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
         ("slab_hi", f(&|r| r.slab.map(|s| s.1))),
         ("z0", f(&|r| opt(r.z0))),
         ("sigma2", f(&|r| opt(r.sigma2))),
-        ("phi_bed_dilated", f(&|r| r.report.as_ref().and_then(|c| opt(c.phi_bed_dilated)))),
-        ("phi_bed_consolidated", f(&|r| r.report.as_ref().and_then(|c| opt(c.phi_bed_consolidated)))),
+        (
+            "phi_bed_dilated",
+            f(&|r| r.report.as_ref().and_then(|c| opt(c.phi_bed_dilated))),
+        ),
+        (
+            "phi_bed_consolidated",
+            f(&|r| r.report.as_ref().and_then(|c| opt(c.phi_bed_consolidated))),
+        ),
         ("lateral_kept", u(&|c| c.lateral_kept)),
         ("mc_trials", u(&|c| c.mc_trials)),
-        ("mc_trials_per_sphere", f(&|r| r.report.as_ref().map(|c| c.mc_trials as f64 / n as f64))),
+        (
+            "mc_trials_per_sphere",
+            f(&|r| r.report.as_ref().map(|c| c.mc_trials as f64 / n as f64)),
+        ),
         ("mc_accepted", u(&|c| c.mc_accepted)),
-        ("mc_last_acceptance", f(&|r| r.report.as_ref().and_then(|c| opt(c.mc_last_acceptance)))),
+        (
+            "mc_last_acceptance",
+            f(&|r| r.report.as_ref().and_then(|c| opt(c.mc_last_acceptance))),
+        ),
         ("settles", u(&|c| c.settles)),
         ("resettles", u(&|c| c.resettles)),
         ("mutual_supports", u(&|c| c.mutual_supports)),
@@ -273,7 +346,8 @@ pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
 }
 
 fn timings_batch(run_id: &str, cycle: u64, r: &CycleReport) -> RecordBatch {
-    let sec = |name: &str| -> Option<f64> { r.seconds.iter().find(|(n, _)| *n == name).map(|(_, s)| *s) };
+    let sec =
+        |name: &str| -> Option<f64> { r.seconds.iter().find(|(n, _)| *n == name).map(|(_, s)| *s) };
     let total: f64 = r.seconds.iter().map(|(_, s)| s).sum();
     let col = |v: Option<f64>| -> ArrayRef { Arc::new(Float64Array::from(vec![v])) };
     batch_of(
@@ -285,7 +359,11 @@ fn timings_batch(run_id: &str, cycle: u64, r: &CycleReport) -> RecordBatch {
             ("seconds_stabilization", col(sec("stabilization"))),
             ("seconds_total", col(Some(total))),
         ],
-        &["seconds_dilation", "seconds_consolidation", "seconds_stabilization"],
+        &[
+            "seconds_dilation",
+            "seconds_consolidation",
+            "seconds_stabilization",
+        ],
     )
 }
 
@@ -297,18 +375,28 @@ fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
         let get = |name: &str| -> Result<&Float64Array> {
             b.column_by_name(name)
                 .and_then(|c| c.as_any().downcast_ref::<Float64Array>())
-                .ok_or_else(|| anyhow!("{}: column `{name}` is missing or mistyped", path.display()))
+                .ok_or_else(|| {
+                    anyhow!("{}: column `{name}` is missing or mistyped", path.display())
+                })
         };
         let getu = |name: &str| -> Result<&UInt64Array> {
             b.column_by_name(name)
                 .and_then(|c| c.as_any().downcast_ref::<UInt64Array>())
-                .ok_or_else(|| anyhow!("{}: column `{name}` is missing or mistyped", path.display()))
+                .ok_or_else(|| {
+                    anyhow!("{}: column `{name}` is missing or mistyped", path.display())
+                })
         };
         let stage = b
             .column_by_name("stage")
             .and_then(|c| c.as_any().downcast_ref::<UInt32Array>())
             .ok_or_else(|| anyhow!("{}: column `stage` is missing or mistyped", path.display()))?;
-        let val = |a: &Float64Array, r: usize| if a.is_valid(r) { Some(a.value(r)) } else { None };
+        let val = |a: &Float64Array, r: usize| {
+            if a.is_valid(r) {
+                Some(a.value(r))
+            } else {
+                None
+            }
+        };
         use arrow::array::Array;
         let (cycle, eps, phi, co, lo, hi, z0, s2) = (
             getu("cycle")?,
@@ -320,9 +408,19 @@ fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
             get("z0")?,
             get("sigma2")?,
         );
-        let (pd, pc, acc) = (get("phi_bed_dilated")?, get("phi_bed_consolidated")?, get("mc_last_acceptance")?);
-        let (lat, tr, ta, se, rs, ms) =
-            (getu("lateral_kept")?, getu("mc_trials")?, getu("mc_accepted")?, getu("settles")?, getu("resettles")?, getu("mutual_supports")?);
+        let (pd, pc, acc) = (
+            get("phi_bed_dilated")?,
+            get("phi_bed_consolidated")?,
+            get("mc_last_acceptance")?,
+        );
+        let (lat, tr, ta, se, rs, ms) = (
+            getu("lateral_kept")?,
+            getu("mc_trials")?,
+            getu("mc_accepted")?,
+            getu("settles")?,
+            getu("resettles")?,
+            getu("mutual_supports")?,
+        );
         for r in 0..b.num_rows() {
             let report = lat.is_valid(r).then(|| CycleReport {
                 phi_bed_dilated: val(pd, r).unwrap_or(f64::NAN),
@@ -354,7 +452,12 @@ fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
 
 /// Runs (or resumes, or finds complete) the scene in `dir`; returns the
 /// cycle rows. `show_progress` draws the progress bar.
-pub fn execute(scene: &Scene, run_id: &str, dir: &Path, show_progress: bool) -> Result<Vec<CycleRow>> {
+pub fn execute(
+    scene: &Scene,
+    run_id: &str,
+    dir: &Path,
+    show_progress: bool,
+) -> Result<Vec<CycleRow>> {
     let total = scene.total_cycles();
     if let Some(m) = read_manifest(dir)? {
         if m.scene != *scene {
@@ -365,11 +468,16 @@ pub fn execute(scene: &Scene, run_id: &str, dir: &Path, show_progress: bool) -> 
             );
         }
         if m.status == "complete" {
-            eprintln!("{}: run already complete ({} cycles); nothing to do", dir.display(), m.cycles_done);
+            eprintln!(
+                "{}: run already complete ({} cycles); nothing to do",
+                dir.display(),
+                m.cycles_done
+            );
             return read_cycle_rows(&dir.join("cycles.parquet"));
         }
     }
-    std::fs::create_dir_all(dir.join("parts")).with_context(|| format!("cannot create {}", dir.display()))?;
+    std::fs::create_dir_all(dir.join("parts"))
+        .with_context(|| format!("cannot create {}", dir.display()))?;
     let params_json = serde_json::to_string(scene)?;
     let md = |kind: &str| -> Vec<(String, String)> {
         let mut m = store::frame_metadata(run_id, scene.box_length, &params_json);
@@ -394,17 +502,39 @@ pub fn execute(scene: &Scene, run_id: &str, dir: &Path, show_progress: bool) -> 
     // Where to start: the checkpoint if there is one, else the initial state.
     let (start, packing) = if checkpoint.exists() {
         let st = store::read_frames(&checkpoint)?;
-        let (_, c, p) = st.frames.into_iter().last().expect("a checkpoint holds a frame");
+        let (_, c, p) = st
+            .frames
+            .into_iter()
+            .last()
+            .expect("a checkpoint holds a frame");
         eprintln!("{}: resuming after cycle {c} of {total}", dir.display());
         (c, p)
     } else {
         let p = initial_packing(scene)?;
         let row = measure(0, 0, f64::NAN, &p, None);
         let frame = store::frame_batch(run_id, 0, &p);
-        store::write_table(&part(dir, "frames", 0), store::frame_schema(), &[frame.clone()], &md("frames"), false)?;
+        store::write_table(
+            &part(dir, "frames", 0),
+            store::frame_schema(),
+            &[frame.clone()],
+            &md("frames"),
+            false,
+        )?;
         let cb = cycles_batch(run_id, scene.n, &[row]);
-        store::write_table(&part(dir, "cycles", 0), cb.schema(), &[cb], &md("cycles"), false)?;
-        store::write_table(&checkpoint, store::frame_schema(), &[frame], &md("frames"), true)?;
+        store::write_table(
+            &part(dir, "cycles", 0),
+            cb.schema(),
+            &[cb],
+            &md("cycles"),
+            false,
+        )?;
+        store::write_table(
+            &checkpoint,
+            store::frame_schema(),
+            &[frame],
+            &md("frames"),
+            true,
+        )?;
         write_manifest(dir, &manifest)?;
         (0, p)
     };
@@ -435,23 +565,63 @@ pub fn execute(scene: &Scene, run_id: &str, dir: &Path, show_progress: bool) -> 
             .with_context(|| format!("{}: cycle {cyc}", dir.display()))?;
         let (check, row) = rayon::join(
             || check_packing(&bed.packing),
-            || measure(cyc, k as u32, scene.stages[k].eps, &bed.packing, Some(report.clone())),
+            || {
+                measure(
+                    cyc,
+                    k as u32,
+                    scene.stages[k].eps,
+                    &bed.packing,
+                    Some(report.clone()),
+                )
+            },
         );
         if !check.is_ok() {
-            let o: Vec<String> = check.overlaps.iter().take(5).map(|o| format!("{}-{:?} by {:.2e}", o.i, o.j, o.depth)).collect();
+            let o: Vec<String> = check
+                .overlaps
+                .iter()
+                .take(5)
+                .map(|o| format!("{}-{:?} by {:.2e}", o.i, o.j, o.depth))
+                .collect();
             let u: Vec<u32> = check.unstable.iter().take(5).map(|x| x.0).collect();
-            bail!("{}: cycle {cyc} broke the invariants (frame not written): overlaps {o:?}, unstable spheres {u:?}", dir.display());
+            bail!(
+                "{}: cycle {cyc} broke the invariants (frame not written): overlaps {o:?}, unstable spheres {u:?}",
+                dir.display()
+            );
         }
         let last = cyc == total;
         let frame = store::frame_batch(run_id, cyc, &bed.packing);
         if cyc % scene.store_every == 0 || last {
-            store::write_table(&part(dir, "frames", cyc), store::frame_schema(), &[frame.clone()], &md("frames"), false)?;
+            store::write_table(
+                &part(dir, "frames", cyc),
+                store::frame_schema(),
+                &[frame.clone()],
+                &md("frames"),
+                false,
+            )?;
         }
         let cb = cycles_batch(run_id, scene.n, std::slice::from_ref(&row));
-        store::write_table(&part(dir, "cycles", cyc), cb.schema(), &[cb], &md("cycles"), false)?;
+        store::write_table(
+            &part(dir, "cycles", cyc),
+            cb.schema(),
+            &[cb],
+            &md("cycles"),
+            false,
+        )?;
         let tb = timings_batch(run_id, cyc, &report);
-        store::write_table(&part(dir, "timings", cyc), tb.schema(), &[tb], &md("timings"), false)?;
-        store::write_table(&checkpoint, store::frame_schema(), &[frame], &md("frames"), false)?;
+        store::write_table(
+            &part(dir, "timings", cyc),
+            tb.schema(),
+            &[tb],
+            &md("timings"),
+            false,
+        )?;
+        store::write_table(
+            &checkpoint,
+            store::frame_schema(),
+            &[frame],
+            &md("frames"),
+            false,
+        )?;
         manifest.cycles_done = cyc;
         write_manifest(dir, &manifest)?;
         if let Some(b) = &mut bar {
@@ -479,11 +649,19 @@ fn consolidate(dir: &Path, md: &dyn Fn(&str) -> Vec<(String, String)>) -> Result
         for c in part_cycles(dir, table)? {
             batches.extend(store::read_table(&part(dir, table, c))?.1);
         }
-        let Some(first) = batches.first() else { continue };
+        let Some(first) = batches.first() else {
+            continue;
+        };
         let schema = first.schema();
         // Few large row groups: one batch per table.
         let all = arrow::compute::concat_batches(&schema, &batches)?;
-        store::write_table(&dir.join(format!("{table}.parquet")), schema, &[all], &md(table), true)?;
+        store::write_table(
+            &dir.join(format!("{table}.parquet")),
+            schema,
+            &[all],
+            &md(table),
+            true,
+        )?;
     }
     Ok(())
 }
@@ -492,23 +670,52 @@ fn consolidate(dir: &Path, md: &dyn Fn(&str) -> Vec<(String, String)>) -> Result
 /// cycles, then the steady values of each stage.
 fn print_summary(scene: &Scene, dir: &Path, rows: &[CycleRow]) {
     println!("run folder: {}", dir.display());
-    println!("{:>6} {:>10} {:>6} {:>9} {:>9} {:>9} {:>8}", "cycle", "stage", "eps", "phi_bulk", "c_bulk", "N_MC/N", "bridges");
+    println!(
+        "{:>6} {:>10} {:>6} {:>9} {:>9} {:>9} {:>8}",
+        "cycle", "stage", "eps", "phi_bulk", "c_bulk", "N_MC/N", "bridges"
+    );
     let total = rows.len().saturating_sub(1).max(1);
     let step = (total / 15).max(1);
-    for r in rows.iter().filter(|r| r.cycle as usize % step == 0 || r.cycle as usize == total) {
+    for r in rows
+        .iter()
+        .filter(|r| r.cycle as usize % step == 0 || r.cycle as usize == total)
+    {
         let f = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "-".into());
-        let stage = if r.report.is_none() { "initial".to_string() } else { scene.stages[r.stage as usize].name.clone() };
-        let eps = if r.eps.is_nan() { "-".into() } else { format!("{}", r.eps) };
+        let stage = if r.report.is_none() {
+            "initial".to_string()
+        } else {
+            scene.stages[r.stage as usize].name.clone()
+        };
+        let eps = if r.eps.is_nan() {
+            "-".into()
+        } else {
+            format!("{}", r.eps)
+        };
         let (mc, br) = match &r.report {
-            Some(c) => (format!("{:.1}", c.mc_trials as f64 / scene.n as f64), c.mutual_supports.to_string()),
+            Some(c) => (
+                format!("{:.1}", c.mc_trials as f64 / scene.n as f64),
+                c.mutual_supports.to_string(),
+            ),
             None => ("-".into(), "0".into()),
         };
-        println!("{:>6} {:>10} {:>6} {:>9} {:>9} {:>9} {:>8}", r.cycle, stage, eps, f(r.phi_bulk), f(r.coordination_bulk), mc, br);
+        println!(
+            "{:>6} {:>10} {:>6} {:>9} {:>9} {:>9} {:>8}",
+            r.cycle,
+            stage,
+            eps,
+            f(r.phi_bulk),
+            f(r.coordination_bulk),
+            mc,
+            br
+        );
     }
     let mut first = 1u64;
     for (k, st) in scene.stages.iter().enumerate() {
         let cut = transient_cut(st.cycles as usize) as u64;
-        let sel: Vec<&CycleRow> = rows.iter().filter(|r| r.report.is_some() && r.stage as usize == k && r.cycle >= first + cut).collect();
+        let sel: Vec<&CycleRow> = rows
+            .iter()
+            .filter(|r| r.report.is_some() && r.stage as usize == k && r.cycle >= first + cut)
+            .collect();
         first += st.cycles;
         let phi: Vec<f64> = sel.iter().filter_map(|r| r.phi_bulk).collect();
         let co: Vec<f64> = sel.iter().filter_map(|r| r.coordination_bulk).collect();

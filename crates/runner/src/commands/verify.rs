@@ -36,7 +36,11 @@ pub fn run(file: &Path) -> Result<ExitCode> {
         }
     }
     if bad > 0 {
-        eprintln!("error: {}: {bad} of {} frames violate the invariants", file.display(), stored.frames.len());
+        eprintln!(
+            "error: {}: {bad} of {} frames violate the invariants",
+            file.display(),
+            stored.frames.len()
+        );
         Ok(ExitCode::FAILURE)
     } else {
         println!("ok: {} frames", stored.frames.len());
