@@ -25,10 +25,24 @@ use std::collections::HashMap;
 /// mutual distances of at least 1, so only overlapping input spills.
 pub const SLOTS: usize = 4;
 
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 struct Entry {
     p: [f64; 3],
+    /// The sphere, or [`EMPTY`] for an unused slot.
     id: u32,
+}
+
+/// Marks an unused slot, so that a query can run through a column's slots
+/// without looking up how many each cell holds.
+const EMPTY: u32 = u32::MAX - 1;
+
+impl Default for Entry {
+    fn default() -> Self {
+        Entry {
+            p: [0.0; 3],
+            id: EMPTY,
+        }
+    }
 }
 
 /// Spheres binned into cells, with a copy of their centres.
@@ -55,6 +69,23 @@ pub struct CellGrid {
 }
 
 const ABSENT: u32 = u32::MAX;
+
+/// A cell index wrapped into `[0, n)`, with the number of periods removed.
+/// Query boxes reach at most a few cells past the period, so the common case
+/// needs no division.
+#[inline]
+fn wrap_index(i: i64, n: i64) -> (usize, f64) {
+    if (0..n).contains(&i) {
+        (i as usize, 0.0)
+    } else if (n..2 * n).contains(&i) {
+        ((i - n) as usize, 1.0)
+    } else if (-n..0).contains(&i) {
+        ((i + n) as usize, -1.0)
+    } else {
+        let w = i.rem_euclid(n);
+        (w as usize, ((i - w) / n) as f64)
+    }
+}
 
 impl CellGrid {
     /// An empty grid over `bbox` whose cells are at least `min_cell` wide.
@@ -184,7 +215,7 @@ impl CellGrid {
         let inline = &mut self.slots[c * SLOTS..c * SLOTS + n.min(SLOTS)];
         if let Some(k) = inline.iter().position(|e| e.id == id) {
             // Fill the hole with the last entry: from the spill if any.
-            let last = if n > SLOTS {
+            if n > SLOTS {
                 let v = self
                     .spill
                     .get_mut(&(c as u32))
@@ -193,11 +224,12 @@ impl CellGrid {
                 if v.is_empty() {
                     self.spill.remove(&(c as u32));
                 }
-                e
+                self.slots[c * SLOTS + k] = e;
             } else {
-                inline[n - 1]
-            };
-            self.slots[c * SLOTS + k] = last;
+                let last = c * SLOTS + n - 1;
+                self.slots[c * SLOTS + k] = self.slots[last];
+                self.slots[last] = Entry::default();
+            }
         } else if let Some(v) = self.spill.get_mut(&(c as u32)) {
             if let Some(k) = v.iter().position(|e| e.id == id) {
                 v.swap_remove(k);
@@ -297,23 +329,25 @@ impl CellGrid {
             (hi.y / self.hx).floor() as i64,
         );
         for iy in y0..=y1 {
-            let wy = iy.rem_euclid(n);
-            let sy = ((iy - wy) / n) as f64 * self.l;
+            let (wy, py) = wrap_index(iy, n);
+            let sy = py * self.l;
             for ix in x0..=x1 {
-                let wx = ix.rem_euclid(n);
-                let sx = ((ix - wx) / n) as f64 * self.l;
-                let base = (wy * n + wx) as usize * self.nz_cap;
-                for c in base + z0..=base + z1 {
-                    let k = self.count[c] as usize;
-                    for e in &self.slots[c * SLOTS..c * SLOTS + k.min(SLOTS)] {
-                        if f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
-                            return true;
-                        }
+                let (wx, px) = wrap_index(ix, n);
+                let sx = px * self.l;
+                let base = (wy * self.nx + wx) * self.nz_cap;
+                // The column's cells from z0 to z1 are contiguous.
+                for e in &self.slots[(base + z0) * SLOTS..(base + z1 + 1) * SLOTS] {
+                    if e.id != EMPTY && f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
+                        return true;
                     }
-                    if k > SLOTS {
-                        for e in &self.spill[&(c as u32)] {
-                            if f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
-                                return true;
+                }
+                if !self.spill.is_empty() {
+                    for c in base + z0..=base + z1 {
+                        if let Some(v) = self.spill.get(&(c as u32)) {
+                            for e in v {
+                                if f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
+                                    return true;
+                                }
                             }
                         }
                     }

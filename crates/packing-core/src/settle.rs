@@ -122,6 +122,7 @@ pub struct Settler {
     normals: Vec<Vec3>,
     /// Sphere images the last segment could meet (id, centre in its frame).
     cands: Vec<(u32, Vec3)>,
+    escapes: Vec<Vec3>,
 }
 
 /// A segment's path, parametrized by path length `s >= 0`, with the length
@@ -295,6 +296,7 @@ impl Settler {
             contacts: Vec::new(),
             normals: Vec::new(),
             cands: Vec::new(),
+            escapes: Vec::new(),
         }
     }
 
@@ -341,7 +343,13 @@ impl Settler {
         }
         let support = loop {
             if segments == 0 {
-                self.gather_contacts(grid, i, &p);
+                // A sphere above every column near it (a new drop) has no
+                // contacts; the column tops say so without a grid scan.
+                if p.z > grid.top_near(p.x, p.y, 1.0) + 1.0 + CONTACT_TOL {
+                    self.contacts.clear();
+                } else {
+                    self.gather_contacts(grid, i, &p);
+                }
             } else {
                 self.contacts_from_candidates(&p);
             }
@@ -356,7 +364,8 @@ impl Settler {
             let (face, dir) = match stability::steepest_descent(&self.normals) {
                 Some(d) => (d.face, d.dir),
                 None => {
-                    let escapes = stability::horizontal_escapes(&self.normals);
+                    stability::horizontal_escapes_into(&self.normals, &mut self.escapes);
+                    let escapes = &self.escapes;
                     if escapes.is_empty() {
                         let t = stability::support_triple(&self.normals)
                             .expect("a strictly stable sphere has a support triple");
@@ -501,13 +510,24 @@ impl Settler {
     fn segment(&mut self, grid: &CellGrid, i: usize, p: &Vec3, face: Face, dir: &Vec3) -> Vec3 {
         let mut cands = std::mem::take(&mut self.cands);
         cands.clear();
-        let collect = |lo: Vec3, hi: Vec3, cands: &mut Vec<(u32, Vec3)>| {
-            grid.for_each_in_box(lo, hi, |id, q| {
-                if id as usize != i {
-                    cands.push((id, q));
-                }
-            });
-        };
+        // Candidates are kept only within `r` of `c` (a ball around the arc
+        // travelled, or a vertical cylinder when `column`): the others cannot
+        // be met and cannot touch the segment's end.
+        let collect =
+            |c: Vec3, r: f64, column: bool, lo: Vec3, hi: Vec3, cands: &mut Vec<(u32, Vec3)>| {
+                let r2 = (r + CONTACT_TOL) * (r + CONTACT_TOL);
+                grid.for_each_in_box(lo, hi, |id, q| {
+                    let w = q - c;
+                    let d2 = if column {
+                        w.x * w.x + w.y * w.y
+                    } else {
+                        w.norm_squared()
+                    };
+                    if d2 <= r2 && id as usize != i {
+                        cands.push((id, q));
+                    }
+                });
+            };
         let contacts = &self.contacts;
         let is_contact = |id: u32, q: &Vec3| {
             contacts
@@ -532,6 +552,9 @@ impl Settler {
                 loop {
                     let bottom = top - 2.0;
                     collect(
+                        *p,
+                        1.0,
+                        true,
                         Vec3::new(p.x - 1.0, p.y - 1.0, bottom),
                         Vec3::new(p.x + 1.0, p.y + 1.0, top),
                         &mut cands,
@@ -554,10 +577,18 @@ impl Settler {
             }
             Path::Meridian { c, h, theta0 } => {
                 let (s0, c0) = theta0.sin_cos();
-                let end = c + h;
-                let lo = Vec3::new(p.x.min(end.x) - 1.0, p.y.min(end.y) - 1.0, c.z - 1.0);
-                let hi = Vec3::new(p.x.max(end.x) + 1.0, p.y.max(end.y) + 1.0, p.z + 1.0);
-                collect(lo, hi, &mut cands);
+                // The arc to the equator lies within 2 sin(sweep / 4) of its midpoint.
+                let sweep = FRAC_PI_2 - theta0;
+                let mid = path.at(0.5 * sweep);
+                let r = 2.0 * (0.25 * sweep).sin() + 1.0;
+                collect(
+                    mid,
+                    r,
+                    false,
+                    mid - Vec3::new(r, r, r),
+                    mid + Vec3::new(r, r, r),
+                    &mut cands,
+                );
                 for &(id, q) in &cands {
                     let d = q - c;
                     let dd = d.norm_squared();
@@ -597,9 +628,28 @@ impl Settler {
                 ..
             } => {
                 let r1 = rho + 1.0;
-                let lo = Vec3::new(m.x - r1, m.y - r1, m.z - rho * s_ax - 1.0);
-                let hi = Vec3::new(m.x + r1, m.y + r1, p.z + 1.0);
-                collect(lo, hi, &mut cands);
+                // The arc travelled (angle best / rho, at most a half turn in
+                // practice) lies within 2 rho sin(angle / 4) of its midpoint;
+                // only spheres within 1 of that ball can be met.
+                let sweep = best / rho;
+                if sweep <= std::f64::consts::PI {
+                    let mid = path.at(0.5 * best);
+                    let r = 2.0 * rho * (0.25 * sweep).sin() + 1.0;
+                    collect(
+                        mid,
+                        r,
+                        false,
+                        mid - Vec3::new(r, r, r),
+                        mid + Vec3::new(r, r, r),
+                        &mut cands,
+                    );
+                } else {
+                    let (lo, hi) = (
+                        Vec3::new(m.x - r1, m.y - r1, m.z - rho * s_ax - 1.0),
+                        Vec3::new(m.x + r1, m.y + r1, p.z + 1.0),
+                    );
+                    collect(m, r1, false, lo, hi, &mut cands);
+                }
                 let mut best_psi = best / rho;
                 // The arc's ends in the (e1, e2) plane, for a cheap rejection.
                 let (u0s, u0c) = phi0.sin_cos();

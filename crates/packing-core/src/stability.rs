@@ -142,25 +142,34 @@ pub fn steepest_descent(normals: &[Vec3]) -> Option<Descent> {
 /// contact constrains a horizontal move (a sphere exactly on an apex) the
 /// answer is `[Vec3::zeros()]`: every horizontal direction is free.
 pub fn horizontal_escapes(normals: &[Vec3]) -> Vec<Vec3> {
-    let constraining: Vec<Vec3> = normals
-        .iter()
-        .map(|n| Vec3::new(n.x, n.y, 0.0))
-        .filter(|h| h.norm() > DIRECTION_TOL)
-        .collect();
-    if constraining.is_empty() {
-        return vec![Vec3::zeros()];
+    let mut out = Vec::new();
+    horizontal_escapes_into(normals, &mut out);
+    out
+}
+
+/// [`horizontal_escapes`] into a caller's buffer (cleared first), without
+/// allocating once the buffer has grown.
+pub fn horizontal_escapes_into(normals: &[Vec3], out: &mut Vec<Vec3>) {
+    out.clear();
+    let constraining = || {
+        normals
+            .iter()
+            .map(|n| Vec3::new(n.x, n.y, 0.0))
+            .filter(|h| h.norm() > DIRECTION_TOL)
+    };
+    if constraining().next().is_none() {
+        out.push(Vec3::zeros());
+        return;
     }
-    let mut out: Vec<Vec3> = Vec::new();
-    for h in &constraining {
+    for h in constraining() {
         let u = h.normalize();
         for cand in [Vec3::new(-u.y, u.x, 0.0), Vec3::new(u.y, -u.x, 0.0)] {
-            let ok = constraining.iter().all(|k| cand.dot(k) >= -DIRECTION_TOL);
+            let ok = constraining().all(|k| cand.dot(&k) >= -DIRECTION_TOL);
             if ok && !out.iter().any(|o| (o - cand).norm() < 1e-9) {
                 out.push(cand);
             }
         }
     }
-    out
 }
 
 /// Whether a sphere with these contact normals is stable (model.md section

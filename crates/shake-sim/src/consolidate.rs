@@ -44,7 +44,8 @@ pub const SKIN: f64 = 0.3;
 /// y) that brings the neighbour's unwrapped position next to the sphere's.
 struct Neighbours {
     bbox: packing_core::PeriodicBox,
-    lists: Vec<Vec<(u32, [f64; 2])>>,
+    /// Per sphere: (neighbour, periods to add to its unwrapped x and y).
+    lists: Vec<Vec<(u32, [i16; 2])>>,
     refs: Vec<Vec3>,
     grid: packing_core::CellGrid,
 }
@@ -78,7 +79,7 @@ impl Neighbours {
     }
 
     /// The spheres whose references are within `1 + SKIN` of `refs[i]`, with shifts.
-    fn query(&self, i: usize) -> Vec<(u32, [f64; 2])> {
+    fn query(&self, i: usize) -> Vec<(u32, [i16; 2])> {
         let l = self.bbox.length();
         let ri = self.refs[i];
         let wi = self.wrapped(&ri);
@@ -86,7 +87,7 @@ impl Neighbours {
         self.grid.for_each_within(wi, 1.0 + SKIN, |j, q, _| {
             if j as usize != i {
                 let s = (q - wi) + ri - self.refs[j as usize];
-                out.push((j, [l * (s.x / l).round(), l * (s.y / l).round()]));
+                out.push((j, [(s.x / l).round() as i16, (s.y / l).round() as i16]));
             }
         });
         out
@@ -109,9 +110,14 @@ impl Neighbours {
 
     #[inline]
     fn overlaps(&self, i: usize, r: &Vec3, upos: &[Vec3]) -> bool {
+        let l = self.bbox.length();
         self.lists[i].iter().any(|&(j, s)| {
             let q = upos[j as usize];
-            let (dx, dy, dz) = (r.x - q.x - s[0], r.y - q.y - s[1], r.z - q.z);
+            let (dx, dy, dz) = (
+                r.x - q.x - l * s[0] as f64,
+                r.y - q.y - l * s[1] as f64,
+                r.z - q.z,
+            );
             dx * dx + dy * dy + dz * dz < 1.0
         })
     }
@@ -140,17 +146,17 @@ impl Phase for Consolidation {
             let mut accepted = 0u64;
             for _ in 0..batch {
                 let i = rng.random_range(0..n);
-                let a: [f64; 3] = [rng.random(), rng.random(), rng.random()];
-                let az = 2.0 * a[2] - 1.0;
+                // The vertical component first: a trial that cannot go down
+                // is rejected before the other two are drawn.
+                let az = 2.0 * rng.random::<f64>() - 1.0;
                 if az >= 0.0 {
                     continue;
                 }
-                let r = upos[i]
-                    + Vec3::new(
-                        (2.0 * a[0] - 1.0) * self.d,
-                        (2.0 * a[1] - 1.0) * self.d,
-                        az * self.d,
-                    );
+                let (ax, ay) = (
+                    2.0 * rng.random::<f64>() - 1.0,
+                    2.0 * rng.random::<f64>() - 1.0,
+                );
+                let r = upos[i] + Vec3::new(ax * self.d, ay * self.d, az * self.d);
                 if r.z < 0.5 || nb.overlaps(i, &r, &upos) {
                     continue;
                 }
