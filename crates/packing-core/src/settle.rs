@@ -12,9 +12,10 @@
 //!
 //! A segment ends at its first event: a new contact (a quadratic along a
 //! line, a trigonometric equation `A cos + B sin = C` along an arc), the base,
-//! or the loss of a contact. Contacts are then found afresh from the grid,
-//! and the centre is put back at distance exactly 1 from each of them, so that
-//! round-off does not accumulate over long chains of rolls.
+//! or the loss of a contact. Contacts are then found afresh, and the next path
+//! is built on the contacts it keeps, so it starts at distance exactly 1 from
+//! them and round-off does not accumulate over long chains of rolls; a sphere
+//! at rest is put at distance exactly 1 from its three supports.
 //!
 //! **Degenerate equilibria.** On an apex, on the symmetric saddle of two
 //! spheres, on an edge of the support triangle, or on supports whose
@@ -46,10 +47,31 @@ use std::f64::consts::{FRAC_PI_2, TAU};
 /// 1e-8; a real re-contact this close would overlap by less than 1e-12.
 pub const ANGLE_WINDOW: f64 = 1e-6;
 
-/// Gauss-Seidel sweeps of the re-projection onto the contacts. The errors
-/// it removes are at round-off level and the contact normals are far from
-/// parallel, so one sweep brings them back to round-off; a second makes sure.
-const PROJECTION_SWEEPS: usize = 2;
+/// Puts a resting centre at distance exactly 1 from its three supports
+/// (Newton steps on the three distance equations; the corrections are at
+/// round-off level, so two or three steps reach the fixed point). Rolling
+/// segments need no such step: each path is built on its kept contacts, so
+/// it starts at distance exactly 1 from them. Only the supports are used,
+/// never a contact that is being left, which could pull the centre off them.
+fn project_onto(p: &mut Vec3, c: [Vec3; 3]) {
+    for _ in 0..4 {
+        let w = c.map(|ck| *p - ck);
+        let d = w.map(|wk| wk.norm());
+        let r = nalgebra::Vector3::new(d[0] - 1.0, d[1] - 1.0, d[2] - 1.0);
+        if r.amax() < 1e-15 {
+            return;
+        }
+        let j = nalgebra::Matrix3::from_rows(&[
+            (w[0] / d[0]).transpose(),
+            (w[1] / d[1]).transpose(),
+            (w[2] / d[2]).transpose(),
+        ]);
+        match j.try_inverse() {
+            Some(inv) => *p -= inv * r,
+            None => return,
+        }
+    }
+}
 
 /// The source of tie-breaking numbers: uniform in `[0, 1)`. The kernel asks
 /// only at degenerate equilibria, so it costs nothing in ordinary segments.
@@ -357,7 +379,6 @@ impl Settler {
                 p.z = p.z.max(0.5);
                 break Support::Base;
             }
-            self.project(&mut p);
             self.normals.clear();
             self.normals
                 .extend(self.contacts.iter().map(|c| (p - c.c).normalize()));
@@ -371,6 +392,7 @@ impl Settler {
                             .expect("a strictly stable sphere has a support triple");
                         let mut ids = t.map(|k| SphereId(self.contacts[k].id));
                         ids.sort();
+                        project_onto(&mut p, t.map(|k| self.contacts[k].c));
                         break Support::Spheres(ids);
                     }
                     let e = if escapes.len() == 1 && escapes[0] == Vec3::zeros() {
@@ -439,20 +461,6 @@ impl Settler {
                 contacts.push(Contact { id, c });
             }
         });
-    }
-
-    /// Puts `p` at distance exactly 1 from every contact (Gauss-Seidel sweeps;
-    /// the corrections are at round-off level).
-    fn project(&self, p: &mut Vec3) {
-        for _ in 0..PROJECTION_SWEEPS {
-            for c in &self.contacts {
-                let w = *p - c.c;
-                let n = w.norm();
-                if n > 0.0 {
-                    *p = c.c + w / n;
-                }
-            }
-        }
     }
 
     /// The face along which a degenerate equilibrium is left in the

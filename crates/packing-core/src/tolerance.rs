@@ -17,10 +17,11 @@ pub const CONTACT_TOL: f64 = 1e-9;
 /// round-off level; this is the acceptance bound of issue 2.
 pub const OVERLAP_TOL: f64 = 1e-9;
 
-/// A kernel segment shorter than this is no move (used by the stabilization
-/// phase to decide that a sphere did not move, so round-off cannot keep the
-/// queue going).
-pub const MOVE_TOL: f64 = 1e-9;
+/// A settle that moves a sphere less than this is no move: the stabilization
+/// does not re-queue the spheres resting on it, so round-off (1e-15) cannot
+/// keep the queue going. Three orders below [`CONTACT_TOL`], so that the
+/// contacts of spheres left resting on it stay contacts.
+pub const MOVE_TOL: f64 = 1e-12;
 
 /// A direction is "not into" a contact when its component along the contact
 /// normal is above `-DIRECTION_TOL` (unit vectors, so this is an angle).
