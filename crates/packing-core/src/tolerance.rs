@@ -7,10 +7,14 @@
 //! that and orders of magnitude below any physical length of the model
 //! (Monte Carlo steps of 1e-2, gaps after dilation of order eps).
 
-/// Two spheres touch when their centre distance is within this of 1. Four
-/// orders above accumulated round-off; a random gap left by a Monte Carlo
-/// move of size 0.01 falls below it with probability about 1e-7.
-pub const CONTACT_TOL: f64 = 1e-9;
+/// Two spheres touch when their centre distance is within this of 1. Three
+/// orders above accumulated round-off, and an order below [`OVERLAP_TOL`]:
+/// the kernel builds each path on its kept contacts at distance exactly 1,
+/// which moves a centre found within this tolerance by up to this much, and
+/// that move must never amount to an overlap the checks report (a Monte
+/// Carlo phase leaves gaps of every size, some far below 1e-9). A random gap
+/// left by a move of size 0.01 falls below it with probability about 1e-8.
+pub const CONTACT_TOL: f64 = 1e-10;
 
 /// Checks report an overlap when a centre distance is below `1 - OVERLAP_TOL`
 /// (or a centre below `0.5 - OVERLAP_TOL`). The kernel keeps overlaps at
@@ -19,7 +23,7 @@ pub const OVERLAP_TOL: f64 = 1e-9;
 
 /// A settle that moves a sphere less than this is no move: the stabilization
 /// does not re-queue the spheres resting on it, so round-off (1e-15) cannot
-/// keep the queue going. Three orders below [`CONTACT_TOL`], so that the
+/// keep the queue going. Two orders below [`CONTACT_TOL`], so that the
 /// contacts of spheres left resting on it stay contacts.
 pub const MOVE_TOL: f64 = 1e-12;
 

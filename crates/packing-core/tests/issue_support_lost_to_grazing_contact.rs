@@ -1,5 +1,5 @@
 //! Regression: a sphere at rest kept a support at 1 + 1.1e-9, just outside
-//! the contact tolerance, so a later check found it unstable (cycle 127 of
+//! the contact tolerance of the time (1e-9), so a later check found it unstable (cycle 127 of
 //! the no-Monte-Carlo scene). Cause: the kernel re-projected the centre onto
 //! every contact within tolerance, including one it was leaving; the pull of
 //! that contact moved it off its supports. Now a resting centre is projected
@@ -21,8 +21,8 @@ fn a_grazing_contact_does_not_pull_a_resting_sphere_off_its_supports() {
         .collect();
     let z_land = 0.5 + (1.0 - r * r).sqrt();
     // A sphere beside the landing point, between two supports, at
-    // 1 + 9e-10 from it: within the contact tolerance, never pushed into.
-    let (h, d): (f64, f64) = (1.0 + 5e-10, 1.0 + 9e-10);
+    // 1 + 9e-11 from it: within the contact tolerance, never pushed into.
+    let (h, d): (f64, f64) = (1.0 + 5e-11, 1.0 + 9e-11);
     let dz = (d * d - h * h).sqrt();
     let t = std::f64::consts::PI / 3.0;
     fixed.push([cx + h * t.cos(), cy + h * t.sin(), z_land + dz]);
