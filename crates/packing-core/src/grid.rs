@@ -288,9 +288,9 @@ impl CellGrid {
         );
         let n = self.nx as i64;
         for iy in y0..=y1 {
+            let wy = wrap_index(iy, n).0;
             for ix in x0..=x1 {
-                let col = (iy.rem_euclid(n) * n + ix.rem_euclid(n)) as usize;
-                top = top.max(self.column_top[col]);
+                top = top.max(self.column_top[wy * self.nx + wrap_index(ix, n).0]);
             }
         }
         top
