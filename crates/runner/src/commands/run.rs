@@ -85,7 +85,9 @@ pub struct CycleRow {
     pub coordination_bulk: Option<f64>,
     /// Bulk slab bounds.
     pub slab: Option<(f64, f64)>,
-    /// Bed height z0 and surface width sigma^2.
+    /// Pairs of spheres that support each other (0 for a deposit).
+    pub mutual_supports: u64,
+    /// Bed height z0.
     pub z0: f64,
     /// Surface width.
     pub sigma2: f64,
@@ -258,6 +260,7 @@ fn measure(cycle: u64, stage: u32, eps: f64, p: &Packing, report: Option<CycleRe
         phi_bulk: v.map(|v| v.phi),
         coordination_bulk: c.map(|c| c.mean),
         slab: v.map(|v| (v.slab.lo, v.slab.hi)),
+        mutual_supports: p.mutual_support_pairs() as u64,
         z0: surf.z0,
         sigma2: surf.sigma2,
         report,
@@ -321,7 +324,7 @@ pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
         ),
         ("settles", u(&|c| c.settles)),
         ("resettles", u(&|c| c.resettles)),
-        ("mutual_supports", u(&|c| c.mutual_supports)),
+        ("mutual_supports", Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.mutual_supports)))),
     ];
     let nullable = [
         "eps",
@@ -340,7 +343,6 @@ pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
         "mc_last_acceptance",
         "settles",
         "resettles",
-        "mutual_supports",
     ];
     batch_of(cols, &nullable)
 }
@@ -441,6 +443,7 @@ fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
                 phi_bulk: val(phi, r),
                 coordination_bulk: val(co, r),
                 slab: val(lo, r).zip(val(hi, r)),
+                mutual_supports: ms.value(r),
                 z0: val(z0, r).unwrap_or(f64::NAN),
                 sigma2: val(s2, r).unwrap_or(f64::NAN),
                 report,
@@ -696,7 +699,7 @@ fn print_summary(scene: &Scene, dir: &Path, rows: &[CycleRow]) {
                 format!("{:.1}", c.mc_trials as f64 / scene.n as f64),
                 c.mutual_supports.to_string(),
             ),
-            None => ("-".into(), "0".into()),
+            None => ("-".into(), r.mutual_supports.to_string()),
         };
         println!(
             "{:>6} {:>10} {:>6} {:>9} {:>9} {:>9} {:>8}",
