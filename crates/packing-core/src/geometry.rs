@@ -125,7 +125,7 @@ mod tests {
         let b = PeriodicBox::new(8.0).unwrap();
         assert_eq!(b.wrap_coord(9.5), (1.5, 1));
         assert_eq!(b.wrap_coord(-0.5), (7.5, -1));
-        assert_eq!(b.wrap_coord(-1e-17).0 < 8.0, true);
+        assert!(b.wrap_coord(-1e-17).0 < 8.0);
         let d = b.min_image(Vec3::new(7.5, -7.0, 3.0));
         assert!((d - Vec3::new(-0.5, 1.0, 3.0)).norm() < 1e-15);
     }

@@ -290,7 +290,7 @@ impl Path {
 fn first_root(x_root: f64, x0: f64, in_contact: bool) -> f64 {
     let d = (x_root - x0).rem_euclid(TAU);
     if in_contact {
-        if d < ANGLE_WINDOW || d > TAU - ANGLE_WINDOW {
+        if !(ANGLE_WINDOW..=TAU - ANGLE_WINDOW).contains(&d) {
             f64::INFINITY
         } else {
             x0 + d

@@ -160,7 +160,7 @@ impl ShakeCycle {
                 batch: p.batch,
             }));
         }
-        phases.push(Box::new(Stabilization::default()));
+        phases.push(Box::new(Stabilization));
         Self { phases }
     }
 

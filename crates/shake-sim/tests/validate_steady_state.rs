@@ -49,20 +49,18 @@ fn steady_state_depends_on_eps_not_on_the_seed() {
     let (sa, sb) = (block_average(&a[cut..]), block_average(&b[cut..]));
     let z = (sa.mean - sb.mean).abs() / (sa.error.powi(2) + sb.error.powi(2)).sqrt();
     assert!(z < 4.0, "seeds 1 and 2 at eps = 0.5: {sa:?} vs {sb:?}");
-    // Large eps loosens the bed below the sequential deposit ...
+    // Large eps loosens the bed below the sequential deposit's bulk volume
+    // fraction (0.581, Barker and Mehta 1992; our ten-seed mean is 0.5816)
+    // and small eps compacts it beyond, by more than three error bars. One
+    // deposit's thin bulk slab is too noisy a reference.
+    const SEQUENTIAL: f64 = 0.581;
     assert!(
-        sa.mean < d1 - 0.005,
-        "eps = 0.5: {} vs deposit {d1}",
-        sa.mean
+        sa.mean + 3.0 * sa.error < SEQUENTIAL,
+        "eps = 0.5: {sa:?} (deposit of seed 1: {d1})"
     );
-    // ... small eps compacts it beyond.
-    let (d, s, cs) = series(1, 0.05, 60);
+    let (_, s, cs) = series(1, 0.05, 60);
     let ss = block_average(&s[cut..]);
-    assert!(
-        ss.mean > d + 0.002,
-        "eps = 0.05: {} vs deposit {d}",
-        ss.mean
-    );
+    assert!(ss.mean - 3.0 * ss.error > SEQUENTIAL, "eps = 0.05: {ss:?}");
     // Bridges carry fewer contacts: coordination well below 6.
     for (eps, c) in [(0.5, &ca), (0.05, &cs)] {
         let m = block_average(&c[cut..]).mean;

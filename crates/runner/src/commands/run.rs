@@ -158,10 +158,9 @@ fn part_cycles(dir: &Path, table: &str) -> Result<Vec<u64>> {
         if let Some(c) = name
             .strip_prefix(&format!("{table}-"))
             .and_then(|s| s.strip_suffix(".parquet"))
+            && let Ok(c) = c.parse()
         {
-            if let Ok(c) = c.parse() {
-                out.push(c);
-            }
+            out.push(c);
         }
     }
     out.sort();
@@ -324,7 +323,12 @@ pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
         ),
         ("settles", u(&|c| c.settles)),
         ("resettles", u(&|c| c.resettles)),
-        ("mutual_supports", Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.mutual_supports)))),
+        (
+            "mutual_supports",
+            Arc::new(UInt64Array::from_iter_values(
+                rows.iter().map(|r| r.mutual_supports),
+            )),
+        ),
     ];
     let nullable = [
         "eps",
@@ -519,7 +523,7 @@ pub fn execute(
         store::write_table(
             &part(dir, "frames", 0),
             store::frame_schema(),
-            &[frame.clone()],
+            std::slice::from_ref(&frame),
             &md("frames"),
             false,
         )?;
@@ -597,7 +601,7 @@ pub fn execute(
             store::write_table(
                 &part(dir, "frames", cyc),
                 store::frame_schema(),
-                &[frame.clone()],
+                std::slice::from_ref(&frame),
                 &md("frames"),
                 false,
             )?;
@@ -681,7 +685,7 @@ fn print_summary(scene: &Scene, dir: &Path, rows: &[CycleRow]) {
     let step = (total / 15).max(1);
     for r in rows
         .iter()
-        .filter(|r| r.cycle as usize % step == 0 || r.cycle as usize == total)
+        .filter(|r| (r.cycle as usize).is_multiple_of(step) || r.cycle as usize == total)
     {
         let f = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "-".into());
         let stage = if r.report.is_none() {
