@@ -146,6 +146,24 @@ fn part(dir: &Path, table: &str, cycle: u64) -> PathBuf {
         .join(format!("{table}-{cycle:06}.parquet"))
 }
 
+/// Writes one cycle's part of a table (atomic; not synced: a killed process
+/// leaves it either whole or absent, which is all resuming needs).
+fn write_part(
+    dir: &Path,
+    table: &str,
+    cycle: u64,
+    batch: RecordBatch,
+    md: &[(String, String)],
+) -> Result<()> {
+    store::write_table(
+        &part(dir, table, cycle),
+        batch.schema(),
+        &[batch],
+        md,
+        false,
+    )
+}
+
 /// Cycles of the parts of `table` present in the run folder, sorted.
 fn part_cycles(dir: &Path, table: &str) -> Result<Vec<u64>> {
     let pdir = dir.join("parts");
@@ -520,27 +538,15 @@ pub fn execute(
         let p = initial_packing(scene)?;
         let row = measure(0, 0, f64::NAN, &p, None);
         let frame = store::frame_batch(run_id, 0, &p);
-        store::write_table(
-            &part(dir, "frames", 0),
-            store::frame_schema(),
-            std::slice::from_ref(&frame),
-            &md("frames"),
-            false,
-        )?;
+        write_part(dir, "frames", 0, frame.clone(), &md("frames"))?;
         let cb = cycles_batch(run_id, scene.n, &[row]);
-        store::write_table(
-            &part(dir, "cycles", 0),
-            cb.schema(),
-            &[cb],
-            &md("cycles"),
-            false,
-        )?;
+        write_part(dir, "cycles", 0, cb, &md("cycles"))?;
         store::write_table(
             &checkpoint,
             store::frame_schema(),
             &[frame],
             &md("frames"),
-            true,
+            false,
         )?;
         write_manifest(dir, &manifest)?;
         (0, p)
@@ -598,30 +604,12 @@ pub fn execute(
         let last = cyc == total;
         let frame = store::frame_batch(run_id, cyc, &bed.packing);
         if cyc % scene.store_every == 0 || last {
-            store::write_table(
-                &part(dir, "frames", cyc),
-                store::frame_schema(),
-                std::slice::from_ref(&frame),
-                &md("frames"),
-                false,
-            )?;
+            write_part(dir, "frames", cyc, frame.clone(), &md("frames"))?;
         }
         let cb = cycles_batch(run_id, scene.n, std::slice::from_ref(&row));
-        store::write_table(
-            &part(dir, "cycles", cyc),
-            cb.schema(),
-            &[cb],
-            &md("cycles"),
-            false,
-        )?;
+        write_part(dir, "cycles", cyc, cb, &md("cycles"))?;
         let tb = timings_batch(run_id, cyc, &report);
-        store::write_table(
-            &part(dir, "timings", cyc),
-            tb.schema(),
-            &[tb],
-            &md("timings"),
-            false,
-        )?;
+        write_part(dir, "timings", cyc, tb, &md("timings"))?;
         store::write_table(
             &checkpoint,
             store::frame_schema(),
