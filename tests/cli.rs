@@ -473,3 +473,32 @@ fn bad_scenes_get_one_line_errors() {
         "different scene",
     );
 }
+
+#[test]
+fn a_scene_can_start_from_a_stored_configuration() {
+    let dir = tempfile::tempdir().unwrap();
+    let start = deposit_file(dir.path(), "start.parquet", "300", "5", "4");
+    let body = |n: u32| {
+        format!(
+            "[system]\nn = {n}\nbox = 5.0\nseed = 4\n[initial]\nkind = \"file\"\npath = \"{}\"\n[[stage]]\neps = 0.2\ncycles = 2\n",
+            start.display()
+        )
+    };
+    let scene = dir.path().join("from-file.toml");
+    std::fs::write(&scene, body(300)).unwrap();
+    let out = dir.path().join("run");
+    run_to_end(&scene, &out, &[]);
+    let frames = store::read_frames(&out.join("frames.parquet")).unwrap();
+    let first = store::read_frames(&start).unwrap();
+    assert_eq!(frames.frames[0].2, first.frames[0].2, "cycle 0 is the stored configuration");
+    // The same scene from a deposit of the same seed gives the same run.
+    let dep = dir.path().join("from-deposit.toml");
+    std::fs::write(&dep, "[system]\nn = 300\nbox = 5.0\nseed = 4\n[[stage]]\neps = 0.2\ncycles = 2\n").unwrap();
+    let out2 = dir.path().join("run2");
+    run_to_end(&dep, &out2, &[]);
+    let f2 = store::read_frames(&out2.join("frames.parquet")).unwrap();
+    assert_eq!(frames.frames.last().unwrap().2, f2.frames.last().unwrap().2);
+    // A file that does not match the system is refused, naming the field.
+    std::fs::write(&scene, body(301)).unwrap();
+    assert_one_line_error(&powder(&["run", scene.to_str().unwrap(), "--out", dir.path().join("bad").to_str().unwrap()]), "system.n");
+}
