@@ -502,3 +502,22 @@ fn a_scene_can_start_from_a_stored_configuration() {
     std::fs::write(&scene, body(301)).unwrap();
     assert_one_line_error(&powder(&["run", scene.to_str().unwrap(), "--out", dir.path().join("bad").to_str().unwrap()]), "system.n");
 }
+
+/// Every scene shipped in pipelines/ parses and validates.
+#[test]
+fn shipped_scenes_are_valid() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../pipelines");
+    let mut names = Vec::new();
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let s = runner::scene::load(&p).unwrap_or_else(|e| panic!("{e}"));
+            names.push((s.name.clone(), s.n, s.total_cycles()));
+        }
+    }
+    names.sort();
+    assert!(names.contains(&("quickstart".into(), 400, 30)), "{names:?}");
+    for paper in ["paper-eps0.05", "paper-eps0.5", "no-mc-eps0.5"] {
+        assert!(names.contains(&(paper.into(), 1300, 150)), "{paper} missing: {names:?}");
+    }
+}
