@@ -490,17 +490,32 @@ fn a_scene_can_start_from_a_stored_configuration() {
     run_to_end(&scene, &out, &[]);
     let frames = store::read_frames(&out.join("frames.parquet")).unwrap();
     let first = store::read_frames(&start).unwrap();
-    assert_eq!(frames.frames[0].2, first.frames[0].2, "cycle 0 is the stored configuration");
+    assert_eq!(
+        frames.frames[0].2, first.frames[0].2,
+        "cycle 0 is the stored configuration"
+    );
     // The same scene from a deposit of the same seed gives the same run.
     let dep = dir.path().join("from-deposit.toml");
-    std::fs::write(&dep, "[system]\nn = 300\nbox = 5.0\nseed = 4\n[[stage]]\neps = 0.2\ncycles = 2\n").unwrap();
+    std::fs::write(
+        &dep,
+        "[system]\nn = 300\nbox = 5.0\nseed = 4\n[[stage]]\neps = 0.2\ncycles = 2\n",
+    )
+    .unwrap();
     let out2 = dir.path().join("run2");
     run_to_end(&dep, &out2, &[]);
     let f2 = store::read_frames(&out2.join("frames.parquet")).unwrap();
     assert_eq!(frames.frames.last().unwrap().2, f2.frames.last().unwrap().2);
     // A file that does not match the system is refused, naming the field.
     std::fs::write(&scene, body(301)).unwrap();
-    assert_one_line_error(&powder(&["run", scene.to_str().unwrap(), "--out", dir.path().join("bad").to_str().unwrap()]), "system.n");
+    assert_one_line_error(
+        &powder(&[
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            dir.path().join("bad").to_str().unwrap(),
+        ]),
+        "system.n",
+    );
 }
 
 /// Every scene shipped in pipelines/ parses and validates.
@@ -518,6 +533,9 @@ fn shipped_scenes_are_valid() {
     names.sort();
     assert!(names.contains(&("quickstart".into(), 400, 30)), "{names:?}");
     for paper in ["paper-eps0.05", "paper-eps0.5", "no-mc-eps0.5"] {
-        assert!(names.contains(&(paper.into(), 1300, 150)), "{paper} missing: {names:?}");
+        assert!(
+            names.contains(&(paper.into(), 1300, 150)),
+            "{paper} missing: {names:?}"
+        );
     }
 }

@@ -50,7 +50,7 @@ fn steady_state_depends_on_eps_not_on_the_seed() {
     let z = (sa.mean - sb.mean).abs() / (sa.error.powi(2) + sb.error.powi(2)).sqrt();
     assert!(z < 4.0, "seeds 1 and 2 at eps = 0.5: {sa:?} vs {sb:?}");
     // Large eps loosens the bed below the sequential deposit's bulk volume
-    // fraction (0.581, Barker and Mehta 1992; our ten-seed mean is 0.5816)
+    // fraction (0.581, Barker and Mehta 1992; our ten-seed mean is 0.5813)
     // and small eps compacts it beyond, by more than three error bars. One
     // deposit's thin bulk slab is too noisy a reference.
     const SEQUENTIAL: f64 = 0.581;
