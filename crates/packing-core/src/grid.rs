@@ -70,6 +70,15 @@ pub struct CellGrid {
 
 const ABSENT: u32 = u32::MAX;
 
+/// `floor(x)` as an integer. The baseline x86-64 target has no rounding
+/// instruction, so `f64::floor` is a library call; cell indices need only
+/// this truncation and its correction for negative values.
+#[inline]
+fn floor_index(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x { t - 1 } else { t }
+}
+
 /// A cell index wrapped into `[0, n)`, with the number of periods removed.
 /// Query boxes reach at most a few cells past the period, so the common case
 /// needs no division.
@@ -279,12 +288,12 @@ impl CellGrid {
     pub fn top_near(&self, x: f64, y: f64, r: f64) -> f64 {
         let mut top = f64::NEG_INFINITY;
         let (x0, x1) = (
-            ((x - r) / self.hx).floor() as i64,
-            ((x + r) / self.hx).floor() as i64,
+            floor_index((x - r) / self.hx),
+            floor_index((x + r) / self.hx),
         );
         let (y0, y1) = (
-            ((y - r) / self.hx).floor() as i64,
-            ((y + r) / self.hx).floor() as i64,
+            floor_index((y - r) / self.hx),
+            floor_index((y + r) / self.hx),
         );
         let n = self.nx as i64;
         for iy in y0..=y1 {
@@ -321,12 +330,12 @@ impl CellGrid {
         }
         let n = self.nx as i64;
         let (x0, x1) = (
-            (lo.x / self.hx).floor() as i64,
-            (hi.x / self.hx).floor() as i64,
+            floor_index(lo.x / self.hx),
+            floor_index(hi.x / self.hx),
         );
         let (y0, y1) = (
-            (lo.y / self.hx).floor() as i64,
-            (hi.y / self.hx).floor() as i64,
+            floor_index(lo.y / self.hx),
+            floor_index(hi.y / self.hx),
         );
         for iy in y0..=y1 {
             let (wy, py) = wrap_index(iy, n);
