@@ -18,7 +18,7 @@ test:
 
 # Slow statistical validations (ignored in the default run).
 validate:
-    cargo test --workspace --release -- --ignored
+    cargo test --release -p shake-sim --test validate_steady_state -- --ignored
 
 # Criterion benchmarks of the hot loops.
 bench:

@@ -329,14 +329,8 @@ impl CellGrid {
             return false;
         }
         let n = self.nx as i64;
-        let (x0, x1) = (
-            floor_index(lo.x / self.hx),
-            floor_index(hi.x / self.hx),
-        );
-        let (y0, y1) = (
-            floor_index(lo.y / self.hx),
-            floor_index(hi.y / self.hx),
-        );
+        let (x0, x1) = (floor_index(lo.x / self.hx), floor_index(hi.x / self.hx));
+        let (y0, y1) = (floor_index(lo.y / self.hx), floor_index(hi.y / self.hx));
         for iy in y0..=y1 {
             let (wy, py) = wrap_index(iy, n);
             let sy = py * self.l;

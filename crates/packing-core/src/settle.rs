@@ -481,7 +481,9 @@ impl Settler {
                 faces.push(Face::One(a));
             }
             for &b in &tangent[x + 1..] {
-                faces.push(Face::Two(a, b));
+                if self.normals[a].cross(&self.normals[b]).norm() > stability::DEGENERATE_PAIR {
+                    faces.push(Face::Two(a, b));
+                }
             }
         }
         let mut best: Option<(Face, f64)> = None;

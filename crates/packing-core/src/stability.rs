@@ -43,6 +43,10 @@ pub struct Descent {
     pub rate: f64,
 }
 
+/// Two contact normals closer than this (as the sine of their angle) to
+/// parallel or antiparallel give no two-contact roll.
+pub const DEGENERATE_PAIR: f64 = 1e-6;
+
 /// Rates of descent closer than this are a tie between faces.
 const TIE_RATE: f64 = 1e-9;
 
@@ -99,7 +103,10 @@ pub fn steepest_descent(normals: &[Vec3]) -> Option<Descent> {
         for b in a + 1..normals.len() {
             let t = normals[a].cross(&normals[b]);
             let tn = t.norm();
-            if tn <= REACTION_TOL {
+            // Nearly parallel or antiparallel normals (a sphere squeezed
+            // between two opposite contacts): the circle of the pair shrinks
+            // to a point and there is no roll on both.
+            if tn <= DEGENERATE_PAIR {
                 continue;
             }
             let t = t / tn;
