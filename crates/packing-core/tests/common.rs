@@ -50,3 +50,34 @@ pub fn assert_rests(p: &Packing, i: usize) {
         p.pos[i]
     );
 }
+
+/// Drops spheres at the given (x, y) fractions of a box of side `l`, each
+/// from above the current top, with `ties` cycled as the tie-break stream;
+/// after every one checks that it did not rise, that nothing overlaps by
+/// more than 1e-9 and that every sphere is stable. The first violation is
+/// the error.
+pub fn drop_sequence(l: f64, drops: &[(f64, f64)], ties: &[f64]) -> Result<(), String> {
+    let (mut p, mut g) = scene(l, &[]);
+    let mut s = Settler::new();
+    let mut k = 0usize;
+    let mut tie = || {
+        k += 1;
+        ties[k % ties.len()]
+    };
+    for (n, &(fx, fy)) in drops.iter().enumerate() {
+        let start = p.max_height() + 1.5;
+        let out = drop_at(&mut p, &mut g, [fx * l, fy * l, start], &mut tie, &mut s)
+            .map_err(|e| format!("sphere {n}: {e}"))?;
+        if p.pos[n].z > start || out.drop < 0.0 {
+            return Err(format!("sphere {n} rose: {} > {start}", p.pos[n].z));
+        }
+        let rep = check_packing(&p);
+        if !(rep.is_ok() && rep.max_depth < 1e-9) {
+            return Err(format!(
+                "after sphere {n} at ({fx}, {fy}) in L = {l}: overlaps {:?}, unstable {:?}, deepest {}",
+                rep.overlaps, rep.unstable, rep.max_depth
+            ));
+        }
+    }
+    Ok(())
+}

@@ -12,8 +12,6 @@
 
 mod common;
 use common::*;
-use packing_core::Settler;
-use packing_core::check::check_packing;
 
 #[test]
 #[ignore = "known kernel defect with exactly tangent contacts; see the module doc"]
@@ -31,31 +29,11 @@ fn lattice_drops_in_the_smallest_box_do_not_overlap() {
         (7, 1),
     ];
     let ties = [0.0, 0.8629515321653968];
-    let (mut p, mut g) = scene(l, &[]);
-    let mut s = Settler::new().with_trace();
-    let mut k = 0usize;
-    let mut tie = || {
-        k += 1;
-        ties[k % ties.len()]
-    };
-    for (n, &(a, b)) in drops.iter().enumerate() {
-        let start = p.max_height() + 1.5;
-        drop_at(
-            &mut p,
-            &mut g,
-            [a as f64 / 8.0 * l, b as f64 / 8.0 * l, start],
-            &mut tie,
-            &mut s,
-        )
-        .unwrap();
-        let rep = check_packing(&p);
-        assert!(
-            rep.is_ok() && rep.max_depth < 1e-9,
-            "after sphere {n}: {:?} {:?}; trace {:?}; pos {:?}",
-            rep.overlaps,
-            rep.unstable,
-            s.trace(),
-            p.pos
-        );
+    let drops: Vec<(f64, f64)> = drops
+        .iter()
+        .map(|&(a, b)| (a as f64 / 8.0, b as f64 / 8.0))
+        .collect();
+    if let Err(e) = drop_sequence(l, &drops, &ties) {
+        panic!("{e}");
     }
 }

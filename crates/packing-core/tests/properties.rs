@@ -4,8 +4,6 @@
 
 mod common;
 use common::*;
-use packing_core::Settler;
-use packing_core::check::check_packing;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
@@ -16,36 +14,8 @@ use proptest::test_runner::RngSeed;
 /// make this suite fail at random. Set `PROPTEST_CASES` higher to explore.
 const SEED: u64 = 1;
 
-/// Drops spheres at the given (x, y) fractions of the box, each from above
-/// the current top, checking the invariants after every one.
 fn deposit_checked(l: f64, drops: &[(f64, f64)], ties: &[f64]) -> Result<(), TestCaseError> {
-    let (mut p, mut g) = scene(l, &[]);
-    let mut s = Settler::new();
-    let mut k = 0usize;
-    let mut tie = || {
-        k += 1;
-        ties[k % ties.len()]
-    };
-    for (n, &(fx, fy)) in drops.iter().enumerate() {
-        let start = p.max_height() + 1.5;
-        let out = drop_at(&mut p, &mut g, [fx * l, fy * l, start], &mut tie, &mut s)
-            .map_err(|e| TestCaseError::fail(format!("sphere {n}: {e}")))?;
-        prop_assert!(
-            p.pos[n].z <= start,
-            "sphere {n} rose: {} > {start}",
-            p.pos[n].z
-        );
-        prop_assert!(out.drop >= 0.0);
-        let rep = check_packing(&p);
-        prop_assert!(
-            rep.is_ok() && rep.max_depth < 1e-9,
-            "after sphere {n} at ({fx}, {fy}) in L = {l}: overlaps {:?}, unstable {:?}, deepest {}",
-            rep.overlaps,
-            rep.unstable,
-            rep.max_depth
-        );
-    }
-    Ok(())
+    drop_sequence(l, drops, ties).map_err(TestCaseError::fail)
 }
 
 proptest! {
