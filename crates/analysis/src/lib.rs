@@ -13,12 +13,14 @@
 #![warn(missing_docs)]
 
 pub mod coordination;
+pub mod pairs;
 pub mod slab;
 pub mod steady;
 pub mod surface;
 pub mod volume;
 
 pub use coordination::{Coordination, CoordinationFrame};
+pub use pairs::{PairDistributions, PairParams, Pairs};
 pub use slab::{BULK_MARGIN, Slab, SlabError};
 pub use steady::{SteadyValue, block_average, transient_cut};
 pub use surface::{SurfaceFrame, SurfaceWidth};
