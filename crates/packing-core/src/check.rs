@@ -4,7 +4,6 @@
 //! centres with [`CONTACT_TOL`], so a check of a file cannot be fooled by
 //! support columns that disagree with the positions.
 
-use crate::geometry::Vec3;
 use crate::grid::CellGrid;
 use crate::packing::Packing;
 use crate::stability;
@@ -45,22 +44,6 @@ impl CheckReport {
     pub fn is_ok(&self) -> bool {
         self.overlaps.is_empty() && self.unstable.is_empty() && self.non_finite.is_empty()
     }
-}
-
-/// The contacts (neighbour ids and image centres) of every sphere, from
-/// positions alone, through a cell grid.
-pub fn contact_lists(packing: &Packing, grid: &CellGrid) -> Vec<Vec<(u32, Vec3)>> {
-    (0..packing.len())
-        .map(|i| {
-            let mut v = Vec::new();
-            grid.for_each_within(packing.pos[i], 1.0 + CONTACT_TOL, |j, q, _| {
-                if j as usize != i {
-                    v.push((j, q));
-                }
-            });
-            v
-        })
-        .collect()
 }
 
 /// Checks overlaps only (valid at any phase of a cycle).

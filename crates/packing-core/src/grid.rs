@@ -129,11 +129,6 @@ impl CellGrid {
         g
     }
 
-    /// Cells per side in x and y.
-    pub fn cells_per_side(&self) -> usize {
-        self.nx
-    }
-
     #[inline]
     fn layer_of(&self, z: f64) -> usize {
         if z > 0.0 { (z / self.hz) as usize } else { 0 }

@@ -182,17 +182,6 @@ pub struct StoredFrames {
     pub frames: Vec<(String, u64, Packing)>,
 }
 
-/// Reads the key-value metadata of a Parquet file and checks it is ours.
-pub fn read_metadata(path: &Path) -> Result<BTreeMap<String, String>> {
-    let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
-        .map_err(|e| anyhow!("{}: not a readable Parquet file ({e})", path.display()))?;
-    metadata_of(
-        path,
-        builder.metadata().file_metadata().key_value_metadata(),
-    )
-}
-
 fn metadata_of(path: &Path, kv: Option<&Vec<KeyValue>>) -> Result<BTreeMap<String, String>> {
     let md: BTreeMap<String, String> = kv
         .into_iter()
