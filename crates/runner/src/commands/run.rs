@@ -164,6 +164,12 @@ fn write_part(
     )
 }
 
+/// Replaces the checkpoint with the configuration just completed (atomic,
+/// like the parts).
+fn write_checkpoint(path: &Path, frame: RecordBatch, md: &[(String, String)]) -> Result<()> {
+    store::write_table(path, store::frame_schema(), &[frame], md, false)
+}
+
 /// Cycles of the parts of `table` present in the run folder, sorted.
 fn part_cycles(dir: &Path, table: &str) -> Result<Vec<u64>> {
     let pdir = dir.join("parts");
@@ -541,13 +547,7 @@ pub fn execute(
         write_part(dir, "frames", 0, frame.clone(), &md("frames"))?;
         let cb = cycles_batch(run_id, scene.n, &[row]);
         write_part(dir, "cycles", 0, cb, &md("cycles"))?;
-        store::write_table(
-            &checkpoint,
-            store::frame_schema(),
-            &[frame],
-            &md("frames"),
-            false,
-        )?;
+        write_checkpoint(&checkpoint, frame, &md("frames"))?;
         write_manifest(dir, &manifest)?;
         (0, p)
     };
@@ -610,13 +610,7 @@ pub fn execute(
         write_part(dir, "cycles", cyc, cb, &md("cycles"))?;
         let tb = timings_batch(run_id, cyc, &report);
         write_part(dir, "timings", cyc, tb, &md("timings"))?;
-        store::write_table(
-            &checkpoint,
-            store::frame_schema(),
-            &[frame],
-            &md("frames"),
-            false,
-        )?;
+        write_checkpoint(&checkpoint, frame, &md("frames"))?;
         manifest.cycles_done = cyc;
         write_manifest(dir, &manifest)?;
         if let Some(b) = &mut bar {
