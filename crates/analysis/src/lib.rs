@@ -12,16 +12,25 @@
 //! result records its slab.
 #![warn(missing_docs)]
 
+pub mod bridges;
+pub mod contacts;
 pub mod coordination;
+pub mod delaunay;
+pub mod displacement;
+pub mod holes;
 pub mod pairs;
 pub mod slab;
 pub mod steady;
 pub mod surface;
 pub mod volume;
 
+pub use bridges::{BridgeFrame, bridges_of};
+pub use contacts::{Autocorrelation, ContactAutocorrelation, ContactFrame, ContactParams};
 pub use coordination::{Coordination, CoordinationFrame};
+pub use displacement::{DisplacementCorrelations, DisplacementParams, Displacements};
+pub use holes::{Hole, HoleFrame, HoleParams, Holes, SMALLEST_HOLE};
 pub use pairs::{PairDistributions, PairParams, Pairs};
 pub use slab::{BULK_MARGIN, Slab, SlabError};
 pub use steady::{SteadyValue, block_average, transient_cut};
 pub use surface::{SurfaceFrame, SurfaceWidth};
-pub use volume::{VolumeFraction, VolumeFrame, sphere_volume_between};
+pub use volume::{VolumeFraction, VolumeFrame, sphere_volume_between, volume_profile};

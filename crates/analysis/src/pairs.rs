@@ -149,6 +149,22 @@ impl Pairs {
         Ok(())
     }
 
+    /// Adds the counts of a pass run on other frames of the same box (merge
+    /// in frame order for results that do not depend on the thread count).
+    pub fn merge(&mut self, other: Pairs) {
+        if self.h_count.len() < other.h_count.len() {
+            self.h_count.resize(other.h_count.len(), 0.0);
+            self.h_ideal.resize(other.h_ideal.len(), 0.0);
+        }
+        self.r_max = self.r_max.or(other.r_max);
+        let add = |a: &mut Vec<f64>, b: &[f64]| a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+        add(&mut self.h_count, &other.h_count);
+        add(&mut self.h_ideal, &other.h_ideal);
+        add(&mut self.g_count, &other.g_count);
+        add(&mut self.g_ideal, &other.g_ideal);
+        self.frames += other.frames;
+    }
+
     /// The distributions (bins with no expected pairs are 0).
     pub fn finish(self) -> PairDistributions {
         let bin = self.params.bin;
@@ -170,6 +186,18 @@ impl Pairs {
             g: ratio(&self.g_count, &self.g_ideal),
             frames: self.frames,
         }
+    }
+}
+
+impl PairDistributions {
+    /// The contact peaks: h and g in the bin that ends at separation 1,
+    /// [1 - bin, 1), where touching pairs of the slab (or the cylinder) lie.
+    pub fn contact_peaks(&self) -> (f64, f64) {
+        let k = ((1.0 / self.params.bin).round() as usize).saturating_sub(1);
+        (
+            self.h.get(k).copied().unwrap_or(f64::NAN),
+            self.g.get(k).copied().unwrap_or(f64::NAN),
+        )
     }
 }
 

@@ -76,6 +76,28 @@ impl VolumeFraction {
     }
 }
 
+/// The height profile of the volume fraction: phi in the slabs
+/// `[k w, (k + 1) w)` from the base to the top of the highest sphere, each
+/// with exact partial volumes. Returns (lower bound, phi) per slab.
+pub fn volume_profile(packing: &Packing, width: f64) -> Vec<(f64, f64)> {
+    let l = packing.bbox.length();
+    let top = packing.pos.iter().map(|p| p.z + 0.5).fold(0.0, f64::max);
+    let n = (top / width).ceil() as usize;
+    let mut v = vec![0.0; n];
+    for p in &packing.pos {
+        let k0 = (((p.z - 0.5) / width).floor().max(0.0)) as usize;
+        let k1 = (((p.z + 0.5) / width).floor() as usize).min(n.saturating_sub(1));
+        for (k, slot) in v.iter_mut().enumerate().take(k1 + 1).skip(k0) {
+            let lo = k as f64 * width;
+            *slot += sphere_volume_between(p.z, lo, lo + width);
+        }
+    }
+    v.into_iter()
+        .enumerate()
+        .map(|(k, vol)| (k as f64 * width, vol / (l * l * width)))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,6 +130,16 @@ mod tests {
                 "zc={zc} [{lo},{hi}]: {exact} vs {num}"
             );
         }
+        // The profile of one sphere adds up to its volume, across slabs.
+        let mut p = Packing::new(packing_core::PeriodicBox::new(3.0).unwrap());
+        p.push(
+            packing_core::geometry::Vec3::new(1.0, 1.0, 0.73),
+            packing_core::Support::None,
+        );
+        let prof = volume_profile(&p, 0.1);
+        let total: f64 = prof.iter().map(|(_, phi)| phi * 9.0 * 0.1).sum();
+        assert!((total - whole).abs() < 1e-14, "{total}");
+        assert_eq!(prof.len(), 13);
         // Two slabs that split the sphere add up to the whole.
         let s = sphere_volume_between(0.37, -5.0, 0.2) + sphere_volume_between(0.37, 0.2, 5.0);
         assert!((s - whole).abs() < 1e-15);

@@ -32,6 +32,10 @@ enum Command {
     /// Run a scene: deposit (or load) a bed and shake it cycle after cycle,
     /// storing every configuration; resumes a run that was interrupted.
     Run(commands::run::Args),
+    /// Measure a finished run from its stored frames (model.md section 7):
+    /// one or more Parquet tables per pass in RUN_DIR/analysis/. Only passes
+    /// whose version, parameters or input changed are recomputed.
+    Analyze(commands::analyze::Args),
 }
 
 fn main() -> ExitCode {
@@ -58,6 +62,7 @@ fn main() -> ExitCode {
         Command::Verify { file } => commands::verify::run(&file),
         Command::Export(a) => commands::export::run(&a),
         Command::Run(a) => commands::run::run(&a),
+        Command::Analyze(a) => commands::analyze::run(&a),
     };
     match result {
         Ok(code) => code,

@@ -42,6 +42,13 @@ pub mod keys {
     pub const PARAMS: &str = "powder.params";
     /// The run id.
     pub const RUN_ID: &str = "powder.run_id";
+    /// Analysis tables: the pass that wrote the table.
+    pub const PASS: &str = "powder.pass";
+    /// Analysis tables: the version of that pass.
+    pub const PASS_VERSION: &str = "powder.pass_version";
+    /// Analysis tables: what the table was computed from (content hash of
+    /// the frames, or the keys of the tables summarized).
+    pub const INPUT: &str = "powder.input";
 }
 
 /// The program string stored in every file.
@@ -335,6 +342,17 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
         bail!("{}: holds no frames", path.display());
     }
     Ok(StoredFrames { metadata, frames })
+}
+
+/// Reads only the key-value metadata of a Parquet file of ours (the footer).
+pub fn read_metadata(path: &Path) -> Result<BTreeMap<String, String>> {
+    let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
+        .map_err(|e| anyhow!("{}: not a readable Parquet file ({e})", path.display()))?;
+    metadata_of(
+        path,
+        builder.metadata().file_metadata().key_value_metadata(),
+    )
 }
 
 /// Reads every record batch of a Parquet file of ours, with its metadata.

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod analyze;
 pub mod deposit;
 pub mod export;
 pub mod run;

@@ -1,0 +1,212 @@
+//! The analysis tables read back the way a user's notebook reads them: with
+//! polars, an independent Parquet reader (its own Arrow and Parquet code,
+//! not the arrow-rs stack that wrote the files). The values are checked
+//! against quantities recomputed here from the frames, also read with
+//! polars, by formulas written out again in this file.
+
+use polars::prelude::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+fn powder(args: &[&str]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_powder"))
+        .args(args)
+        .output()
+        .expect("powder runs");
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        o.status.success(),
+        "powder {args:?} failed: {out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+fn read(path: &Path) -> (DataFrame, BTreeMap<String, String>) {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = ParquetReader::new(file);
+    let md: BTreeMap<String, String> = reader
+        .get_metadata()
+        .unwrap()
+        .key_value_metadata()
+        .clone()
+        .unwrap_or_default()
+        .into_iter()
+        .filter_map(|kv| kv.value.map(|v| (kv.key, v)))
+        .collect();
+    (reader.finish().unwrap(), md)
+}
+
+fn f64s(df: &DataFrame, name: &str) -> Vec<f64> {
+    df.column(name)
+        .unwrap()
+        .f64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect()
+}
+
+fn u64s(df: &DataFrame, name: &str) -> Vec<u64> {
+    df.column(name)
+        .unwrap()
+        .u64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect()
+}
+
+fn strings(df: &DataFrame, name: &str) -> Vec<String> {
+    let ca = df.column(name).unwrap().str().unwrap();
+    (0..ca.len())
+        .map(|i| ca.get(i).expect("no nulls").to_string())
+        .collect()
+}
+
+/// The volume of a unit-diameter sphere centred at `zc` between two planes.
+fn cap_volume(zc: f64, lo: f64, hi: f64) -> f64 {
+    let a = (lo - zc).clamp(-0.5, 0.5);
+    let b = (hi - zc).clamp(-0.5, 0.5);
+    let f = |u: f64| std::f64::consts::PI * (0.25 * u - u.powi(3) / 3.0);
+    if b > a { f(b) - f(a) } else { 0.0 }
+}
+
+#[test]
+fn analysis_tables_read_back_with_polars() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("tiny.toml");
+    std::fs::write(
+        &scene,
+        "[system]\nn = 400\nbox = 5.0\nseed = 3\n[initial]\nkind = \"deposit\"\n\
+         [[stage]]\nname = \"shake\"\neps = 0.3\ncycles = 12\n",
+    )
+    .unwrap();
+    let run = dir.path().join("run");
+    powder(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    powder(&["analyze", run.to_str().unwrap()]);
+    let a = run.join("analysis");
+
+    // Frames, read with polars: box length from the metadata.
+    let (frames, fmd) = read(&run.join("frames.parquet"));
+    let l: f64 = fmd["powder.box_length"].parse().unwrap();
+    let cycle = u64s(&frames, "cycle");
+    let z = f64s(&frames, "z");
+
+    // Volume fraction: recomputed from the frames with the slab bounds the
+    // table states.
+    let (vol, vmd) = read(&a.join("volume.parquet"));
+    assert_eq!(vmd["powder.pass"], "volume");
+    assert_eq!(vmd["powder.kind"], "volume");
+    assert_eq!(vmd["powder.run_id"], "tiny-seed3");
+    assert!(vmd["powder.params"].contains("\"margin\":5.0"), "{vmd:?}");
+    assert!(vmd["powder.input"].starts_with("frames:"));
+    let vc = u64s(&vol, "cycle");
+    assert_eq!(vc, (0..=12).collect::<Vec<u64>>());
+    let (lo, hi, phi) = (
+        f64s(&vol, "slab_lo"),
+        f64s(&vol, "slab_hi"),
+        f64s(&vol, "phi"),
+    );
+    for k in 0..vc.len() {
+        let v: f64 = cycle
+            .iter()
+            .zip(&z)
+            .filter(|(c, _)| **c == vc[k])
+            .map(|(_, zc)| cap_volume(*zc, lo[k], hi[k]))
+            .sum();
+        let expect = v / (l * l * (hi[k] - lo[k]));
+        assert!(
+            (phi[k] - expect).abs() < 1e-12,
+            "cycle {}: {} vs {expect}",
+            vc[k],
+            phi[k]
+        );
+        assert!(phi[k] > 0.5 && phi[k] < 0.66, "phi {}", phi[k]);
+    }
+
+    // Surface: z0 recomputed as the mean of the highest centre per unit square.
+    let (surf, _) = read(&a.join("surface.parquet"));
+    let z0 = f64s(&surf, "z0");
+    let x = f64s(&frames, "x");
+    let y = f64s(&frames, "y");
+    for (k, &c) in u64s(&surf, "cycle").iter().enumerate() {
+        let mut top = [f64::NEG_INFINITY; 25];
+        for i in (0..cycle.len()).filter(|&i| cycle[i] == c) {
+            let s = (y[i] as usize).min(4) * 5 + (x[i] as usize).min(4);
+            top[s] = top[s].max(z[i]);
+        }
+        let mean = top.iter().sum::<f64>() / 25.0;
+        assert!(
+            (z0[k] - mean).abs() < 1e-12,
+            "cycle {c}: z0 {} vs {mean}",
+            z0[k]
+        );
+        assert!((lo[k] - 5.0).abs() < 1e-15 && (hi[k] - (z0[k] - 5.0)).abs() < 1e-12);
+    }
+
+    // P(n) sums to 1 in every frame, and its mean is the table's c.
+    let (pn, _) = read(&a.join("coordination_pn.parquet"));
+    let (co, _) = read(&a.join("coordination.parquet"));
+    let (pc, pnn, pf) = (
+        u64s(&pn, "cycle"),
+        pn.column("n")
+            .unwrap()
+            .u32()
+            .unwrap()
+            .into_no_null_iter()
+            .collect::<Vec<u32>>(),
+        f64s(&pn, "fraction"),
+    );
+    for (k, &c) in u64s(&co, "cycle").iter().enumerate() {
+        let rows: Vec<usize> = (0..pc.len()).filter(|&i| pc[i] == c).collect();
+        let total: f64 = rows.iter().map(|&i| pf[i]).sum();
+        let mean: f64 = rows.iter().map(|&i| pf[i] * f64::from(pnn[i])).sum();
+        assert!(
+            (total - 1.0).abs() < 1e-12,
+            "cycle {c}: P(n) sums to {total}"
+        );
+        assert!((mean - f64s(&co, "mean")[k]).abs() < 1e-12);
+    }
+
+    // z(0) = 1, z decreasing from there, lags 0..=20.
+    let (zt, zmd) = read(&a.join("contacts.parquet"));
+    let zv = f64s(&zt, "z");
+    assert_eq!(u64s(&zt, "lag"), (0..=20).collect::<Vec<u64>>());
+    assert_eq!(zv[0], 1.0);
+    assert!(zv[1] < 1.0 && zv[1] > 0.0);
+    assert!(zmd["powder.params"].contains("\"from_cycle\":5"), "{zmd:?}");
+
+    // Every hole at least the smallest possible one, centres in the box.
+    let (holes, _) = read(&a.join("holes.parquet"));
+    let bound = 6f64.sqrt() / 4.0 - 0.5;
+    for r in f64s(&holes, "radius") {
+        assert!(r >= bound - 1e-9, "hole radius {r}");
+    }
+    assert!(f64s(&holes, "x").iter().all(|v| (0.0..l).contains(v)));
+    assert!(holes.height() > 100);
+
+    // h and g in one table, told apart by a string column.
+    let (pairs, pmd) = read(&a.join("pairs.parquet"));
+    let kinds = strings(&pairs, "distribution");
+    assert!(kinds.iter().any(|k| k == "h") && kinds.iter().any(|k| k == "g"));
+    assert!(pmd["powder.params"].contains("\"bin\":0.02"));
+
+    // The steady table's phi is the mean of the per-frame phi from its
+    // first cycle on.
+    let (steady, _) = read(&a.join("steady.parquet"));
+    let q = strings(&steady, "quantity");
+    let row = q.iter().position(|s| *s == "phi").expect("a phi row");
+    let first = u64s(&steady, "first_cycle")[row];
+    let sel: Vec<f64> = (0..vc.len())
+        .filter(|&k| vc[k] >= first)
+        .map(|k| phi[k])
+        .collect();
+    let mean = sel.iter().sum::<f64>() / sel.len() as f64;
+    assert!((f64s(&steady, "mean")[row] - mean).abs() < 1e-12);
+    assert_eq!(u64s(&steady, "frames")[row], sel.len() as u64);
+}
