@@ -539,3 +539,165 @@ fn shipped_scenes_are_valid() {
         );
     }
 }
+
+/// A scene that stores every cycle and is deep enough for a bulk slab.
+const ANALYSIS_SCENE: &str = "[system]\nn = 400\nbox = 5.0\nseed = 2\n[initial]\nkind = \"deposit\"\n\
+    [[stage]]\nname = \"shake\"\neps = 0.3\ncycles = 9\n";
+
+fn analysis_run(dir: &Path, name: &str) -> PathBuf {
+    let scene = dir.join(format!("{name}.toml"));
+    std::fs::write(&scene, ANALYSIS_SCENE).unwrap();
+    let out = dir.join(name);
+    run_to_end(&scene, &out, &[]);
+    out
+}
+
+fn analyze(run: &Path, extra: &[&str]) -> String {
+    let mut args = vec!["analyze", run.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let o = powder(&args);
+    assert!(
+        o.status.success(),
+        "analyze failed: {}{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
+    text(&o.stdout)
+}
+
+const PASSES: [&str; 9] = [
+    "volume",
+    "coordination",
+    "contacts",
+    "pairs",
+    "displacement",
+    "holes",
+    "surface",
+    "bridges",
+    "steady",
+];
+
+fn analysis_tables(run: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut t: Vec<(String, Vec<u8>)> = std::fs::read_dir(run.join("analysis"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read(&p).unwrap(),
+            )
+        })
+        .collect();
+    t.sort();
+    t
+}
+
+#[test]
+fn analyze_recomputes_only_what_changed() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = analysis_run(dir.path(), "a");
+    let first = analyze(&run, &[]);
+    for p in PASSES {
+        assert!(
+            first.contains(&format!("{p:<13} no {p}")) || first.contains(&format!("{p:<13} no ")),
+            "{p} not computed: {first}"
+        );
+    }
+    let tables = analysis_tables(&run);
+    assert_eq!(
+        tables.len(),
+        14,
+        "{:?}",
+        tables.iter().map(|t| &t.0).collect::<Vec<_>>()
+    );
+    for (name, _) in &tables {
+        let (md, _) = store::read_table(&run.join("analysis").join(name)).unwrap();
+        assert_eq!(md["powder.run_id"], "a-seed2", "{name}");
+        assert_eq!(md["powder.pass_version"], "1", "{name}");
+        assert!(md.contains_key("powder.params") && md.contains_key("powder.input"));
+    }
+    // Nothing changed: nothing done, and the files are untouched.
+    let again = analyze(&run, &[]);
+    assert!(again.contains("nothing to do"), "{again}");
+    assert!(!again.contains("recomputed"), "{again}");
+    assert!(analysis_tables(&run) == tables);
+    // One pass forced: only it runs.
+    let forced = analyze(&run, &["--pass", "holes", "--force"]);
+    assert!(
+        forced.contains("holes         forced: recomputed"),
+        "{forced}"
+    );
+    assert_eq!(forced.matches("recomputed").count(), 1, "{forced}");
+    // Another steady window: the passes that depend on it rerun, the
+    // per-frame ones do not.
+    let window = analyze(&run, &["--from-cycle", "2"]);
+    for p in ["contacts", "pairs", "displacement", "steady"] {
+        assert!(
+            window.contains(&format!("{p:<13} parameters changed")),
+            "{p}: {window}"
+        );
+    }
+    for p in ["volume", "holes", "surface"] {
+        assert!(
+            window.contains(&format!("{p:<13} up to date")),
+            "{p}: {window}"
+        );
+    }
+    // Other input frames (another run's): everything reruns.
+    let other = analysis_run(dir.path(), "b");
+    std::fs::copy(other.join("frames.parquet"), run.join("frames.parquet")).unwrap();
+    let changed = analyze(&run, &["--from-cycle", "2"]);
+    for p in &PASSES[..8] {
+        assert!(
+            changed.contains(&format!("{p:<13} input changed")),
+            "{p}: {changed}"
+        );
+    }
+    assert!(changed.contains("steady        input changed"), "{changed}");
+}
+
+#[test]
+fn analyze_gives_identical_tables_on_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = analysis_run(dir.path(), "a");
+    let b = dir.path().join("b");
+    std::fs::create_dir(&b).unwrap();
+    for f in ["manifest.json", "frames.parquet"] {
+        std::fs::copy(a.join(f), b.join(f)).unwrap();
+    }
+    analyze(&a, &["--threads", "1"]);
+    analyze(&b, &["--threads", "2"]);
+    let (ta, tb) = (analysis_tables(&a), analysis_tables(&b));
+    assert_eq!(ta.len(), tb.len());
+    for (x, y) in ta.iter().zip(&tb) {
+        assert!(x == y, "{} differs between 1 and 2 threads", x.0);
+    }
+}
+
+#[test]
+fn analyze_bad_input_gets_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nothing");
+    assert_one_line_error(
+        &powder(&["analyze", missing.to_str().unwrap()]),
+        "not a run folder",
+    );
+    let run = analysis_run(dir.path(), "a");
+    assert_one_line_error(
+        &powder(&["analyze", run.to_str().unwrap(), "--pass", "nonsense"]),
+        "--pass",
+    );
+    assert_one_line_error(
+        &powder(&["analyze", run.to_str().unwrap(), "--from-cycle", "99"]),
+        "--from-cycle",
+    );
+    // A run folder without its consolidated frames (as while running).
+    std::fs::remove_file(run.join("frames.parquet")).unwrap();
+    assert_one_line_error(&powder(&["analyze", run.to_str().unwrap()]), "not complete");
+    // A corrupt frames file.
+    std::fs::write(run.join("frames.parquet"), b"not parquet").unwrap();
+    assert_one_line_error(
+        &powder(&["analyze", run.to_str().unwrap()]),
+        "frames.parquet",
+    );
+}
