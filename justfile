@@ -8,6 +8,11 @@ deposit *ARGS:
 run SCENE *ARGS:
     cargo run --release -- run {{SCENE}} {{ARGS}}
 
+# Measure a finished run (every pass, only what is stale), e.g.
+# `just analyze data/runs/paper-eps0.5-seed1`.
+analyze RUN *ARGS:
+    cargo run --release -- analyze {{RUN}} {{ARGS}}
+
 # Verify a stored configuration.
 verify FILE:
     cargo run --release -- verify {{FILE}}

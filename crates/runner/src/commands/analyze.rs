@@ -831,8 +831,8 @@ fn compute(pass: PassName, ctx: &Context_, key: &Key) -> Result<String> {
             )?;
             let tets: usize = rows.iter().map(|f| f.tetrahedra).sum();
             Ok(format!(
-                "{tets} tetrahedra; smallest hole radius {smallest:.5} (bound {:.5}); mean radius {mean:.4} from cycle {}",
-                analysis::SMALLEST_HOLE,
+                "{tets} tetrahedra; smallest hole radius {smallest:.7} ({:+.1e} from sqrt(6)/4 - 1/2); mean radius {mean:.4} from cycle {}",
+                smallest - analysis::SMALLEST_HOLE,
                 ctx.from_cycle
             ))
         }
