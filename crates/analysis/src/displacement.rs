@@ -28,11 +28,14 @@ pub struct DisplacementParams {
 }
 
 impl Default for DisplacementParams {
-    /// Bins of 0.05 diameters: products of displacements are noisier than
-    /// pair counts, so the bins are wider than h(r)'s; G out to 5 diameters.
+    /// Bins of 0.1 diameters: the correlations vary on the scale of a layer
+    /// spacing (about 0.9), and products of displacements are far noisier
+    /// than pair counts (a 1300-sphere bed has a few hundred pairs per cycle
+    /// in the cylinder of G), so the bins are five times h(r)'s; G out to 5
+    /// diameters.
     fn default() -> Self {
         Self {
-            bin: 0.05,
+            bin: 0.1,
             z_max: 5.0,
             margin: crate::BULK_MARGIN,
         }
@@ -219,19 +222,17 @@ impl Displacements {
 }
 
 impl DisplacementCorrelations {
-    /// The first local minimum of G(z) beyond contact (|z| >= 1/2): its
-    /// position (bin centre) and value, if G has one.
+    /// The first minimum of G(z): the lowest bin between the contact shell
+    /// and the second shell, |z| in [1, 2) (bin centres); its position and
+    /// value. A window rather than the first local minimum, which noise in
+    /// a single bin can fake.
     pub fn first_minimum_of_g(&self) -> Option<(f64, f64)> {
-        let ok: Vec<(f64, f64)> = self
-            .z
+        self.z
             .iter()
             .zip(&self.g)
-            .filter(|(z, g)| **z >= 0.5 && g.is_finite())
+            .filter(|(z, g)| **z >= 1.0 && **z < 2.0 && g.is_finite())
             .map(|(z, g)| (*z, *g))
-            .collect();
-        ok.windows(3)
-            .find(|w| w[1].1 < w[0].1 && w[1].1 <= w[2].1)
-            .map(|w| w[1])
+            .reduce(|a, b| if b.1 < a.1 { b } else { a })
     }
 }
 
@@ -267,7 +268,7 @@ mod tests {
         // The one bin that holds the pairs at separation x.
         let at = |pairs: &[u64], ys: &[f64], x: f64| {
             let k = (0..pairs.len())
-                .find(|&k| pairs[k] > 0 && ((k as f64 + 0.5) * 0.05 - x).abs() <= 0.05)
+                .find(|&k| pairs[k] > 0 && ((k as f64 + 0.5) * 0.1 - x).abs() <= 0.1)
                 .unwrap();
             ys[k]
         };
@@ -280,6 +281,33 @@ mod tests {
             }
         }
         assert!((c.mean_square - 1e-4).abs() < 1e-16);
+    }
+
+    #[test]
+    fn first_minimum_is_the_lowest_bin_between_the_shells() {
+        let d = DisplacementCorrelations {
+            params: DisplacementParams::default(),
+            r: vec![],
+            h: vec![],
+            h_pairs: vec![],
+            z: (0..30).map(|k| (k as f64 + 0.5) * 0.1).collect(),
+            g: (0..30)
+                .map(|k| {
+                    let z = (k as f64 + 0.5) * 0.1;
+                    if z < 0.85 {
+                        f64::NAN
+                    } else {
+                        (z - 1.42).powi(2) + 0.01 * z
+                    }
+                })
+                .collect(),
+            g_pairs: vec![],
+            mean_square: 1.0,
+            cycles: 1,
+        };
+        let (z, g) = d.first_minimum_of_g().unwrap();
+        assert!((z - 1.35).abs() < 1e-12 || (z - 1.45).abs() < 1e-12, "{z}");
+        assert!(g < 0.02);
     }
 
     #[test]
