@@ -319,44 +319,59 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
             sorted[fill[c] as usize] = (i as u32, [h.centre.x, h.centre.y, h.centre.z, h.radius]);
             fill[c] += 1;
         }
-        for (i, h) in holes.iter().enumerate() {
-            let (ix, iy, iz) = cell_of(h);
-            for dz in -1i64..=1 {
-                let z = iz as i64 + dz;
-                if z < 0 || z >= nz as i64 {
-                    continue;
+        // Each pair of neighbouring cells once: the cell itself and the 13
+        // neighbours of a half shell, with the periodic shift of the
+        // neighbour's holes in x and y.
+        let mut half = Vec::with_capacity(13);
+        for dz in -1i64..=1 {
+            for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    if (dz, dy, dx) > (0, 0, 0) {
+                        half.push((dx, dy, dz));
+                    }
                 }
-                for (dy, sy) in [(n - 1, -1.0), (0, 0.0), (1, 1.0)] {
-                    // The shift that brings the neighbour cell's holes next
-                    // to this one across the periodic boundary.
-                    let wy = if iy + dy >= n && sy > 0.0 {
-                        l
-                    } else if iy == 0 && sy < 0.0 {
-                        -l
-                    } else {
-                        0.0
-                    };
-                    for (dx, sx) in [(n - 1, -1.0), (0, 0.0), (1, 1.0)] {
-                        let wx = if ix + dx >= n && sx > 0.0 {
-                            l
-                        } else if ix == 0 && sx < 0.0 {
-                            -l
-                        } else {
-                            0.0
-                        };
-                        let c = flat(((ix + dx) % n, (iy + dy) % n, z as usize));
-                        for &(j, q) in &sorted[start[c] as usize..start[c + 1] as usize] {
-                            if j as usize <= i {
-                                continue;
+            }
+        }
+        let wrap = |i: usize, d: i64| -> (usize, f64) {
+            let j = i as i64 + d;
+            if j < 0 {
+                (n - 1, -l)
+            } else if j as usize >= n {
+                (0, l)
+            } else {
+                (j as usize, 0.0)
+            }
+        };
+        let close = |a: &[f64; 4], b: &[f64; 4], wx: f64, wy: f64| {
+            let (dx, dy, dz) = (b[0] + wx - a[0], b[1] + wy - a[1], b[2] - a[2]);
+            let reach = a[3] + b[3];
+            dx * dx + dy * dy + dz * dz < reach * reach
+        };
+        for iz in 0..nz {
+            for iy in 0..n {
+                for ix in 0..n {
+                    let c = flat((ix, iy, iz));
+                    let here = &sorted[start[c] as usize..start[c + 1] as usize];
+                    for (k, (i, p)) in here.iter().enumerate() {
+                        for (j, q) in &here[k + 1..] {
+                            if close(p, q, 0.0, 0.0) {
+                                union(&mut parent, *i, *j);
                             }
-                            let (ddx, ddy, ddz) = (
-                                q[0] + wx - h.centre.x,
-                                q[1] + wy - h.centre.y,
-                                q[2] - h.centre.z,
-                            );
-                            let reach = h.radius + q[3];
-                            if ddx * ddx + ddy * ddy + ddz * ddz < reach * reach {
-                                union(&mut parent, i as u32, j);
+                        }
+                    }
+                    for &(dx, dy, dz) in &half {
+                        let z = iz as i64 + dz;
+                        if z < 0 || z >= nz as i64 {
+                            continue;
+                        }
+                        let ((jx, wx), (jy, wy)) = (wrap(ix, dx), wrap(iy, dy));
+                        let c2 = flat((jx, jy, z as usize));
+                        let there = &sorted[start[c2] as usize..start[c2 + 1] as usize];
+                        for (i, p) in here {
+                            for (j, q) in there {
+                                if close(p, q, wx, wy) {
+                                    union(&mut parent, *i, *j);
+                                }
                             }
                         }
                     }
