@@ -92,3 +92,100 @@ impl Coordination {
         self.rows
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use packing_core::geometry::Vec3;
+    use packing_core::{PeriodicBox, Support};
+
+    fn packing(l: f64, pts: impl IntoIterator<Item = Vec3>) -> Packing {
+        let mut p = Packing::new(PeriodicBox::new(l).unwrap());
+        for r in pts {
+            p.push(r, Support::None);
+        }
+        p
+    }
+
+    /// FCC of touching spheres (cube a = sqrt 2) and simple cubic, both
+    /// periodic in x and y: every bulk sphere has 12 and 6 contacts, through
+    /// the periodic boundary at the box's edges.
+    #[test]
+    fn lattices_have_their_coordination_numbers() {
+        let a = 2f64.sqrt();
+        let mut fcc = Vec::new();
+        for iz in 0..8 {
+            for ix in 0..3 {
+                for iy in 0..3 {
+                    for (bx, by, bz) in [
+                        (0.0, 0.0, 0.0),
+                        (0.5, 0.5, 0.0),
+                        (0.5, 0.0, 0.5),
+                        (0.0, 0.5, 0.5),
+                    ] {
+                        fcc.push(Vec3::new(
+                            (ix as f64 + bx) * a,
+                            (iy as f64 + by) * a,
+                            0.5 + (iz as f64 + bz) * a,
+                        ));
+                    }
+                }
+            }
+        }
+        let sc = (0..10).flat_map(|iz| {
+            (0..4).flat_map(move |ix| {
+                (0..4).map(move |iy| Vec3::new(ix as f64, iy as f64, 0.5 + iz as f64))
+            })
+        });
+        for (name, p, expect) in [
+            ("FCC", packing(3.0 * a, fcc), 12),
+            ("simple cubic", packing(4.0, sc), 6),
+        ] {
+            let mut pass = Coordination::new(2.0);
+            pass.accumulate(7, &p).unwrap();
+            let f = pass.finish().remove(0);
+            assert!(f.spheres > 20, "{name}: {} bulk spheres", f.spheres);
+            assert_eq!(f.mean, expect as f64, "{name}");
+            assert_eq!(f.p(expect), 1.0, "{name}: {:?}", f.histogram);
+            assert_eq!(f.cycle, 7);
+        }
+    }
+
+    /// HCP (ABAB triangular layers sqrt(2/3) apart) is not periodic in a
+    /// square box: built finite, its interior spheres have 12 contacts and
+    /// the spheres of a side face fewer.
+    #[test]
+    fn hcp_interior_spheres_touch_twelve() {
+        let (h, s3) = ((2.0f64 / 3.0).sqrt(), 3f64.sqrt());
+        let mut pts = Vec::new();
+        for iz in 0..6 {
+            let (sx, sy) = if iz % 2 == 0 {
+                (0.0, 0.0)
+            } else {
+                (0.5, s3 / 6.0)
+            };
+            for j in 0..10 {
+                for i in 0..10 {
+                    pts.push(Vec3::new(
+                        5.0 + i as f64 + 0.5 * (j % 2) as f64 + sx,
+                        5.0 + j as f64 * s3 / 2.0 + sy,
+                        0.5 + iz as f64 * h,
+                    ));
+                }
+            }
+        }
+        let p = packing(40.0, pts.clone());
+        let n = contact_numbers(&p);
+        let mut interior = 0;
+        for (r, &c) in pts.iter().zip(&n) {
+            let inside =
+                r.x > 7.5 && r.x < 12.5 && r.y > 7.0 && r.y < 11.5 && r.z > 1.0 && r.z < 3.5;
+            if inside {
+                assert_eq!(c, 12, "sphere at {r:?}");
+                interior += 1;
+            }
+        }
+        assert!(interior >= 40, "{interior} interior spheres");
+        assert!(n.iter().any(|&c| c < 12));
+    }
+}

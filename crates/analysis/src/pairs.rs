@@ -282,4 +282,36 @@ mod tests {
         assert_eq!(at(&d.z, &d.g, 0.525), 0.0);
         assert_eq!(at(&d.z, &d.g, 1.525), 0.0);
     }
+
+    /// Merging per-frame passes gives what one pass over both frames gives,
+    /// up to the order of the floating-point sums (the runner always merges
+    /// per-frame passes in frame order, so its bits do not depend on the
+    /// thread count).
+    #[test]
+    fn merge_equals_one_pass_over_both_frames() {
+        let l = 6.0;
+        let mut u = lcg(9);
+        let frame = |u: &mut dyn FnMut() -> f64| {
+            let mut pk = Packing::new(PeriodicBox::new(l).unwrap());
+            for _ in 0..800 {
+                pk.push(Vec3::new(l * u(), l * u(), 20.0 * u()), Support::None);
+            }
+            pk
+        };
+        let (a, b) = (frame(&mut u), frame(&mut u));
+        let params = PairParams::default();
+        let mut one = Pairs::new(params);
+        one.accumulate(&a).unwrap();
+        one.accumulate(&b).unwrap();
+        let mut first = Pairs::new(params);
+        first.accumulate(&a).unwrap();
+        let mut second = Pairs::new(params);
+        second.accumulate(&b).unwrap();
+        first.merge(second);
+        let (m, o) = (first.finish(), one.finish());
+        assert_eq!((m.r.len(), m.z.len(), m.frames), (o.r.len(), o.z.len(), 2));
+        for (x, y) in m.h.iter().chain(&m.g).zip(o.h.iter().chain(&o.g)) {
+            assert!((x - y).abs() <= 1e-12 * y.abs().max(1.0), "{x} vs {y}");
+        }
+    }
 }
