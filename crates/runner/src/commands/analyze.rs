@@ -482,11 +482,8 @@ fn compute(pass: PassName, ctx: &Context_, key: &Key) -> Result<String> {
     }
     let frames = ctx.frames.as_ref().expect("frames are loaded");
     let l = frames[0].1.bbox.length();
-    let steady_frames: Vec<(u64, Packing)> = frames
-        .iter()
-        .filter(|(c, _)| *c >= ctx.from_cycle)
-        .cloned()
-        .collect();
+    // Frames are stored in cycle order: the steady window is a tail.
+    let steady_frames = &frames[frames.partition_point(|(c, _)| *c < ctx.from_cycle)..];
     let bulk = |p: &Packing| Slab::bulk(p, BULK_MARGIN);
     match pass {
         PassName::Volume => {
@@ -597,7 +594,7 @@ fn compute(pass: PassName, ctx: &Context_, key: &Key) -> Result<String> {
         }
         PassName::Contacts => {
             let params = ContactParams::default();
-            let cf = per_frame("contacts", &steady_frames, |c, p| {
+            let cf = per_frame("contacts", steady_frames, |c, p| {
                 Ok(ContactFrame::of(c, p, params.margin)?)
             })?;
             let mut z = ContactAutocorrelation::new(params);
@@ -626,7 +623,7 @@ fn compute(pass: PassName, ctx: &Context_, key: &Key) -> Result<String> {
         }
         PassName::Pairs => {
             let params = PairParams::default();
-            let parts = per_frame("pairs", &steady_frames, |_, p| {
+            let parts = per_frame("pairs", steady_frames, |_, p| {
                 let mut pass = Pairs::new(params);
                 pass.accumulate(p)?;
                 Ok(pass)
