@@ -715,13 +715,7 @@ mod tests {
     #[test]
     fn cluster_grid_matches_all_pairs() {
         let p = packing_of(6.0, vec![]);
-        let mut s: u64 = 7;
-        let mut r = || {
-            s = s
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut r = crate::test_util::lcg(7);
         let mut holes: Vec<Hole> = (0..400)
             .map(|_| Hole {
                 centre: Vec3::new(6.0 * r(), 6.0 * r(), 3.0 + 4.0 * r()),

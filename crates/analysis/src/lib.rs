@@ -24,6 +24,9 @@ pub mod steady;
 pub mod surface;
 pub mod volume;
 
+#[cfg(test)]
+pub(crate) mod test_util;
+
 pub use bridges::{BridgeFrame, bridges_of};
 pub use contacts::{Autocorrelation, ContactAutocorrelation, ContactFrame, ContactParams};
 pub use coordination::{Coordination, CoordinationFrame};

@@ -207,15 +207,7 @@ mod tests {
     use packing_core::geometry::Vec3;
     use packing_core::{PeriodicBox, Support};
 
-    fn lcg(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = seed;
-        move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::test_util::lcg;
 
     /// Uncorrelated points: h and g are 1 within the noise, at every
     /// separation, across the periodic boundary.

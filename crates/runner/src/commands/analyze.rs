@@ -155,12 +155,7 @@ struct Context_ {
 
 /// Runs the analyze command.
 pub fn run(a: &Args) -> Result<ExitCode> {
-    if let Some(t) = a.threads {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(t as usize)
-            .build_global()
-            .ok();
-    }
+    super::set_threads(a.threads);
     let dir = &a.run_dir;
     let manifest = read_manifest(dir)?
         .ok_or_else(|| anyhow!("{}: not a run folder (no manifest.json)", dir.display()))?;
@@ -777,18 +772,8 @@ fn compute(pass: PassName, ctx: &Context_, key: &Key) -> Result<String> {
                     ("cluster", u32s(t.7)),
                 ],
             )?;
-            let (mut cyc, mut size, mut count) = (vec![], vec![], vec![]);
-            for f in &rows {
-                let mut hist: BTreeMap<usize, u64> = BTreeMap::new();
-                for s in f.cluster_sizes() {
-                    *hist.entry(s).or_default() += 1;
-                }
-                for (s, c) in hist {
-                    cyc.push(f.cycle);
-                    size.push(s as u64);
-                    count.push(c);
-                }
-            }
+            let (cyc, size, count) =
+                size_histograms(rows.iter().map(|f| (f.cycle, f.cluster_sizes())));
             write(
                 ctx,
                 pass,
@@ -898,18 +883,8 @@ fn compute(pass: PassName, ctx: &Context_, key: &Key) -> Result<String> {
                     ),
                 ],
             )?;
-            let (mut cyc, mut size, mut count) = (vec![], vec![], vec![]);
-            for r in &rows {
-                let mut hist: BTreeMap<usize, u64> = BTreeMap::new();
-                for &s in &r.sizes {
-                    *hist.entry(s).or_default() += 1;
-                }
-                for (s, c) in hist {
-                    cyc.push(r.cycle);
-                    size.push(s as u64);
-                    count.push(c);
-                }
-            }
+            let (cyc, size, count) =
+                size_histograms(rows.iter().map(|r| (r.cycle, r.sizes.clone())));
             write(
                 ctx,
                 pass,
@@ -931,6 +906,26 @@ fn compute(pass: PassName, ctx: &Context_, key: &Key) -> Result<String> {
         }
         PassName::Steady => unreachable!("handled above"),
     }
+}
+
+/// Long-format histograms of sizes per frame: (cycle, size, how many) rows,
+/// sizes ascending within a frame.
+fn size_histograms(
+    frames: impl Iterator<Item = (u64, Vec<usize>)>,
+) -> (Vec<u64>, Vec<u64>, Vec<u64>) {
+    let (mut cyc, mut size, mut count) = (vec![], vec![], vec![]);
+    for (cycle, sizes) in frames {
+        let mut hist: BTreeMap<usize, u64> = BTreeMap::new();
+        for s in sizes {
+            *hist.entry(s).or_default() += 1;
+        }
+        for (s, c) in hist {
+            cyc.push(cycle);
+            size.push(s as u64);
+            count.push(c);
+        }
+    }
+    (cyc, size, count)
 }
 
 fn mean_line(name: &str, vals: &[f64]) -> String {

@@ -13,3 +13,14 @@ pub fn parse_box(s: &str) -> Result<f64, String> {
         .map(|b| b.length())
         .map_err(|e| e.to_string())
 }
+
+/// Sizes rayon's global pool (default: all cores). The physics and the
+/// tables do not depend on it; only the wall time does.
+pub fn set_threads(threads: Option<u32>) {
+    if let Some(t) = threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t as usize)
+            .build_global()
+            .ok();
+    }
+}

@@ -97,12 +97,7 @@ pub struct CycleRow {
 
 /// Runs the run command.
 pub fn run(a: &Args) -> Result<ExitCode> {
-    if let Some(t) = a.threads {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(t as usize)
-            .build_global()
-            .ok();
-    }
+    super::set_threads(a.threads);
     let scene = scene::load(&a.scene)?;
     let run_id = format!("{}-seed{}", scene.name, scene.seed);
     let dir = a
