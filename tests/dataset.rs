@@ -195,6 +195,23 @@ fn analysis_tables_read_back_with_polars() {
     let kinds = strings(&pairs, "distribution");
     assert!(kinds.iter().any(|k| k == "h") && kinds.iter().any(|k| k == "g"));
     assert!(pmd["powder.params"].contains("\"bin\":0.02"));
+    // One contact bin per distribution: [0.98, 1).
+    let peak: Vec<bool> = {
+        let ca = pairs.column("contact_bin").unwrap().bool().unwrap();
+        (0..ca.len())
+            .map(|i| ca.get(i).expect("no nulls"))
+            .collect()
+    };
+    let lo = f64s(&pairs, "bin_lo");
+    let peaks: Vec<usize> = (0..peak.len()).filter(|&i| peak[i]).collect();
+    assert_eq!(peaks.len(), 2);
+    for &i in &peaks {
+        assert!(
+            (lo[i] - 0.98).abs() < 1e-12,
+            "contact bin starts at {}",
+            lo[i]
+        );
+    }
 
     // The steady table's phi is the mean of the per-frame phi from its
     // first cycle on.

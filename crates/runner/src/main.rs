@@ -39,6 +39,27 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // A reader that closes early (`powder analyze RUN | head`) makes printing
+    // fail with a broken pipe, which the print macros turn into a panic: end
+    // quietly as other Unix tools do. Any other panic is a bug: one line,
+    // no backtrace.
+    std::panic::set_hook(Box::new(|info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        let at = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        eprintln!("error: internal error (please report it): {msg}{at}");
+        std::process::exit(101);
+    }));
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

@@ -25,7 +25,9 @@ use analysis::{
     volume_profile,
 };
 use anyhow::{Context, Result, anyhow, bail};
-use arrow::array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array};
+use arrow::array::{
+    ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
 use packing_core::Packing;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -111,7 +113,11 @@ impl PassName {
     /// The pass's version: bumped whenever what it computes changes, which
     /// makes every table it wrote stale.
     pub fn version(self) -> u32 {
-        1
+        match self {
+            // 2: the contact_bin column.
+            PassName::Pairs => 2,
+            _ => 1,
+        }
     }
 
     /// The tables the pass writes.
@@ -630,16 +636,20 @@ fn compute(pass: PassName, ctx: &Context_, key: &Key) -> Result<String> {
             it.for_each(|p| total.merge(p));
             let d = total.finish();
             let (h1, g1) = d.contact_peaks();
-            let (mut kind, mut x, mut v) = (vec![], vec![], vec![]);
-            for (r, h) in d.r.iter().zip(&d.h) {
+            let (mut kind, mut x, mut v, mut peak) = (vec![], vec![], vec![], vec![]);
+            // The contact bin [1 - bin, 1), where contact_peaks reads h(1), g(1).
+            let contact = ((1.0 / params.bin).round() as usize).saturating_sub(1);
+            for (k, (r, h)) in d.r.iter().zip(&d.h).enumerate() {
                 kind.push("h");
                 x.push(*r);
                 v.push(*h);
+                peak.push(k == contact);
             }
-            for (z, g) in d.z.iter().zip(&d.g) {
+            for (k, (z, g)) in d.z.iter().zip(&d.g).enumerate() {
                 kind.push("g");
                 x.push(*z);
                 v.push(*g);
+                peak.push(k == contact);
             }
             let half = params.bin / 2.0;
             write(
@@ -654,6 +664,10 @@ fn compute(pass: PassName, ctx: &Context_, key: &Key) -> Result<String> {
                     ("bin_hi", f64s(x.iter().map(|c| c + half).collect())),
                     ("separation", f64s(x)),
                     ("value", f64s(v)),
+                    (
+                        "contact_bin",
+                        Arc::new(BooleanArray::from(peak)) as ArrayRef,
+                    ),
                 ],
             )?;
             Ok(format!(
