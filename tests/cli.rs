@@ -613,7 +613,12 @@ fn analyze_recomputes_only_what_changed() {
     for (name, _) in &tables {
         let (md, _) = store::read_table(&run.join("analysis").join(name)).unwrap();
         assert_eq!(md["powder.run_id"], "a-seed2", "{name}");
-        let expect = if name == "pairs.parquet" { "2" } else { "1" };
+        let expect = match name.as_str() {
+            "pairs.parquet" | "holes.parquet" | "hole_clusters.parquet" | "hole_slice.parquet" => {
+                "2"
+            }
+            _ => "1",
+        };
         assert_eq!(md["powder.pass_version"], expect, "{name}");
         assert!(md.contains_key("powder.params") && md.contains_key("powder.input"));
     }

@@ -26,10 +26,11 @@ pub struct HoleParams {
     /// bulk when its centre is.
     pub margin: f64,
     /// Width of the band of periodic images added around the box before
-    /// triangulating. A hole centred in the box is exact when its
-    /// circumradius is below this width (every centre that could lie inside
-    /// its sphere is then present); the pass widens the band and
-    /// triangulates again when a bulk hole is larger.
+    /// triangulating, and of the layers kept above and below the slab. A
+    /// hole centred in the box and the slab is exact when its circumradius
+    /// is below this width (every centre that could lie inside its sphere is
+    /// then present); the pass widens the band and triangulates again when a
+    /// bulk hole is larger.
     pub image_band: f64,
     /// Circumcentres of adjacent tetrahedra closer than this are the same
     /// hole (cospherical centres).
@@ -115,11 +116,19 @@ pub enum HoleError {
     },
 }
 
-/// The centres and their periodic images within `band` of the box in x and y.
-fn with_images(p: &Packing, band: f64) -> Vec<[f64; 3]> {
+/// The centres and their periodic images within `band` of the box in x and
+/// y, and within `band` of the slab in z. A hole centred in the box and the
+/// slab with a circumradius below `band` has all the centres that could lie
+/// inside its sphere in this set, so leaving out the rest (the layers near
+/// the base and the open surface, a third of a deep bed) changes no bulk
+/// hole and saves their triangulation.
+fn with_images(p: &Packing, slab: Slab, band: f64) -> Vec<[f64; 3]> {
     let l = p.bbox.length();
     let mut pts = Vec::with_capacity(p.len() * 2);
     for r in &p.pos {
+        if r.z < slab.lo - band || r.z >= slab.hi + band {
+            continue;
+        }
         for dx in [-1.0, 0.0, 1.0] {
             let x = r.x + dx * l;
             if x < -band || x >= l + band {
@@ -240,7 +249,7 @@ pub fn holes_in(
     let mut band = params.image_band;
     let mut widest = 0.0;
     for _attempt in 0..4 {
-        let pts = with_images(packing, band);
+        let pts = with_images(packing, slab, band);
         let in_box = |c: &[f64; 3]| {
             c[0] >= 0.0 && c[0] < l && c[1] >= 0.0 && c[1] < l && slab.contains(c[2])
         };

@@ -116,6 +116,10 @@ impl PassName {
         match self {
             // 2: the contact_bin column.
             PassName::Pairs => 2,
+            // 2: only the layers within the image band of the slab are
+            // triangulated (the same holes; centres and radii can differ
+            // in the last bits).
+            PassName::Holes => 2,
             _ => 1,
         }
     }
