@@ -277,7 +277,16 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
     }
     let l = packing.bbox.length();
     let r_max = holes.iter().map(|h| h.radius).fold(0.0, f64::max);
-    let cell = (2.0 * r_max).max(0.05);
+    // Cells twice the radius of all but the largest 1 % of holes: pairs of
+    // the others lie in neighbouring cells; each of the large ones is then
+    // looked at against a wider block. (Cells sized for the single largest
+    // hole would hold three times as many holes each.)
+    let r_cut = {
+        let mut r: Vec<f64> = holes.iter().map(|h| h.radius).collect();
+        let k = (r.len() * 99 / 100).min(r.len() - 1);
+        *r.select_nth_unstable_by(k, f64::total_cmp).1
+    };
+    let cell = (2.0 * r_cut).max(0.05);
     let n = (l / cell).floor() as usize;
     let mut parent: Vec<u32> = (0..holes.len() as u32).collect();
     let overlap = |a: &Hole, b: &Hole| {
@@ -341,12 +350,13 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
                 }
             }
         }
+        // Cell i + d, |d| < n, wrapped once, with the shift of its holes.
         let wrap = |i: usize, d: i64| -> (usize, f64) {
             let j = i as i64 + d;
             if j < 0 {
-                (n - 1, -l)
+                ((j + n as i64) as usize, -l)
             } else if j as usize >= n {
-                (0, l)
+                (j as usize - n, l)
             } else {
                 (j as usize, 0.0)
             }
@@ -381,6 +391,42 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
                                 if close(p, q, wx, wy) {
                                     union(&mut parent, *i, *j);
                                 }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // The holes larger than the cells: against every hole that could reach
+        // them, in a block of cells wide enough for r_i + r_max.
+        for (i, h) in holes.iter().enumerate() {
+            if h.radius <= r_cut {
+                continue;
+            }
+            let (ix, iy, iz) = cell_of(h);
+            let k = ((h.radius + r_max) / side.min(cell)).ceil() as i64;
+            if 2 * k + 1 > n as i64 {
+                for (j, other) in holes.iter().enumerate() {
+                    if j != i && overlap(h, other) {
+                        union(&mut parent, i as u32, j as u32);
+                    }
+                }
+                continue;
+            }
+            let p = [h.centre.x, h.centre.y, h.centre.z, h.radius];
+            for dz in -k..=k {
+                let z = iz as i64 + dz;
+                if z < 0 || z >= nz as i64 {
+                    continue;
+                }
+                for dy in -k..=k {
+                    let (jy, wy) = wrap(iy, dy);
+                    for dx in -k..=k {
+                        let (jx, wx) = wrap(ix, dx);
+                        let c = flat((jx, jy, z as usize));
+                        for (j, q) in &sorted[start[c] as usize..start[c + 1] as usize] {
+                            if *j as usize != i && close(&p, q, wx, wy) {
+                                union(&mut parent, i as u32, *j);
                             }
                         }
                     }
@@ -720,7 +766,8 @@ mod tests {
     }
 
     /// The cell-grid path against all pairs, on many random holes in a box
-    /// wide enough for the grid (periodic boundary included).
+    /// wide enough for the grid (periodic boundary included), with a few
+    /// holes larger than the cells.
     #[test]
     fn cluster_grid_matches_all_pairs() {
         let p = packing_of(6.0, vec![]);
@@ -728,38 +775,85 @@ mod tests {
         let mut holes: Vec<Hole> = (0..400)
             .map(|_| Hole {
                 centre: Vec3::new(6.0 * r(), 6.0 * r(), 3.0 + 4.0 * r()),
-                radius: 0.05 + 0.25 * r(),
+                // Mostly small, a few large ones (which the grid handles
+                // separately).
+                radius: if r() < 0.01 {
+                    0.4 + 0.3 * r()
+                } else {
+                    0.05 + 0.25 * r()
+                },
                 tetrahedra: 1,
                 cluster: 0,
             })
             .collect();
+        // Large holes at the low edges, whose partners lie across the
+        // boundary several cells away.
+        for (x, y, z, r) in [
+            (0.05, 3.0, 5.0, 0.65),
+            (3.0, 0.05, 4.0, 0.6),
+            (0.1, 0.1, 6.0, 0.7),
+        ] {
+            holes.push(Hole {
+                centre: Vec3::new(x, y, z),
+                radius: r,
+                tetrahedra: 1,
+                cluster: 0,
+            });
+        }
         label_clusters(&p, &mut holes);
+        // Brute force: union over all overlapping pairs, labelled the same
+        // way (clusters numbered in the order of their first hole).
+        let mut parent: Vec<u32> = (0..holes.len() as u32).collect();
         for i in 0..holes.len() {
             for j in i + 1..holes.len() {
                 let d = p.bbox.separation(&holes[i].centre, &holes[j].centre).norm();
                 if d < holes[i].radius + holes[j].radius {
-                    assert_eq!(holes[i].cluster, holes[j].cluster, "{i} and {j} overlap");
+                    union(&mut parent, i as u32, j as u32);
                 }
             }
         }
-        // Clusters are connected: each hole of a cluster of size > 1
-        // overlaps some other hole of it.
+        let mut label = vec![NONE; holes.len()];
+        let mut next = 0;
+        let mut expect = Vec::new();
         for i in 0..holes.len() {
-            let same: Vec<usize> = (0..holes.len())
-                .filter(|&j| j != i && holes[j].cluster == holes[i].cluster)
-                .collect();
-            if !same.is_empty() {
-                assert!(same.iter().any(|&j| {
-                    p.bbox.separation(&holes[i].centre, &holes[j].centre).norm()
-                        < holes[i].radius + holes[j].radius
-                }));
+            let root = find(&mut parent, i as u32) as usize;
+            if label[root] == NONE {
+                label[root] = next;
+                next += 1;
             }
+            expect.push(label[root]);
         }
-        let n = holes.iter().map(|h| h.cluster).max().unwrap() + 1;
+        let got: Vec<u32> = holes.iter().map(|h| h.cluster).collect();
+        assert_eq!(got, expect);
         assert!(
-            n > 20 && n < 390,
-            "a mix of joined and single holes: {n} clusters"
+            next > 20 && next < 390,
+            "a mix of joined and single holes: {next} clusters"
         );
+    }
+
+    /// A large hole joined to one only across the boundary, several cells
+    /// away (the cells are sized by the many tiny holes elsewhere).
+    #[test]
+    fn a_large_hole_reaches_across_the_boundary() {
+        let p = packing_of(6.0, vec![]);
+        let mk = |x: f64, y: f64, z: f64, r: f64| Hole {
+            centre: Vec3::new(x, y, z),
+            radius: r,
+            tetrahedra: 1,
+            cluster: 0,
+        };
+        let mut holes: Vec<Hole> = (0..300)
+            .map(|k| mk(0.2 * (k % 30) as f64, 0.2 * (k / 30) as f64, 20.0, 0.05))
+            .collect();
+        holes.push(mk(0.05, 3.0, 5.0, 0.65));
+        // Partners as small as the cells' holes: only the large hole's own
+        // search can find them.
+        holes.push(mk(5.4, 3.0, 5.0, 0.05));
+        holes.push(mk(5.4, 3.0, 6.0, 0.05));
+        label_clusters(&p, &mut holes);
+        let c: Vec<u32> = holes[300..].iter().map(|h| h.cluster).collect();
+        assert_eq!(c[0], c[1], "the pair 0.65 apart across x = 0 overlaps");
+        assert_ne!(c[0], c[2], "the hole above it does not");
     }
 
     #[test]
