@@ -556,6 +556,28 @@ mod tests {
         }
     }
 
+    /// Nearly cospherical input: the simple cubic lattice jittered by
+    /// 1e-13, where every floating-point filter fails and the exact
+    /// arithmetic decides. Still a valid empty-sphere triangulation that
+    /// fills the hull.
+    #[test]
+    fn a_jittered_lattice_is_decided_exactly() {
+        let mut r = lcg(5);
+        let n = 5;
+        let mut p = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    p.push([i as f64, j as f64, k as f64].map(|c| c + 1e-13 * (r() - 0.5)));
+                }
+            }
+        }
+        let tr = triangulate(&p).unwrap();
+        check(&p, &tr);
+        let total: f64 = tr.tets.iter().map(|&t| volume(&p, t)).sum();
+        assert!((total - 64.0).abs() < 1e-9, "volume {total}");
+    }
+
     #[test]
     fn bad_input_is_an_error() {
         assert_eq!(triangulate(&[[0.0; 3]; 3]), Err(DelaunayError::Flat));
