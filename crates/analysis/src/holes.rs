@@ -659,9 +659,9 @@ mod tests {
             assert_eq!(h.tetrahedra, expect, "{h:?}");
             assert!(h.centre.x >= 0.0 && h.centre.x < p.bbox.length());
         }
-        // Every tetrahedral hole touches octahedral ones? In FCC a
-        // tetrahedral hole (0.112) and its octahedral neighbour (0.207) are
-        // a3/4 = 0.612 apart: they do not overlap, so every hole is alone.
+        // A tetrahedral hole (0.112) and its octahedral neighbour (0.207)
+        // are a sqrt(3) / 4 = 0.612 apart: they do not overlap, so every
+        // hole of FCC is a cluster of its own.
         let f = HoleFrame {
             cycle: 0,
             slab,
