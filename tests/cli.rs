@@ -662,6 +662,30 @@ fn analyze_recomputes_only_what_changed() {
     assert!(changed.contains("steady        input changed"), "{changed}");
 }
 
+/// A run that stores every 2nd cycle: the passes that need consecutive
+/// cycles say so and are skipped; the others run.
+#[test]
+fn analyze_skips_what_sparse_frames_cannot_give() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("sparse.toml");
+    std::fs::write(
+        &scene,
+        format!("{ANALYSIS_SCENE}[output]\nstore_every = 3\n"),
+    )
+    .unwrap();
+    let run = dir.path().join("sparse");
+    run_to_end(&scene, &run, &[]);
+    let s = analyze(&run, &[]);
+    for p in ["contacts", "displacement"] {
+        assert!(
+            s.contains(&format!("{p:<13} skipped: needs every cycle stored")),
+            "{p}: {s}"
+        );
+        assert!(!run.join("analysis").join(format!("{p}.parquet")).exists());
+    }
+    assert!(run.join("analysis/holes.parquet").exists(), "{s}");
+}
+
 #[test]
 fn analyze_gives_identical_tables_on_one_and_two_threads() {
     let dir = tempfile::tempdir().unwrap();
