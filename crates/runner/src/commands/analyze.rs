@@ -155,12 +155,13 @@ const SUMMARIZED: [PassName; 5] = [
 
 /// Everything a pass needs: the run, its frames (read once, when a pass
 /// needs them) and the steady-state window.
-struct Context_ {
+struct RunInputs {
     dir: PathBuf,
     run_id: String,
     fingerprint: String,
     from_cycle: u64,
-    frames: Option<Arc<Vec<(u64, Packing)>>>,
+    box_length: f64,
+    frames: Option<Vec<(u64, Packing)>>,
 }
 
 /// Runs the analyze command.
@@ -195,11 +196,12 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         );
     }
     let started = Instant::now();
-    let mut ctx = Context_ {
+    let mut ctx = RunInputs {
         dir: dir.clone(),
         run_id: manifest.run_id.clone(),
         fingerprint: fingerprint(&frames_path)?,
         from_cycle,
+        box_length: manifest.scene.box_length,
         frames: None,
     };
     let mut chosen: Vec<PassName> = if a.passes.is_empty() {
@@ -243,7 +245,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
                 }
                 let t = Instant::now();
                 if pass != PassName::Steady && ctx.frames.is_none() {
-                    ctx.frames = Some(Arc::new(load_frames(&frames_path)?));
+                    ctx.frames = Some(load_frames(&frames_path)?);
                 }
                 let summary = compute(pass, &ctx, &key)?;
                 ran += 1;
@@ -308,7 +310,7 @@ fn table_path(dir: &Path, table: &str) -> PathBuf {
 }
 
 /// The parameters of a pass, as canonical JSON.
-fn params_of(pass: PassName, ctx: &Context_) -> Result<String> {
+fn params_of(pass: PassName, ctx: &RunInputs) -> Result<String> {
     let v = match pass {
         PassName::Volume => {
             serde_json::json!({"margin": BULK_MARGIN, "profile_width": PROFILE_WIDTH})
@@ -341,7 +343,7 @@ fn params_of(pass: PassName, ctx: &Context_) -> Result<String> {
 }
 
 /// The input a pass's tables must have been made from.
-fn input_of(pass: PassName, ctx: &Context_) -> Result<String> {
+fn input_of(pass: PassName, ctx: &RunInputs) -> Result<String> {
     if pass != PassName::Steady {
         return Ok(format!("frames:{}", ctx.fingerprint));
     }
@@ -395,7 +397,7 @@ fn stale_reason(dir: &Path, pass: PassName, key: &Key) -> Option<String> {
 }
 
 fn metadata(
-    ctx: &Context_,
+    ctx: &RunInputs,
     pass: PassName,
     table: &str,
     key: &Key,
@@ -419,7 +421,7 @@ fn metadata(
 
 /// Writes one table of a pass.
 fn write(
-    ctx: &Context_,
+    ctx: &RunInputs,
     pass: PassName,
     table: &str,
     key: &Key,
@@ -481,7 +483,7 @@ fn per_frame<T: Send>(
 }
 
 /// Computes a pass and writes its tables; returns a one-line summary.
-fn compute(pass: PassName, ctx: &Context_, key: &Key) -> Result<String> {
+fn compute(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
     if pass == PassName::Steady {
         return steady(ctx, key);
     }
@@ -970,7 +972,7 @@ fn col<'a, T: 'static>(path: &Path, b: &'a RecordBatch, name: &str) -> Result<&'
 }
 
 /// The steady-state means of the per-frame tables: one row per quantity.
-fn steady(ctx: &Context_, key: &Key) -> Result<String> {
+fn steady(ctx: &RunInputs, key: &Key) -> Result<String> {
     let mut series: Vec<(String, Vec<(u64, f64)>)> = Vec::new();
     let mut read = |table: &str, column: &str, name: &str| -> Result<()> {
         let path = table_path(&ctx.dir, table);
@@ -1092,7 +1094,7 @@ fn steady(ctx: &Context_, key: &Key) -> Result<String> {
         first.push(sel.first().map_or(0, |r| r.0));
         last.push(sel.last().map_or(0, |r| r.0));
     }
-    let l = read_box(ctx)?;
+    let l = ctx.box_length;
     write(
         ctx,
         PassName::Steady,
@@ -1109,11 +1111,4 @@ fn steady(ctx: &Context_, key: &Key) -> Result<String> {
         ],
     )?;
     Ok(format!("{}from cycle {}", line, ctx.from_cycle))
-}
-
-fn read_box(ctx: &Context_) -> Result<f64> {
-    let md = store::read_metadata(&table_path(&ctx.dir, "volume"))?;
-    md.get(keys::BOX_LENGTH)
-        .and_then(|s| s.parse().ok())
-        .ok_or_else(|| anyhow!("volume table: no box length in its metadata"))
 }
