@@ -488,7 +488,7 @@ fn compute(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
         return steady(ctx, key);
     }
     let frames = ctx.frames.as_ref().expect("frames are loaded");
-    let l = frames[0].1.bbox.length();
+    let l = ctx.box_length;
     // Frames are stored in cycle order: the steady window is a tail.
     let steady_frames = &frames[frames.partition_point(|(c, _)| *c < ctx.from_cycle)..];
     let bulk = |p: &Packing| Slab::bulk(p, BULK_MARGIN);
@@ -974,41 +974,44 @@ fn col<'a, T: 'static>(path: &Path, b: &'a RecordBatch, name: &str) -> Result<&'
 /// The steady-state means of the per-frame tables: one row per quantity.
 fn steady(ctx: &RunInputs, key: &Key) -> Result<String> {
     let mut series: Vec<(String, Vec<(u64, f64)>)> = Vec::new();
-    let mut read = |table: &str, column: &str, name: &str| -> Result<()> {
+    // Per-frame columns, each table read once: (column, quantity) pairs.
+    let mut read = |table: &str, columns: &[(&str, &str)]| -> Result<()> {
         let path = table_path(&ctx.dir, table);
         let (_, batches) = store::read_table(&path)
             .with_context(|| format!("steady needs the {table} table (run its pass)"))?;
-        let mut v = Vec::new();
-        for b in &batches {
-            let c = col::<UInt64Array>(&path, b, "cycle")?;
-            let x = b
-                .column_by_name(column)
-                .ok_or_else(|| anyhow!("{}: column `{column}` is missing", path.display()))?;
-            let value = |r: usize| -> Option<f64> {
-                if let Some(a) = x.as_any().downcast_ref::<Float64Array>() {
-                    Some(a.value(r))
-                } else {
-                    x.as_any()
-                        .downcast_ref::<UInt64Array>()
-                        .map(|a| a.value(r) as f64)
+        for &(column, name) in columns {
+            let mut v = Vec::new();
+            for b in &batches {
+                let c = col::<UInt64Array>(&path, b, "cycle")?;
+                let x = b
+                    .column_by_name(column)
+                    .ok_or_else(|| anyhow!("{}: column `{column}` is missing", path.display()))?;
+                let value = |r: usize| -> Option<f64> {
+                    if let Some(a) = x.as_any().downcast_ref::<Float64Array>() {
+                        Some(a.value(r))
+                    } else {
+                        x.as_any()
+                            .downcast_ref::<UInt64Array>()
+                            .map(|a| a.value(r) as f64)
+                    }
+                };
+                for r in 0..b.num_rows() {
+                    v.push((
+                        c.value(r),
+                        value(r).ok_or_else(|| {
+                            anyhow!("{}: `{column}` is not numeric", path.display())
+                        })?,
+                    ));
                 }
-            };
-            for r in 0..b.num_rows() {
-                v.push((
-                    c.value(r),
-                    value(r)
-                        .ok_or_else(|| anyhow!("{}: `{column}` is not numeric", path.display()))?,
-                ));
             }
+            series.push((name.into(), v));
         }
-        series.push((name.into(), v));
         Ok(())
     };
-    read("volume", "phi", "phi")?;
-    read("coordination", "mean", "c")?;
-    read("surface", "sigma2", "sigma2")?;
-    read("surface", "z0", "z0")?;
-    read("bridges", "pairs", "bridge_pairs")?;
+    read("volume", &[("phi", "phi")])?;
+    read("coordination", &[("mean", "c")])?;
+    read("surface", &[("sigma2", "sigma2"), ("z0", "z0")])?;
+    read("bridges", &[("pairs", "bridge_pairs")])?;
     // Per-frame P(n) and hole statistics, from their long tables.
     let mut grouped: BTreeMap<String, BTreeMap<u64, f64>> = BTreeMap::new();
     let cycles: Vec<u64> = series[0].1.iter().map(|r| r.0).collect();
