@@ -11,38 +11,25 @@
 //! in the box, each with its own shifted centre, even when the box is wider
 //! than the period.
 //!
-//! **Layout.** The grid keeps its own copy of each centre next to its id, in
-//! fixed-size slots, column by column (z fastest), so that a query reads a
-//! few contiguous runs of memory instead of chasing an id into the position
-//! array. A cell holds [`SLOTS`] entries inline; more (only in dense or
-//! overlapping input) spill into a side table. Every move of a sphere must go
+//! **Layout.** The grid keeps its own copy of each centre next to its id,
+//! column by column: each (x, y) column owns a fixed-capacity run of entries,
+//! packed from its start and ordered by layer, with a small table of where
+//! each layer begins. A query over layers `z0..=z1` of a column reads one
+//! contiguous run holding exactly the spheres of those cells: no empty slots,
+//! no id chasing into the position array. (Fixed slots per cell, the layout
+//! before, read six empty slots for every full one and spent a third of a
+//! deposit waiting on those loads.) Within a cell, entries keep the order of
+//! insertion, and a removal moves the cell's last entry into the gap, so
+//! queries see every cell's spheres in a fixed order that depends only on
+//! the sequence of inserts and removals. Every move of a sphere must go
 //! through [`CellGrid::update`] to keep the copy exact.
 
 use crate::geometry::{PeriodicBox, Vec3};
-use std::collections::HashMap;
 
-/// Entries a cell holds inline. A unit cube holds at most four centres at
-/// mutual distances of at least 1, so only overlapping input spills.
-pub const SLOTS: usize = 4;
-
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct Entry {
     p: [f64; 3],
-    /// The sphere, or [`EMPTY`] for an unused slot.
     id: u32,
-}
-
-/// Marks an unused slot, so that a query can run through a column's slots
-/// without looking up how many each cell holds.
-const EMPTY: u32 = u32::MAX - 1;
-
-impl Default for Entry {
-    fn default() -> Self {
-        Entry {
-            p: [0.0; 3],
-            id: EMPTY,
-        }
-    }
 }
 
 /// Spheres binned into cells, with a copy of their centres.
@@ -52,17 +39,18 @@ pub struct CellGrid {
     nx: usize,
     hx: f64,
     hz: f64,
-    /// Layers allocated per column.
+    /// Layers each column's layer table covers.
     nz_cap: usize,
     /// Layers in use (highest occupied layer + 1, at least).
     nz: usize,
-    /// `slots[(col * nz_cap + iz) * SLOTS + k]`.
-    slots: Vec<Entry>,
-    /// Entries per cell, inline and spilled.
-    count: Vec<u32>,
-    /// Entries beyond [`SLOTS`], by cell.
-    spill: HashMap<u32, Vec<Entry>>,
-    /// Cell of each id, or `u32::MAX` when the id is not in the grid.
+    /// Entries each column has room for; doubled when one column fills.
+    col_cap: usize,
+    /// `entries[col * col_cap + k]` for `k < len(col)`, ordered by layer.
+    entries: Vec<Entry>,
+    /// `first[col * (nz_cap + 1) + iz]`: index in the column of its first
+    /// entry in layer `iz` or above; `first[.. + nz_cap]` is the column's length.
+    first: Vec<u32>,
+    /// `col * nz_cap + iz` of each id, or `u32::MAX` when not in the grid.
     cell_of: Vec<u32>,
     /// An upper bound on the highest centre in each (x, y) column.
     column_top: Vec<f64>,
@@ -108,13 +96,13 @@ impl CellGrid {
             hz: min_cell,
             nz_cap: 0,
             nz: 0,
-            slots: Vec::new(),
-            count: Vec::new(),
-            spill: HashMap::new(),
+            col_cap: 0,
+            entries: Vec::new(),
+            first: vec![0; nx * nx],
             cell_of: Vec::new(),
             column_top: vec![f64::NEG_INFINITY; nx * nx],
         };
-        g.grow(8);
+        g.grow_layers(8);
         g
     }
 
@@ -122,7 +110,7 @@ impl CellGrid {
     pub fn from_positions(bbox: PeriodicBox, min_cell: f64, pos: &[Vec3]) -> Self {
         let mut g = Self::new(bbox, min_cell);
         let top = pos.iter().map(|p| p.z).fold(0.0, f64::max);
-        g.grow(g.layer_of(top) + 1);
+        g.grow_layers(g.layer_of(top) + 1);
         for (i, p) in pos.iter().enumerate() {
             g.insert(i as u32, p);
         }
@@ -142,132 +130,136 @@ impl CellGrid {
         iy * self.nx + ix
     }
 
-    /// Makes room for at least `layers` layers, re-laying the columns out.
-    fn grow(&mut self, layers: usize) {
+    /// The layer table of column `col`.
+    #[inline]
+    fn layer_starts(&self, col: usize) -> &[u32] {
+        let w = self.nz_cap + 1;
+        &self.first[col * w..(col + 1) * w]
+    }
+
+    /// Makes the layer tables cover at least `layers` layers. Entries do not
+    /// move; only the tables and the cell codes are re-laid out.
+    fn grow_layers(&mut self, layers: usize) {
         if layers <= self.nz_cap {
             return;
         }
         // Grow by a quarter at least: re-layouts stay rare and few layers idle.
         let new_cap = layers.max(self.nz_cap + self.nz_cap / 4).max(8);
         let ncol = self.nx * self.nx;
-        let mut slots = vec![Entry::default(); ncol * new_cap * SLOTS];
-        let mut count = vec![0u32; ncol * new_cap];
-        let mut spill = HashMap::new();
+        let (w_old, w_new) = (self.nz_cap + 1, new_cap + 1);
+        let mut first = vec![0u32; ncol * w_new];
         for col in 0..ncol {
-            for iz in 0..self.nz_cap {
-                let old = col * self.nz_cap + iz;
-                let new = col * new_cap + iz;
-                count[new] = self.count[old];
-                let k = (self.count[old] as usize).min(SLOTS);
-                slots[new * SLOTS..new * SLOTS + k]
-                    .copy_from_slice(&self.slots[old * SLOTS..old * SLOTS + k]);
-                if let Some(v) = self.spill.remove(&(old as u32)) {
-                    spill.insert(new as u32, v);
-                }
-            }
+            let old = &self.first[col * w_old..(col + 1) * w_old];
+            let len = old[self.nz_cap];
+            let new = &mut first[col * w_new..(col + 1) * w_new];
+            new[..w_old].copy_from_slice(old);
+            new[w_old..].fill(len);
         }
         for c in self.cell_of.iter_mut().filter(|c| **c != ABSENT) {
             let (col, iz) = (*c as usize / self.nz_cap, *c as usize % self.nz_cap);
             *c = (col * new_cap + iz) as u32;
         }
-        self.slots = slots;
-        self.count = count;
-        self.spill = spill;
+        self.first = first;
         self.nz_cap = new_cap;
+        if self.col_cap < 2 * new_cap {
+            // About 1.1 centres per unit cell in a dense packing: two per
+            // layer leaves room; a column that still fills doubles the room.
+            self.grow_columns(2 * new_cap);
+        }
+    }
+
+    /// Gives every column room for `cap` entries.
+    fn grow_columns(&mut self, cap: usize) {
+        let ncol = self.nx * self.nx;
+        let mut entries = vec![Entry::default(); ncol * cap];
+        for col in 0..ncol {
+            let len = self.layer_starts(col)[self.nz_cap] as usize;
+            entries[col * cap..col * cap + len]
+                .copy_from_slice(&self.entries[col * self.col_cap..col * self.col_cap + len]);
+        }
+        self.entries = entries;
+        self.col_cap = cap;
     }
 
     /// Adds sphere `id` at wrapped position `p`.
     pub fn insert(&mut self, id: u32, p: &Vec3) {
         let iz = self.layer_of(p.z);
-        self.grow(iz + 1);
+        self.grow_layers(iz + 1);
         self.nz = self.nz.max(iz + 1);
         let col = self.column_of(p);
-        let c = col * self.nz_cap + iz;
-        let e = Entry {
+        let w = self.nz_cap + 1;
+        let len = self.first[col * w + self.nz_cap] as usize;
+        if len == self.col_cap {
+            self.grow_columns(2 * self.col_cap);
+        }
+        // At the end of its cell's run: the entries of the layers above move
+        // up by one.
+        let at = self.first[col * w + iz + 1] as usize;
+        let base = col * self.col_cap;
+        self.entries
+            .copy_within(base + at..base + len, base + at + 1);
+        self.entries[base + at] = Entry {
             p: [p.x, p.y, p.z],
             id,
         };
-        let k = self.count[c] as usize;
-        if k < SLOTS {
-            self.slots[c * SLOTS + k] = e;
-        } else {
-            self.spill.entry(c as u32).or_default().push(e);
+        for f in &mut self.first[col * w + iz + 1..(col + 1) * w] {
+            *f += 1;
         }
-        self.count[c] += 1;
         let i = id as usize;
         if self.cell_of.len() <= i {
             self.cell_of.resize(i + 1, ABSENT);
         }
-        self.cell_of[i] = c as u32;
+        self.cell_of[i] = (col * self.nz_cap + iz) as u32;
         if p.z > self.column_top[col] {
             self.column_top[col] = p.z;
         }
     }
 
+    /// The column, layer and index in the column of sphere `id`, if present.
+    fn find(&self, id: u32) -> Option<(usize, usize, usize)> {
+        let c = *self.cell_of.get(id as usize)?;
+        if c == ABSENT {
+            return None;
+        }
+        let (col, iz) = (c as usize / self.nz_cap, c as usize % self.nz_cap);
+        let f = self.layer_starts(col);
+        let base = col * self.col_cap;
+        let (a, b) = (f[iz] as usize, f[iz + 1] as usize);
+        let k = self.entries[base + a..base + b]
+            .iter()
+            .position(|e| e.id == id)
+            .expect("a sphere in the grid is in its cell's run");
+        Some((col, iz, a + k))
+    }
+
     /// Removes sphere `id`, if present.
     pub fn remove(&mut self, id: u32) {
-        let i = id as usize;
-        let Some(&c) = self.cell_of.get(i) else {
+        let Some((col, iz, k)) = self.find(id) else {
             return;
         };
-        if c == ABSENT {
-            return;
+        self.cell_of[id as usize] = ABSENT;
+        let w = self.nz_cap + 1;
+        let base = col * self.col_cap;
+        let end = self.first[col * w + iz + 1] as usize;
+        let len = self.first[col * w + self.nz_cap] as usize;
+        // The cell's last entry fills the gap; the layers above move down.
+        self.entries[base + k] = self.entries[base + end - 1];
+        self.entries
+            .copy_within(base + end..base + len, base + end - 1);
+        for f in &mut self.first[col * w + iz + 1..(col + 1) * w] {
+            *f -= 1;
         }
-        self.cell_of[i] = ABSENT;
-        let c = c as usize;
-        let n = self.count[c] as usize;
-        let inline = &mut self.slots[c * SLOTS..c * SLOTS + n.min(SLOTS)];
-        if let Some(k) = inline.iter().position(|e| e.id == id) {
-            // Fill the hole with the last entry: from the spill if any.
-            if n > SLOTS {
-                let v = self
-                    .spill
-                    .get_mut(&(c as u32))
-                    .expect("spilled entries exist");
-                let e = v.pop().expect("spill is not empty");
-                if v.is_empty() {
-                    self.spill.remove(&(c as u32));
-                }
-                self.slots[c * SLOTS + k] = e;
-            } else {
-                let last = c * SLOTS + n - 1;
-                self.slots[c * SLOTS + k] = self.slots[last];
-                self.slots[last] = Entry::default();
-            }
-        } else if let Some(v) = self.spill.get_mut(&(c as u32)) {
-            if let Some(k) = v.iter().position(|e| e.id == id) {
-                v.swap_remove(k);
-            }
-            if v.is_empty() {
-                self.spill.remove(&(c as u32));
-            }
-        }
-        self.count[c] -= 1;
     }
 
     /// Moves sphere `id` to wrapped position `p`.
     pub fn update(&mut self, id: u32, p: &Vec3) {
         let iz = self.layer_of(p.z);
         let col = self.column_of(p);
-        let c = col * self.nz_cap + iz;
-        if iz < self.nz_cap && self.cell_of.get(id as usize).copied() == Some(c as u32) {
-            let n = self.count[c] as usize;
-            let e = Entry {
-                p: [p.x, p.y, p.z],
-                id,
-            };
-            if let Some(k) = self.slots[c * SLOTS..c * SLOTS + n.min(SLOTS)]
-                .iter()
-                .position(|e| e.id == id)
-            {
-                self.slots[c * SLOTS + k] = e;
-            } else if let Some(x) = self
-                .spill
-                .get_mut(&(c as u32))
-                .and_then(|v| v.iter_mut().find(|e| e.id == id))
-            {
-                *x = e;
-            }
+        if iz < self.nz_cap
+            && self.cell_of.get(id as usize).copied() == Some((col * self.nz_cap + iz) as u32)
+        {
+            let (_, _, k) = self.find(id).expect("the sphere is in the grid");
+            self.entries[col * self.col_cap + k].p = [p.x, p.y, p.z];
             if p.z > self.column_top[col] {
                 self.column_top[col] = p.z;
             }
@@ -332,22 +324,14 @@ impl CellGrid {
             for ix in x0..=x1 {
                 let (wx, px) = wrap_index(ix, n);
                 let sx = px * self.l;
-                let base = (wy * self.nx + wx) * self.nz_cap;
-                // The column's cells from z0 to z1 are contiguous.
-                for e in &self.slots[(base + z0) * SLOTS..(base + z1 + 1) * SLOTS] {
-                    if e.id != EMPTY && f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
+                let col = wy * self.nx + wx;
+                let starts = self.layer_starts(col);
+                let base = col * self.col_cap;
+                // The column's cells from z0 to z1 are one contiguous run.
+                let run = &self.entries[base + starts[z0] as usize..base + starts[z1 + 1] as usize];
+                for e in run {
+                    if f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
                         return true;
-                    }
-                }
-                if !self.spill.is_empty() {
-                    for c in base + z0..=base + z1 {
-                        if let Some(v) = self.spill.get(&(c as u32)) {
-                            for e in v {
-                                if f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
-                                    return true;
-                                }
-                            }
-                        }
                     }
                 }
             }
@@ -448,10 +432,10 @@ mod tests {
         }
     }
 
-    /// Crowded (overlapping) input spills past the inline slots and is
-    /// still found, moved and removed correctly, also across a re-layout.
+    /// Crowded (overlapping) input in one cell is still found, moved and
+    /// removed correctly, also across a re-layout to more layers.
     #[test]
-    fn crowded_cells_spill_and_stay_consistent() {
+    fn crowded_cells_stay_consistent() {
         let bbox = PeriodicBox::new(3.0).unwrap();
         let mut pos: Vec<Vec3> = (0..10)
             .map(|k| Vec3::new(0.5 + 0.01 * k as f64, 0.5, 0.5))
@@ -482,6 +466,69 @@ mod tests {
             }
         });
         assert_eq!(z5, 0.55, "the grid's copy follows the update");
+    }
+
+    /// A long random sequence of inserts, moves (within a cell, across cells,
+    /// to new layers) and removals, with a third of the spheres crowded into
+    /// one column so that it outgrows its room: after every step each query
+    /// finds exactly the spheres a brute-force search over the live ones does.
+    #[test]
+    fn random_edits_match_brute_force() {
+        let l = 4.0;
+        let bbox = PeriodicBox::new(l).unwrap();
+        let mut s: u64 = 99;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 90;
+        let mut live: Vec<Option<Vec3>> = vec![None; n];
+        let mut g = CellGrid::new(bbox, 1.0);
+        for step in 0..3000 {
+            let i = (next() * n as f64) as usize;
+            let crowded = i % 3 == 0;
+            let z = next() * if step > 1500 { 30.0 } else { 6.0 };
+            let p = if crowded {
+                Vec3::new(1.2 + 0.5 * next(), 2.1 + 0.5 * next(), z)
+            } else {
+                Vec3::new(next() * l, next() * l, z)
+            };
+            match (live[i], next() < 0.2) {
+                (Some(_), true) => {
+                    g.remove(i as u32);
+                    live[i] = None;
+                }
+                (Some(q), false) if next() < 0.3 => {
+                    // A small move, usually within the same cell.
+                    let r = Vec3::new(q.x, q.y, (q.z + 0.01).min(29.9));
+                    g.update(i as u32, &r);
+                    live[i] = Some(r);
+                }
+                (Some(_), false) => {
+                    g.update(i as u32, &p);
+                    live[i] = Some(p);
+                }
+                (None, _) => {
+                    g.insert(i as u32, &p);
+                    live[i] = Some(p);
+                }
+            }
+            let c = Vec3::new(next() * l, next() * l, next() * 8.0);
+            let r = 1.3;
+            let mut got: Vec<u32> = Vec::new();
+            g.for_each_within(c, r, |j, q, d| {
+                assert!((d - (q - c).norm()).abs() < 1e-12);
+                got.push(j);
+            });
+            got.sort();
+            let want: Vec<u32> = (0..n)
+                .filter(|&j| live[j].is_some_and(|q| bbox.separation(&c, &q).norm() <= r))
+                .map(|j| j as u32)
+                .collect();
+            assert_eq!(got, want, "step {step}, query at {c:?}");
+        }
     }
 
     #[test]
