@@ -38,7 +38,11 @@ pub struct CellGrid {
     l: f64,
     nx: usize,
     hx: f64,
-    hz: f64,
+    /// `1 / hx` and the inverse layer height: cell indices come from products, which are as
+    /// monotone as quotients and much cheaper. Every index, stored or
+    /// queried, is computed the same way, so boxes and entries agree.
+    inv_hx: f64,
+    inv_hz: f64,
     /// Layers each column's layer table covers.
     nz_cap: usize,
     /// Layers in use (highest occupied layer + 1, at least).
@@ -54,6 +58,10 @@ pub struct CellGrid {
     cell_of: Vec<u32>,
     /// An upper bound on the highest centre in each (x, y) column.
     column_top: Vec<f64>,
+    /// The largest `column_top` of the 3 x 3 columns around each column: the
+    /// answer of [`CellGrid::top_near`] in one load for squares no wider than
+    /// a cell, which is what every drop and every fall asks.
+    block_top: Vec<f64>,
 }
 
 const ABSENT: u32 = u32::MAX;
@@ -93,7 +101,8 @@ impl CellGrid {
             l,
             nx,
             hx: l / nx as f64,
-            hz: min_cell,
+            inv_hx: 1.0 / (l / nx as f64),
+            inv_hz: 1.0 / min_cell,
             nz_cap: 0,
             nz: 0,
             col_cap: 0,
@@ -101,6 +110,7 @@ impl CellGrid {
             first: vec![0; nx * nx],
             cell_of: Vec::new(),
             column_top: vec![f64::NEG_INFINITY; nx * nx],
+            block_top: vec![f64::NEG_INFINITY; nx * nx],
         };
         g.grow_layers(8);
         g
@@ -119,15 +129,36 @@ impl CellGrid {
 
     #[inline]
     fn layer_of(&self, z: f64) -> usize {
-        if z > 0.0 { (z / self.hz) as usize } else { 0 }
+        if z > 0.0 {
+            (z * self.inv_hz) as usize
+        } else {
+            0
+        }
     }
 
     #[inline]
     fn column_of(&self, p: &Vec3) -> usize {
         // Wrapped positions are in [0, L); the clamp guards the last ulp.
-        let ix = ((p.x / self.hx) as usize).min(self.nx - 1);
-        let iy = ((p.y / self.hx) as usize).min(self.nx - 1);
+        let ix = ((p.x * self.inv_hx) as usize).min(self.nx - 1);
+        let iy = ((p.y * self.inv_hx) as usize).min(self.nx - 1);
         iy * self.nx + ix
+    }
+
+    /// Raises the top of column `col` to `z`, and the block tops around it.
+    fn raise_top(&mut self, col: usize, z: f64) {
+        if z <= self.column_top[col] {
+            return;
+        }
+        self.column_top[col] = z;
+        let n = self.nx;
+        let (ix, iy) = (col % n, col / n);
+        for dy in [n - 1, 0, 1] {
+            let y = (iy + dy) % n;
+            for dx in [n - 1, 0, 1] {
+                let b = &mut self.block_top[y * n + (ix + dx) % n];
+                *b = b.max(z);
+            }
+        }
     }
 
     /// The layer table of column `col`.
@@ -210,9 +241,7 @@ impl CellGrid {
             self.cell_of.resize(i + 1, ABSENT);
         }
         self.cell_of[i] = (col * self.nz_cap + iz) as u32;
-        if p.z > self.column_top[col] {
-            self.column_top[col] = p.z;
-        }
+        self.raise_top(col, p.z);
     }
 
     /// The column, layer and index in the column of sphere `id`, if present.
@@ -260,9 +289,7 @@ impl CellGrid {
         {
             let (_, _, k) = self.find(id).expect("the sphere is in the grid");
             self.entries[col * self.col_cap + k].p = [p.x, p.y, p.z];
-            if p.z > self.column_top[col] {
-                self.column_top[col] = p.z;
-            }
+            self.raise_top(col, p.z);
         } else {
             self.remove(id);
             self.insert(id, p);
@@ -271,22 +298,40 @@ impl CellGrid {
 
     /// An upper bound on the highest centre whose column overlaps the
     /// horizontal square `[x - r, x + r] x [y - r, y + r]` (unwrapped), or
-    /// negative infinity if those columns are empty.
+    /// negative infinity if those columns are empty. For `r` up to a cell's
+    /// width the bound covers the 3 x 3 columns around `(x, y)`.
     pub fn top_near(&self, x: f64, y: f64, r: f64) -> f64 {
+        let n = self.nx as i64;
+        if r <= self.hx {
+            let ix = wrap_index(floor_index(x * self.inv_hx), n).0;
+            let iy = wrap_index(floor_index(y * self.inv_hx), n).0;
+            return self.block_top[iy * self.nx + ix];
+        }
         let mut top = f64::NEG_INFINITY;
         let (x0, x1) = (
-            floor_index((x - r) / self.hx),
-            floor_index((x + r) / self.hx),
+            floor_index((x - r) * self.inv_hx),
+            floor_index((x + r) * self.inv_hx),
         );
         let (y0, y1) = (
-            floor_index((y - r) / self.hx),
-            floor_index((y + r) / self.hx),
+            floor_index((y - r) * self.inv_hx),
+            floor_index((y + r) * self.inv_hx),
         );
-        let n = self.nx as i64;
-        for iy in y0..=y1 {
-            let wy = wrap_index(iy, n).0;
-            for ix in x0..=x1 {
-                top = top.max(self.column_top[wy * self.nx + wrap_index(ix, n).0]);
+        let wx0 = wrap_index(x0, n).0;
+        let mut wy = wrap_index(y0, n).0;
+        // Plain counted loops: an inclusive range costs a flag test per step.
+        for _ in 0..y1 - y0 + 1 {
+            let row = &self.column_top[wy * self.nx..(wy + 1) * self.nx];
+            let mut wx = wx0;
+            for _ in 0..x1 - x0 + 1 {
+                top = top.max(row[wx]);
+                wx += 1;
+                if wx == self.nx {
+                    wx = 0;
+                }
+            }
+            wy += 1;
+            if wy == self.nx {
+                wy = 0;
             }
         }
         top
@@ -316,16 +361,25 @@ impl CellGrid {
             return false;
         }
         let n = self.nx as i64;
-        let (x0, x1) = (floor_index(lo.x / self.hx), floor_index(hi.x / self.hx));
-        let (y0, y1) = (floor_index(lo.y / self.hx), floor_index(hi.y / self.hx));
-        for iy in y0..=y1 {
-            let (wy, py) = wrap_index(iy, n);
-            let sy = py * self.l;
-            for ix in x0..=x1 {
-                let (wx, px) = wrap_index(ix, n);
-                let sx = px * self.l;
+        let (x0, x1) = (
+            floor_index(lo.x * self.inv_hx),
+            floor_index(hi.x * self.inv_hx),
+        );
+        let (y0, y1) = (
+            floor_index(lo.y * self.inv_hx),
+            floor_index(hi.y * self.inv_hx),
+        );
+        // Walk the wrapped indices and their periodic shifts incrementally:
+        // columns are visited in the order of the unwrapped (iy, ix).
+        let (wx0, px0) = wrap_index(x0, n);
+        let (mut wy, py) = wrap_index(y0, n);
+        let mut sy = py * self.l;
+        let w = self.nz_cap + 1;
+        for _ in 0..y1 - y0 + 1 {
+            let (mut wx, mut sx) = (wx0, px0 * self.l);
+            for _ in 0..x1 - x0 + 1 {
                 let col = wy * self.nx + wx;
-                let starts = self.layer_starts(col);
+                let starts = &self.first[col * w..col * w + w];
                 let base = col * self.col_cap;
                 // The column's cells from z0 to z1 are one contiguous run.
                 let run = &self.entries[base + starts[z0] as usize..base + starts[z1 + 1] as usize];
@@ -334,6 +388,16 @@ impl CellGrid {
                         return true;
                     }
                 }
+                wx += 1;
+                if wx == self.nx {
+                    wx = 0;
+                    sx += self.l;
+                }
+            }
+            wy += 1;
+            if wy == self.nx {
+                wy = 0;
+                sy += self.l;
             }
         }
         false
@@ -488,7 +552,7 @@ mod tests {
         let mut g = CellGrid::new(bbox, 1.0);
         for step in 0..3000 {
             let i = (next() * n as f64) as usize;
-            let crowded = i % 3 == 0;
+            let crowded = i.is_multiple_of(3);
             let z = next() * if step > 1500 { 30.0 } else { 6.0 };
             let p = if crowded {
                 Vec3::new(1.2 + 0.5 * next(), 2.1 + 0.5 * next(), z)

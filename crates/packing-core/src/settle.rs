@@ -526,17 +526,23 @@ impl Settler {
         let collect =
             |c: Vec3, r: f64, column: bool, lo: Vec3, hi: Vec3, cands: &mut Vec<(u32, Vec3)>| {
                 let r2 = (r + CONTACT_TOL) * (r + CONTACT_TOL);
-                grid.for_each_in_box(lo, hi, |id, q| {
-                    let w = q - c;
-                    let d2 = if column {
-                        w.x * w.x + w.y * w.y
-                    } else {
-                        w.norm_squared()
-                    };
-                    if d2 <= r2 && id as usize != i {
-                        cands.push((id, q));
-                    }
-                });
+                let skip = i as u32;
+                // Two loops, not one with a test per entry: this is the
+                // innermost loop of a deposit.
+                if column {
+                    grid.for_each_in_box(lo, hi, move |id, q| {
+                        let w = q - c;
+                        if w.x * w.x + w.y * w.y <= r2 && id != skip {
+                            cands.push((id, q));
+                        }
+                    });
+                } else {
+                    grid.for_each_in_box(lo, hi, move |id, q| {
+                        if (q - c).norm_squared() <= r2 && id != skip {
+                            cands.push((id, q));
+                        }
+                    });
+                }
             };
         let contacts = &self.contacts;
         let is_contact = |id: u32, q: &Vec3| {
@@ -587,16 +593,21 @@ impl Settler {
             }
             Path::Meridian { c, h, theta0 } => {
                 let (s0, c0) = theta0.sin_cos();
-                // The arc to the equator lies within 2 sin(sweep / 4) of its midpoint.
-                let sweep = FRAC_PI_2 - theta0;
-                let mid = path.at(0.5 * sweep);
-                let r = 2.0 * (0.25 * sweep).sin() + 1.0;
+                // The arc c + sin(t) h + cos(t) e_z, t from theta0 to pi/2,
+                // lies in the box spanned by its ends' coordinates (sin t
+                // runs over [s0, 1], cos t over [0, c0]), and, being at most
+                // a half turn, within half its chord of the chord's midpoint.
+                // A sphere it can meet lies within 1 of both.
+                let (xa, xb) = (c.x + h.x * s0, c.x + h.x);
+                let (ya, yb) = (c.y + h.y * s0, c.y + h.y);
+                let end = Vec3::new(xb, yb, c.z);
+                let reach = 1.0 + CONTACT_TOL;
                 collect(
-                    mid,
-                    r,
+                    (p + end) * 0.5,
+                    0.5 * (end - p).norm() + 1.0,
                     false,
-                    mid - Vec3::new(r, r, r),
-                    mid + Vec3::new(r, r, r),
+                    Vec3::new(xa.min(xb) - reach, ya.min(yb) - reach, c.z - reach),
+                    Vec3::new(xa.max(xb) + reach, ya.max(yb) + reach, c.z + c0 + reach),
                     &mut cands,
                 );
                 for &(id, q) in &cands {
@@ -643,14 +654,29 @@ impl Settler {
                 // only spheres within 1 of that ball can be met.
                 let sweep = best / rho;
                 if sweep <= std::f64::consts::PI {
-                    let mid = path.at(0.5 * best);
-                    let r = 2.0 * rho * (0.25 * sweep).sin() + 1.0;
+                    // An arc of at most a half turn lies within half its
+                    // chord of the chord's midpoint, and the whole circle
+                    // within rho sqrt(e1_k^2 + e2_k^2) of m along each axis.
+                    let end = path.at(best);
+                    let mid = (p + end) * 0.5;
+                    let r = 0.5 * (end - p).norm() + 1.0;
+                    let reach = 1.0 + CONTACT_TOL;
+                    let half = |k: usize| rho * (e1[k] * e1[k] + e2[k] * e2[k]).sqrt() + reach;
+                    let (hx, hy, hz) = (half(0), half(1), half(2));
                     collect(
                         mid,
                         r,
                         false,
-                        mid - Vec3::new(r, r, r),
-                        mid + Vec3::new(r, r, r),
+                        Vec3::new(
+                            (mid.x - r).max(m.x - hx),
+                            (mid.y - r).max(m.y - hy),
+                            (mid.z - r).max(m.z - hz),
+                        ),
+                        Vec3::new(
+                            (mid.x + r).min(m.x + hx),
+                            (mid.y + r).min(m.y + hy),
+                            (mid.z + r).min(m.z + hz),
+                        ),
                         &mut cands,
                     );
                 } else {
