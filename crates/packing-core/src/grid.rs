@@ -152,10 +152,16 @@ impl CellGrid {
         self.column_top[col] = z;
         let n = self.nx;
         let (ix, iy) = (col % n, col / n);
-        for dy in [n - 1, 0, 1] {
-            let y = (iy + dy) % n;
-            for dx in [n - 1, 0, 1] {
-                let b = &mut self.block_top[y * n + (ix + dx) % n];
+        let around = |i: usize| {
+            [
+                if i == 0 { n - 1 } else { i - 1 },
+                i,
+                if i + 1 == n { 0 } else { i + 1 },
+            ]
+        };
+        for y in around(iy) {
+            for x in around(ix) {
+                let b = &mut self.block_top[y * n + x];
                 *b = b.max(z);
             }
         }

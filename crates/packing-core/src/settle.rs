@@ -155,16 +155,24 @@ enum Path {
     /// Vertical fall from `p0`.
     Line { p0: Vec3 },
     /// Meridian of the unit sphere around `c`: `c + sin(theta) h + cos(theta) e_z`,
-    /// from `theta0` to the equator.
-    Meridian { c: Vec3, h: Vec3, theta0: f64 },
+    /// from `theta0` to the equator; `(s0, c0)` are its sine and cosine.
+    Meridian {
+        c: Vec3,
+        h: Vec3,
+        theta0: f64,
+        s0: f64,
+        c0: f64,
+    },
     /// Circle `m + rho (cos(phi) e1 + sin(phi) e2)` with `phi = phi0 + sigma psi`;
-    /// `e1` points to its lowest point, `s_ax` is the horizontal part of its axis.
+    /// `e1` points to its lowest point, `s_ax` is the horizontal part of its axis;
+    /// `u0` is `(cos(phi0), sin(phi0))`.
     Circle {
         m: Vec3,
         rho: f64,
         e1: Vec3,
         e2: Vec3,
         phi0: f64,
+        u0: (f64, f64),
         sigma: f64,
         s_ax: f64,
         kappa: f64,
@@ -182,8 +190,23 @@ impl Path {
                 let hd = Vec3::new(dir.x, dir.y, 0.0);
                 let hn = hd.norm();
                 let h = if hn > 0.0 { hd / hn } else { Vec3::x() };
-                let theta0 = (n.dot(&h).max(0.0)).atan2(n.z).clamp(0.0, FRAC_PI_2);
-                Path::Meridian { c: ca, h, theta0 }
+                let a = n.dot(&h).max(0.0);
+                let theta0 = a.atan2(n.z).clamp(0.0, FRAC_PI_2);
+                // Its sine and cosine from the same two numbers, without
+                // another call to the library.
+                let (s0, c0) = if n.z > 0.0 {
+                    let r = a.hypot(n.z);
+                    (a / r, n.z / r)
+                } else {
+                    (1.0, 0.0)
+                };
+                Path::Meridian {
+                    c: ca,
+                    h,
+                    theta0,
+                    s0,
+                    c0,
+                }
             }
             Face::Two(..) => {
                 let dv = cb - ca;
@@ -195,8 +218,17 @@ impl Path {
                 let e1 = (Vec3::new(0.0, 0.0, -1.0) + ax * ax.z) / s_ax;
                 let e2 = ax.cross(&e1);
                 let w0 = p - m;
-                let phi0 = w0.dot(&e2).atan2(w0.dot(&e1));
-                let tplus = e2 * phi0.cos() - e1 * phi0.sin();
+                let (wc, ws) = (w0.dot(&e1), w0.dot(&e2));
+                let phi0 = ws.atan2(wc);
+                let wr = wc.hypot(ws);
+                let u0 = if wr > 0.0 {
+                    (wc / wr, ws / wr)
+                } else {
+                    (1.0, 0.0)
+                };
+                // The tangent of increasing phi, up to the factor rho > 0,
+                // which the sign below does not need.
+                let tplus = e2 * wc - e1 * ws;
                 let sigma = if dir.dot(&tplus) >= 0.0 { 1.0 } else { -1.0 };
                 // One reaction vanishes where cos(phi) = -kappa (see `natural_end`).
                 let kappa = 2.0 * ax.z.abs() * rho / (dl * s_ax);
@@ -206,6 +238,7 @@ impl Path {
                     e1,
                     e2,
                     phi0,
+                    u0,
                     sigma,
                     s_ax,
                     kappa,
@@ -255,7 +288,7 @@ impl Path {
     fn at(&self, s: f64) -> Vec3 {
         match *self {
             Path::Line { p0 } => Vec3::new(p0.x, p0.y, p0.z - s),
-            Path::Meridian { c, h, theta0 } => {
+            Path::Meridian { c, h, theta0, .. } => {
                 let t = theta0 + s;
                 if t >= FRAC_PI_2 {
                     // The equator exactly, so the contact just left is level.
@@ -591,8 +624,13 @@ impl Settler {
                     top = bottom;
                 }
             }
-            Path::Meridian { c, h, theta0 } => {
-                let (s0, c0) = theta0.sin_cos();
+            Path::Meridian {
+                c,
+                h,
+                theta0,
+                s0,
+                c0,
+            } => {
                 // The arc c + sin(t) h + cos(t) e_z, t from theta0 to pi/2,
                 // lies in the box spanned by its ends' coordinates (sin t
                 // runs over [s0, 1], cos t over [0, c0]), and, being at most
@@ -644,20 +682,23 @@ impl Settler {
                 e1,
                 e2,
                 phi0,
+                u0: (u0c, u0s),
                 sigma,
                 s_ax,
                 ..
             } => {
                 let r1 = rho + 1.0;
-                // The arc travelled (angle best / rho, at most a half turn in
-                // practice) lies within 2 rho sin(angle / 4) of its midpoint;
-                // only spheres within 1 of that ball can be met.
-                let sweep = best / rho;
-                if sweep <= std::f64::consts::PI {
-                    // An arc of at most a half turn lies within half its
-                    // chord of the chord's midpoint, and the whole circle
-                    // within rho sqrt(e1_k^2 + e2_k^2) of m along each axis.
-                    let end = path.at(best);
+                let mut best_psi = best / rho;
+                // The arc's ends in the (e1, e2) plane: for a cheap rejection
+                // of candidates, and the far end for the query.
+                let (u1s, u1c) = (phi0 + sigma * best_psi).sin_cos();
+                let short_arc = best_psi <= std::f64::consts::PI;
+                if short_arc {
+                    // The arc travelled, at most a half turn in practice,
+                    // lies within half its chord of the chord's midpoint, and
+                    // the whole circle within rho sqrt(e1_k^2 + e2_k^2) of m
+                    // along each axis; only spheres within 1 of both can be met.
+                    let end = m + (e1 * u1c + e2 * u1s) * rho;
                     let mid = (p + end) * 0.5;
                     let r = 0.5 * (end - p).norm() + 1.0;
                     let reach = 1.0 + CONTACT_TOL;
@@ -686,11 +727,6 @@ impl Settler {
                     );
                     collect(m, r1, false, lo, hi, &mut cands);
                 }
-                let mut best_psi = best / rho;
-                // The arc's ends in the (e1, e2) plane, for a cheap rejection.
-                let (u0s, u0c) = phi0.sin_cos();
-                let (u1s, u1c) = (phi0 + sigma * best_psi).sin_cos();
-                let short_arc = best_psi <= std::f64::consts::PI;
                 for &(id, q) in &cands {
                     if kept(&q) {
                         continue;

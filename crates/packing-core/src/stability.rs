@@ -158,24 +158,27 @@ pub fn horizontal_escapes(normals: &[Vec3]) -> Vec<Vec3> {
 /// allocating once the buffer has grown.
 pub fn horizontal_escapes_into(normals: &[Vec3], out: &mut Vec<Vec3>) {
     out.clear();
-    let constraining = || {
-        normals
-            .iter()
-            .map(|n| Vec3::new(n.x, n.y, 0.0))
-            .filter(|h| h.norm() > DIRECTION_TOL)
-    };
-    if constraining().next().is_none() {
-        out.push(Vec3::zeros());
-        return;
-    }
-    for h in constraining() {
+    let mut constrained = false;
+    for n in normals {
+        let h = Vec3::new(n.x, n.y, 0.0);
+        if h.norm() <= DIRECTION_TOL {
+            continue;
+        }
+        constrained = true;
         let u = h.normalize();
         for cand in [Vec3::new(-u.y, u.x, 0.0), Vec3::new(u.y, -u.x, 0.0)] {
-            let ok = constraining().all(|k| cand.dot(&k) >= -DIRECTION_TOL);
+            // Every normal takes part in the test: one whose horizontal part
+            // is shorter than DIRECTION_TOL passes it anyway (|cand| = 1).
+            let ok = normals
+                .iter()
+                .all(|k| cand.dot(&Vec3::new(k.x, k.y, 0.0)) >= -DIRECTION_TOL);
             if ok && !out.iter().any(|o| (o - cand).norm() < 1e-9) {
                 out.push(cand);
             }
         }
+    }
+    if !constrained {
+        out.push(Vec3::zeros());
     }
 }
 
