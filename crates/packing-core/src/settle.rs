@@ -415,6 +415,14 @@ impl Settler {
             self.normals.clear();
             self.normals
                 .extend(self.contacts.iter().map(|c| (p - c.c).normalize()));
+            if stability::clearly_stable_triple(&self.normals) {
+                // What the general test below concludes for these three
+                // normals, without its search (see the function's proof).
+                let mut ids = [0, 1, 2].map(|k| SphereId(self.contacts[k].id));
+                ids.sort();
+                project_onto(&mut p, [0, 1, 2].map(|k| self.contacts[k].c));
+                break Support::Spheres(ids);
+            }
             let (face, dir) = match stability::steepest_descent(&self.normals) {
                 Some(d) => (d.face, d.dir),
                 None => {

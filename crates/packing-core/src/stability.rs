@@ -185,7 +185,9 @@ pub fn horizontal_escapes_into(normals: &[Vec3], out: &mut Vec<Vec3>) {
 /// Whether a sphere with these contact normals is stable (model.md section
 /// 2): touching the base, or `e_z` strictly inside the cone of the normals.
 pub fn is_stable(normals: &[Vec3], on_base: bool) -> bool {
-    on_base || (steepest_descent(normals).is_none() && horizontal_escapes(normals).is_empty())
+    on_base
+        || clearly_stable_triple(normals)
+        || (steepest_descent(normals).is_none() && horizontal_escapes(normals).is_empty())
 }
 
 /// The reactions `lambda` with `lambda_a n_a + lambda_b n_b + lambda_c n_c =
@@ -201,6 +203,40 @@ pub fn reactions(na: &Vec3, nb: &Vec3, nc: &Vec3) -> Option<[f64; 3]> {
         na.dot(&ez.cross(nc)) / det,
         na.dot(&nb.cross(&ez)) / det,
     ])
+}
+
+/// Whether three contact normals hold a sphere so clearly that
+/// [`steepest_descent`] returns `None`, [`horizontal_escapes`] is empty and
+/// [`support_triple`] is `[0, 1, 2]`: a shortcut for the common case of a
+/// sphere coming to rest on three, with the same answer.
+///
+/// Conditions: `|det N| >= 0.01` (N has the normals as rows) and every
+/// reaction `lambda_k >= 1e-6` in `e_z = sum lambda_k n_k`. Proof that the
+/// general tests agree: each `|lambda_k| <= 1 / |det N| <= 100` (a cofactor
+/// of unit rows is at most 1), so `Lambda = sum lambda_k <= 300`.
+/// - A descent direction `d` (unit, `d_z = -rate`) that is allowed has every
+///   `d . n_k >= -t`, `t` = [`DIRECTION_TOL`], so `-rate = d . e_z >= -Lambda
+///   t = -3e-10`, below [`REACTION_TOL`]: no face with a larger rate is
+///   allowed, and free fall (`n_k,z <= t` for all k) would give `1 <= Lambda
+///   t`. So `steepest_descent` finds nothing.
+/// - A horizontal unit `h` with every `h . n_k >= -t` has `0 = h . e_z =
+///   sum lambda_k h . n_k`, so each `h . n_j <= Lambda t / lambda_j <= 3e-4`;
+///   then `|N h| <= 3e-4 sqrt 3` and `1 = |h| <= |N^-1| |N h| <= (3 /
+///   |det N|) 5.2e-4 < 0.16`, a contradiction: no escape exists.
+/// - `support_triple` of three normals is `[0, 1, 2]` whenever their
+///   reactions are at least `-REACTION_TOL`.
+pub fn clearly_stable_triple(normals: &[Vec3]) -> bool {
+    let [na, nb, nc] = normals else {
+        return false;
+    };
+    let (bc, ca, ab) = (nb.cross(nc), nc.cross(na), na.cross(nb));
+    let det = na.dot(&bc);
+    if det.abs() < 0.01 {
+        return false;
+    }
+    // lambda_k = (e_z . cofactor_k) / det.
+    let lo = 1e-6 * det.abs();
+    [bc.z, ca.z, ab.z].iter().all(|&c| c * det.signum() >= lo)
 }
 
 /// The support triple of a stable sphere: among the triples of contacts whose
@@ -287,6 +323,42 @@ mod tests {
         assert_eq!(e.len(), 1, "{e:?}");
         assert!(e[0].y > 0.99);
         assert!(!is_stable(&edge, false));
+    }
+
+    /// The shortcut agrees with the general tests on random triples,
+    /// weighted towards the margins (one reaction near zero, nearly
+    /// coplanar normals), and it does fire on ordinary resting triples.
+    #[test]
+    fn clearly_stable_triple_agrees_with_the_general_tests() {
+        let mut s: u64 = 7;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut fired = 0;
+        for trial in 0..200_000 {
+            let mut n: Vec<Vec3> = (0..3)
+                .map(|_| unit(next(), next(), next().abs() + 0.05))
+                .collect();
+            if trial % 3 == 1 {
+                // Put e_z near the plane of two normals: a reaction near 0.
+                let w = n[0] + n[1] * (0.5 + 0.5 * next());
+                n[2] = unit(-w.x + 1e-5 * next(), -w.y + 1e-5 * next(), w.z.abs());
+            } else if trial % 3 == 2 {
+                // Nearly coplanar normals.
+                n[2] = (n[0] * 0.6 + n[1] * 0.4 + Vec3::new(next(), next(), next()) * 0.004)
+                    .normalize();
+            }
+            if clearly_stable_triple(&n) {
+                fired += 1;
+                assert!(steepest_descent(&n).is_none(), "{n:?}");
+                assert!(horizontal_escapes(&n).is_empty(), "{n:?}");
+                assert_eq!(support_triple(&n), Some([0, 1, 2]), "{n:?}");
+            }
+        }
+        assert!(fired > 10_000, "the shortcut fired {fired} times");
     }
 
     #[test]
