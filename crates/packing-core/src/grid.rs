@@ -380,28 +380,32 @@ impl CellGrid {
         let (wx0, px0) = wrap_index(x0, n);
         let (mut wy, py) = wrap_index(y0, n);
         let mut sy = py * self.l;
-        let w = self.nz_cap + 1;
+        let (nx, w, cap) = (self.nx, self.nz_cap + 1, self.col_cap);
+        let (first, entries) = (&self.first[..], &self.entries[..]);
+        let columns = (x1 - x0 + 1) as usize;
         for _ in 0..y1 - y0 + 1 {
-            let (mut wx, mut sx) = (wx0, px0 * self.l);
-            for _ in 0..x1 - x0 + 1 {
-                let col = wy * self.nx + wx;
-                let starts = &self.first[col * w..col * w + w];
-                let base = col * self.col_cap;
-                // The column's cells from z0 to z1 are one contiguous run.
-                let run = &self.entries[base + starts[z0] as usize..base + starts[z1 + 1] as usize];
-                for e in run {
-                    if f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
-                        return true;
+            // The row's columns from wx0 on, as runs of consecutive wrapped
+            // indices with one periodic shift each.
+            let (mut wx, mut sx, mut left) = (wx0, px0 * self.l, columns);
+            while left > 0 {
+                let run_len = left.min(nx - wx);
+                let col0 = wy * nx + wx;
+                for col in col0..col0 + run_len {
+                    // The column's cells from z0 to z1 are one contiguous run.
+                    let a = first[col * w + z0] as usize;
+                    let b = first[col * w + z1 + 1] as usize;
+                    for e in &entries[col * cap + a..col * cap + b] {
+                        if f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
+                            return true;
+                        }
                     }
                 }
-                wx += 1;
-                if wx == self.nx {
-                    wx = 0;
-                    sx += self.l;
-                }
+                left -= run_len;
+                wx = 0;
+                sx += self.l;
             }
             wy += 1;
-            if wy == self.nx {
+            if wy == nx {
                 wy = 0;
                 sy += self.l;
             }
