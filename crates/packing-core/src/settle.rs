@@ -573,15 +573,19 @@ impl Settler {
                 if column {
                     grid.for_each_in_box(lo, hi, move |id, q| {
                         let w = q - c;
-                        if w.x * w.x + w.y * w.y <= r2 && id != skip {
-                            cands.push((id, q));
-                        }
+                        let keep = w.x * w.x + w.y * w.y <= r2 && id != skip;
+                        cands.push((id, q));
+                        let n = cands.len() - usize::from(!keep);
+                        cands.truncate(n);
                     });
                 } else {
                     grid.for_each_in_box(lo, hi, move |id, q| {
-                        if (q - c).norm_squared() <= r2 && id != skip {
-                            cands.push((id, q));
-                        }
+                        // Without a branch: about half the entries pass, at
+                        // random, which no predictor guesses.
+                        let keep = (q - c).norm_squared() <= r2 && id != skip;
+                        cands.push((id, q));
+                        let n = cands.len() - usize::from(!keep);
+                        cands.truncate(n);
                     });
                 }
             };
