@@ -485,12 +485,14 @@ impl Settler {
     fn contacts_from_candidates(&mut self, p: &Vec3) {
         self.contacts.clear();
         let r2 = (1.0 + CONTACT_TOL) * (1.0 + CONTACT_TOL);
-        self.contacts.extend(
-            self.cands
-                .iter()
-                .filter(|(_, q)| (q - p).norm_squared() <= r2)
-                .map(|&(id, c)| Contact { id, c }),
-        );
+        // Without a branch per candidate: whether one touches is a coin toss
+        // to a predictor.
+        for &(id, c) in &self.cands {
+            self.contacts.push(Contact { id, c });
+            let touches = (c - p).norm_squared() <= r2;
+            let n = self.contacts.len() - usize::from(!touches);
+            self.contacts.truncate(n);
+        }
     }
 
     /// All spheres (images) within contact tolerance of `p`, except `i`.

@@ -72,6 +72,19 @@ fn allowed(d: &Vec3, normals: &[Vec3], skip: &[usize]) -> bool {
 /// order (the projection of `g` onto the allowed cone is shorter than
 /// [`REACTION_TOL`]).
 pub fn steepest_descent(normals: &[Vec3]) -> Option<Descent> {
+    // The same search, compiled for each of the usual contact counts: with
+    // the count known the loops unroll, and their exits cost no mispredicted
+    // branches (a settle calls this after every event).
+    match normals.len() {
+        1 => descent_among(<&[Vec3; 1]>::try_from(normals).expect("one normal")),
+        2 => descent_among(<&[Vec3; 2]>::try_from(normals).expect("two normals")),
+        3 => descent_among(<&[Vec3; 3]>::try_from(normals).expect("three normals")),
+        _ => descent_among(normals),
+    }
+}
+
+#[inline(always)]
+fn descent_among(normals: &[Vec3]) -> Option<Descent> {
     let g = Vec3::new(0.0, 0.0, -1.0);
     if allowed(&g, normals, &[]) {
         return Some(Descent {
