@@ -264,7 +264,7 @@ impl Path {
                 ..
             } => {
                 // Angle travelled to the lowest point (phi = 0).
-                let psi_low = (-sigma * phi0).rem_euclid(TAU);
+                let psi_low = rem_tau(-sigma * phi0);
                 let mut best = psi_low;
                 // The reaction of the higher contact vanishes at
                 // cos(phi) = -kappa, kappa = 2 |a_z| rho / (|D| s_ax), where
@@ -315,13 +315,24 @@ impl Path {
     }
 }
 
+/// `x.rem_euclid(TAU)`, to the bit, without the library's `fmod` for the
+/// usual `|x| < TAU` (where `x % TAU` is `x` itself).
+#[inline]
+fn rem_tau(x: f64) -> f64 {
+    if x.abs() < TAU {
+        if x < 0.0 { x + TAU } else { x }
+    } else {
+        x.rem_euclid(TAU)
+    }
+}
+
 /// The first angle `x >= x0` congruent to `x_root` modulo 2 pi. For a contact
 /// touching at the start, roots within [`ANGLE_WINDOW`] of `x0` are its own
 /// (it is being left) and are skipped; for any other sphere a root that
 /// round-off put just before `x0` counts as `x0`.
 #[inline]
 fn first_root(x_root: f64, x0: f64, in_contact: bool) -> f64 {
-    let d = (x_root - x0).rem_euclid(TAU);
+    let d = rem_tau(x_root - x0);
     if in_contact {
         if !(ANGLE_WINDOW..=TAU - ANGLE_WINDOW).contains(&d) {
             f64::INFINITY
@@ -781,5 +792,40 @@ impl Settler {
         }
         self.cands = cands;
         path.at(best)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shortcut gives the library's answer to the bit, on the edges
+    /// (signed zeros, +-TAU and their neighbours, tiny negatives) and on a
+    /// sweep over several turns.
+    #[test]
+    fn rem_tau_is_rem_euclid() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            TAU,
+            -TAU,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            -1e-300,
+            1e300,
+            -1e300,
+        ];
+        for k in [-2.0, -1.0, 1.0, 2.0] {
+            let x: f64 = k * TAU;
+            xs.extend([x.next_up(), x.next_down()]);
+        }
+        xs.extend((-40_000..40_000).map(|i| i as f64 * 7.3e-4 + 1e-9));
+        for x in xs {
+            assert_eq!(
+                rem_tau(x).to_bits(),
+                x.rem_euclid(TAU).to_bits(),
+                "x = {x:e}"
+            );
+        }
     }
 }
