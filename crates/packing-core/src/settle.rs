@@ -673,6 +673,9 @@ impl Settler {
                     Vec3::new(xa.max(xb) + reach, ya.max(yb) + reach, c.z + c0 + reach),
                     &mut cands,
                 );
+                // Sine and cosine of the end of the arc still searched,
+                // theta0 + best: the equator, then each earlier root found.
+                let (mut sb, mut cb) = (1.0, 0.0);
                 for &(id, q) in &cands {
                     let d = q - c;
                     let dd = d.norm_squared();
@@ -684,10 +687,13 @@ impl Settler {
                     let (aa, bb) = (h.dot(&d), d.z);
                     let k = 0.5 * dd;
                     // Cheap rejection: the largest value of A sin t + B cos t on
-                    // [theta0, pi/2] is at an end unless the peak t = atan2(A, B)
-                    // lies inside.
-                    let peak_inside = aa >= 0.0 && bb >= 0.0 && aa * c0 - bb * s0 >= 0.0;
-                    if !peak_inside && aa * s0 + bb * c0 < k && aa < k {
+                    // [theta0, theta0 + best] (less than a quarter turn) is at
+                    // an end unless the peak t = atan2(A, B) lies inside, that
+                    // is, after the start and before the end. A sphere that
+                    // cannot be reached before the best event so far is
+                    // skipped without trigonometry.
+                    let peak_inside = aa * c0 - bb * s0 >= 0.0 && bb * sb - aa * cb >= 0.0;
+                    if !peak_inside && aa * s0 + bb * c0 < k && aa * sb + bb * cb < k {
                         continue;
                     }
                     let r2 = aa * aa + bb * bb;
@@ -698,7 +704,20 @@ impl Settler {
                     let beta = (k / r2.sqrt()).min(1.0).acos();
                     // f = |D|^2 - 2 r cos(t - alpha) decreases through the root alpha - beta.
                     let t = first_root(alpha - beta, theta0, is_contact(id, &q));
-                    best = best.min(t - theta0);
+                    if t - theta0 < best {
+                        best = t - theta0;
+                        // sin and cos of alpha - beta from those of alpha and
+                        // beta, which are ratios already at hand (only the
+                        // rejection above uses them).
+                        (sb, cb) = if t == theta0 {
+                            (s0, c0)
+                        } else {
+                            let rr = r2.sqrt();
+                            let (ca, sa, cbeta) = (bb / rr, aa / rr, (k / rr).min(1.0));
+                            let sbeta = (1.0 - cbeta * cbeta).max(0.0).sqrt();
+                            (sa * cbeta - ca * sbeta, ca * cbeta + sa * sbeta)
+                        };
+                    }
                 }
             }
             Path::Circle {
@@ -716,8 +735,8 @@ impl Settler {
                 let mut best_psi = best / rho;
                 // The arc's ends in the (e1, e2) plane: for a cheap rejection
                 // of candidates, and the far end for the query.
-                let (u1s, u1c) = (phi0 + sigma * best_psi).sin_cos();
-                let short_arc = best_psi <= std::f64::consts::PI;
+                let (mut u1s, mut u1c) = (phi0 + sigma * best_psi).sin_cos();
+                let mut short_arc = best_psi <= std::f64::consts::PI;
                 if short_arc {
                     // The arc travelled, at most a half turn in practice,
                     // lies within half its chord of the chord's midpoint, and
@@ -770,7 +789,10 @@ impl Settler {
                     }
                     // Cheap rejection: on an arc shorter than a half turn the
                     // largest value of A cos + B sin is at an end unless the
-                    // peak direction (A, B) lies between the ends.
+                    // peak direction (A, B) lies between the ends. The far end
+                    // moves back to each earlier root found, so spheres that
+                    // cannot be reached before the best event so far are
+                    // skipped without trigonometry.
                     if short_arc {
                         let peak_inside = sigma * (u0c * bb - u0s * aa) >= 0.0
                             && sigma * (aa * u1s - bb * u1c) >= 0.0;
@@ -785,7 +807,21 @@ impl Settler {
                     let phi_e = beta - sigma * gamma;
                     let psi =
                         first_root(sigma * phi_e, sigma * phi0, is_contact(id, &q)) - sigma * phi0;
-                    best_psi = best_psi.min(psi);
+                    if psi < best_psi {
+                        best_psi = psi;
+                        // cos and sin of phi_e = beta - sigma gamma from
+                        // ratios at hand (only the rejection above uses them).
+                        (u1c, u1s) = if psi == 0.0 {
+                            (u0c, u0s)
+                        } else {
+                            let rr = r2.sqrt();
+                            let (cbt, sbt) = (aa / rr, bb / rr);
+                            let cg = (k / rr).clamp(-1.0, 1.0);
+                            let sg = sigma * (1.0 - cg * cg).max(0.0).sqrt();
+                            (cbt * cg + sbt * sg, sbt * cg - cbt * sg)
+                        };
+                        short_arc = best_psi <= std::f64::consts::PI;
+                    }
                 }
                 best = best_psi * rho;
             }
