@@ -127,6 +127,13 @@ impl CellGrid {
         g
     }
 
+    /// Makes room for centres up to height `z` at once, so that a grid
+    /// filled from the bottom up (a deposit) is not laid out again and again
+    /// as it grows.
+    pub fn reserve_height(&mut self, z: f64) {
+        self.grow_layers(self.layer_of(z) + 1);
+    }
+
     #[inline]
     fn layer_of(&self, z: f64) -> usize {
         if z > 0.0 {

@@ -61,8 +61,12 @@ pub fn deposit(
     let mut packing = Packing::new(bbox);
     packing.pos.reserve(params.n);
     let mut grid = CellGrid::new(bbox, 1.0);
-    let mut settler = Settler::new();
     let l = bbox.length();
+    // The bed's height at the sequential packing's number density (volume
+    // fraction 0.58 of unit spheres: 1.11 centres per unit volume), with a
+    // tenth to spare; a taller bed still fits, the grid just grows.
+    grid.reserve_height(1.1 * params.n as f64 / (1.11 * l * l) + 2.0);
+    let mut settler = Settler::new();
     for k in 0..params.n {
         let x = l * rng::uniform(&mut rng);
         let y = l * rng::uniform(&mut rng);
