@@ -155,14 +155,8 @@ enum Path {
     /// Vertical fall from `p0`.
     Line { p0: Vec3 },
     /// Meridian of the unit sphere around `c`: `c + sin(theta) h + cos(theta) e_z`,
-    /// from `theta0` to the equator; `(s0, c0)` are its sine and cosine.
-    Meridian {
-        c: Vec3,
-        h: Vec3,
-        theta0: f64,
-        s0: f64,
-        c0: f64,
-    },
+    /// from the angle whose sine and cosine are `(s0, c0)` to the equator.
+    Meridian { c: Vec3, h: Vec3, s0: f64, c0: f64 },
     /// Circle `m + rho (cos(phi) e1 + sin(phi) e2)` with `phi = phi0 + sigma psi`;
     /// `e1` points to its lowest point, `s_ax` is the horizontal part of its axis;
     /// `u0` is `(cos(phi0), sin(phi0))`.
@@ -190,23 +184,16 @@ impl Path {
                 let hd = Vec3::new(dir.x, dir.y, 0.0);
                 let hn = hd.norm();
                 let h = if hn > 0.0 { hd / hn } else { Vec3::x() };
+                // The start's angle from the top, in [0, pi/2], as its sine
+                // and cosine: the kernel never needs the angle itself.
                 let a = n.dot(&h).max(0.0);
-                let theta0 = a.atan2(n.z).clamp(0.0, FRAC_PI_2);
-                // Its sine and cosine from the same two numbers, without
-                // another call to the library.
                 let (s0, c0) = if n.z > 0.0 {
                     let r = a.hypot(n.z);
                     (a / r, n.z / r)
                 } else {
                     (1.0, 0.0)
                 };
-                Path::Meridian {
-                    c: ca,
-                    h,
-                    theta0,
-                    s0,
-                    c0,
-                }
+                Path::Meridian { c: ca, h, s0, c0 }
             }
             Face::Two(..) => {
                 let dv = cb - ca;
@@ -253,7 +240,7 @@ impl Path {
             // The base.
             Path::Line { p0 } => p0.z - 0.5,
             // The equator, where the contact is lost (or the base is met).
-            Path::Meridian { theta0, .. } => FRAC_PI_2 - theta0,
+            Path::Meridian { s0, c0, .. } => c0.atan2(s0),
             Path::Circle {
                 m,
                 rho,
@@ -288,14 +275,14 @@ impl Path {
     fn at(&self, s: f64) -> Vec3 {
         match *self {
             Path::Line { p0 } => Vec3::new(p0.x, p0.y, p0.z - s),
-            Path::Meridian { c, h, theta0, .. } => {
-                let t = theta0 + s;
-                if t >= FRAC_PI_2 {
+            Path::Meridian { c, h, s0, c0 } => {
+                let (ss, cs) = s.sin_cos();
+                let (sn, cn) = (s0 * cs + c0 * ss, c0 * cs - s0 * ss);
+                if cn <= 0.0 || s >= FRAC_PI_2 {
                     // The equator exactly, so the contact just left is level.
                     Vec3::new(c.x + h.x, c.y + h.y, c.z)
                 } else {
-                    let (sn, cs) = t.sin_cos();
-                    c + h * sn + Vec3::z() * cs
+                    c + h * sn + Vec3::z() * cn
                 }
             }
             Path::Circle {
@@ -314,6 +301,11 @@ impl Path {
         }
     }
 }
+
+/// The longest arc (radians) on which the kernel compares roots by the signs
+/// of sines rather than by angles: short of a half turn, where those signs
+/// stop telling before from after.
+const SINES_ARC: f64 = std::f64::consts::PI - 1e-6;
 
 /// `x.rem_euclid(TAU)`, to the bit, without the library's `fmod` for the
 /// usual `|x| < TAU` (where `x % TAU` is `x` itself).
@@ -615,9 +607,9 @@ impl Settler {
             Face::Two(..) => (q - ca).norm_squared() < 1e-12 || (q - cb).norm_squared() < 1e-12,
         };
         let path = Path::new(p, face, ca, cb, dir);
-        let mut best = path.natural_end();
-        match path {
+        let end = match path {
             Path::Line { .. } => {
+                let mut best = path.natural_end();
                 // Search downward in slabs, from the highest centre that can be
                 // met (none above the start, none above the local column tops);
                 // stop once nothing lower can be met first.
@@ -648,14 +640,9 @@ impl Settler {
                     }
                     top = bottom;
                 }
+                path.at(best)
             }
-            Path::Meridian {
-                c,
-                h,
-                theta0,
-                s0,
-                c0,
-            } => {
+            Path::Meridian { c, h, s0, c0 } => {
                 // The arc c + sin(t) h + cos(t) e_z, t from theta0 to pi/2,
                 // lies in the box spanned by its ends' coordinates (sin t
                 // runs over [s0, 1], cos t over [0, c0]), and, being at most
@@ -673,8 +660,11 @@ impl Settler {
                     Vec3::new(xa.max(xb) + reach, ya.max(yb) + reach, c.z + c0 + reach),
                     &mut cands,
                 );
-                // Sine and cosine of the end of the arc still searched,
-                // theta0 + best: the equator, then each earlier root found.
+                // The first event, as the sine and cosine of its angle t on
+                // the meridian: the equator, where the contact is lost, unless
+                // a root comes first. Roots are found and compared as sines
+                // and cosines (the arc is less than a quarter turn, so two
+                // signs of sines place a root inside it): no trigonometry.
                 let (mut sb, mut cb) = (1.0, 0.0);
                 for &(id, q) in &cands {
                     let d = q - c;
@@ -687,11 +677,9 @@ impl Settler {
                     let (aa, bb) = (h.dot(&d), d.z);
                     let k = 0.5 * dd;
                     // Cheap rejection: the largest value of A sin t + B cos t on
-                    // [theta0, theta0 + best] (less than a quarter turn) is at
-                    // an end unless the peak t = atan2(A, B) lies inside, that
-                    // is, after the start and before the end. A sphere that
-                    // cannot be reached before the best event so far is
-                    // skipped without trigonometry.
+                    // the arc still searched is at an end unless the peak
+                    // t = atan2(A, B) lies inside, after the start and before
+                    // the end.
                     let peak_inside = aa * c0 - bb * s0 >= 0.0 && bb * sb - aa * cb >= 0.0;
                     if !peak_inside && aa * s0 + bb * c0 < k && aa * sb + bb * cb < k {
                         continue;
@@ -700,25 +688,35 @@ impl Settler {
                     if k * k > r2 {
                         continue;
                     }
-                    let alpha = aa.atan2(bb);
-                    let beta = (k / r2.sqrt()).min(1.0).acos();
-                    // f = |D|^2 - 2 r cos(t - alpha) decreases through the root alpha - beta.
-                    let t = first_root(alpha - beta, theta0, is_contact(id, &q));
-                    if t - theta0 < best {
-                        best = t - theta0;
-                        // sin and cos of alpha - beta from those of alpha and
-                        // beta, which are ratios already at hand (only the
-                        // rejection above uses them).
-                        (sb, cb) = if t == theta0 {
-                            (s0, c0)
-                        } else {
-                            let rr = r2.sqrt();
-                            let (ca, sa, cbeta) = (bb / rr, aa / rr, (k / rr).min(1.0));
-                            let sbeta = (1.0 - cbeta * cbeta).max(0.0).sqrt();
-                            (sa * cbeta - ca * sbeta, ca * cbeta + sa * sbeta)
-                        };
+                    // f = |D|^2 - 2 R cos(t - alpha) decreases through the
+                    // root t = alpha - beta, alpha = atan2(A, B), cos(beta) = k / R.
+                    let rr = r2.sqrt();
+                    let (sa, ca) = (aa / rr, bb / rr);
+                    let cbeta = (k / rr).min(1.0);
+                    let sbeta = ((1.0 - cbeta) * (1.0 + cbeta)).max(0.0).sqrt();
+                    let (st, ct) = (sa * cbeta - ca * sbeta, ca * cbeta + sa * sbeta);
+                    // The root's angle after the start, delta = t - theta0.
+                    let sd = st * c0 - ct * s0;
+                    let cd = ct * c0 + st * s0;
+                    if cd > 0.0 && sd.abs() < ANGLE_WINDOW {
+                        if is_contact(id, &q) {
+                            // A contact touching at the start: this root is
+                            // its own, and it is being left.
+                            continue;
+                        }
+                        if sd <= 0.0 {
+                            // Round-off put the root just before the start:
+                            // the sphere is met at once.
+                            (sb, cb) = (s0, c0);
+                            continue;
+                        }
+                    }
+                    // After the start and before the event so far.
+                    if sd > 0.0 && sb * ct - cb * st > 0.0 {
+                        (sb, cb) = (st, ct);
                     }
                 }
+                c + h * sb + Vec3::z() * cb
             }
             Path::Circle {
                 m,
@@ -731,12 +729,17 @@ impl Settler {
                 s_ax,
                 ..
             } => {
+                let best = path.natural_end();
                 let r1 = rho + 1.0;
                 let mut best_psi = best / rho;
                 // The arc's ends in the (e1, e2) plane: for a cheap rejection
                 // of candidates, and the far end for the query.
                 let (mut u1s, mut u1c) = (phi0 + sigma * best_psi).sin_cos();
                 let mut short_arc = best_psi <= std::f64::consts::PI;
+                // Whether roots are compared by sines (below), and whether a
+                // sphere is met before the natural end.
+                let mut sines = best_psi <= SINES_ARC;
+                let mut met = false;
                 if short_arc {
                     // The arc travelled, at most a half turn in practice,
                     // lies within half its chord of the chord's midpoint, and
@@ -800,34 +803,58 @@ impl Settler {
                             continue;
                         }
                     }
-                    let beta = bb.atan2(aa);
-                    let gamma = (k / r2.sqrt()).clamp(-1.0, 1.0).acos();
-                    // f decreases (in psi) through phi = beta - sigma gamma, and
-                    // psi = sigma (phi - phi0).
-                    let phi_e = beta - sigma * gamma;
-                    let psi =
-                        first_root(sigma * phi_e, sigma * phi0, is_contact(id, &q)) - sigma * phi0;
-                    if psi < best_psi {
-                        best_psi = psi;
-                        // cos and sin of phi_e = beta - sigma gamma from
-                        // ratios at hand (only the rejection above uses them).
-                        (u1c, u1s) = if psi == 0.0 {
-                            (u0c, u0s)
-                        } else {
-                            let rr = r2.sqrt();
-                            let (cbt, sbt) = (aa / rr, bb / rr);
-                            let cg = (k / rr).clamp(-1.0, 1.0);
-                            let sg = sigma * (1.0 - cg * cg).max(0.0).sqrt();
-                            (cbt * cg + sbt * sg, sbt * cg - cbt * sg)
-                        };
-                        short_arc = best_psi <= std::f64::consts::PI;
+                    // f decreases (in psi) through phi_e = beta - sigma gamma,
+                    // beta = atan2(B, A), cos(gamma) = k / R; its cosine and
+                    // sine come from those ratios.
+                    let rr = r2.sqrt();
+                    let (cbt, sbt) = (aa / rr, bb / rr);
+                    let cg = (k / rr).clamp(-1.0, 1.0);
+                    let sg = sigma * ((1.0 - cg) * (1.0 + cg)).max(0.0).sqrt();
+                    let (ce, se) = (cbt * cg + sbt * sg, sbt * cg - cbt * sg);
+                    if sines {
+                        // The root's angle after the start, psi = sigma (phi_e - phi0),
+                        // as a sine and a cosine; on an arc of less than a
+                        // half turn two signs of sines place it inside.
+                        let cd = ce * u0c + se * u0s;
+                        let sd = sigma * (se * u0c - ce * u0s);
+                        if cd > 0.0 && sd.abs() < ANGLE_WINDOW {
+                            if is_contact(id, &q) {
+                                // Its own root: a contact being left.
+                                continue;
+                            }
+                            if sd <= 0.0 {
+                                // Round-off put the root just before the
+                                // start: the sphere is met at once.
+                                (u1c, u1s, met) = (u0c, u0s, true);
+                                continue;
+                            }
+                        }
+                        if sd > 0.0 && sigma * (u1s * ce - u1c * se) > 0.0 {
+                            (u1c, u1s, met) = (ce, se, true);
+                        }
+                    } else {
+                        // A longer arc (rare): compare angles.
+                        let phi_e = se.atan2(ce);
+                        let psi = first_root(sigma * phi_e, sigma * phi0, is_contact(id, &q))
+                            - sigma * phi0;
+                        if psi < best_psi {
+                            best_psi = psi;
+                            (u1c, u1s) = if psi == 0.0 { (u0c, u0s) } else { (ce, se) };
+                            met = true;
+                            short_arc = best_psi <= std::f64::consts::PI;
+                            sines = best_psi <= SINES_ARC;
+                        }
                     }
                 }
-                best = best_psi * rho;
+                if met {
+                    m + (e1 * u1c + e2 * u1s) * rho
+                } else {
+                    path.at(best_psi * rho)
+                }
             }
-        }
+        };
         self.cands = cands;
-        path.at(best)
+        end
     }
 }
 
