@@ -75,7 +75,18 @@ fn every_pass_is_blind_to_a_shift_across_the_boundary() {
         c.accumulate(0, x).unwrap();
         c.finish().remove(0)
     };
-    assert_eq!(coord(&p), coord(&q));
+    // The slab's top is the mean surface height, summed in another order:
+    // equal to round-off, the counts exactly.
+    let (cp, cq) = (coord(&p), coord(&q));
+    close(
+        &[cp.slab.lo, cp.slab.hi],
+        &[cq.slab.lo, cq.slab.hi],
+        "coordination slab",
+    );
+    assert_eq!(
+        (cp.spheres, cp.mean, &cp.histogram),
+        (cq.spheres, cq.mean, &cq.histogram)
+    );
 
     let (a, b) = (
         ContactFrame::of(0, &p, BULK_MARGIN).unwrap(),
