@@ -188,7 +188,8 @@ impl Path {
                 // and cosine: the kernel never needs the angle itself.
                 let a = n.dot(&h).max(0.0);
                 let (s0, c0) = if n.z > 0.0 {
-                    let r = a.hypot(n.z);
+                    // Both are at most 1: no need for hypot's guards.
+                    let r = (a * a + n.z * n.z).sqrt();
                     (a / r, n.z / r)
                 } else {
                     (1.0, 0.0)
@@ -207,7 +208,7 @@ impl Path {
                 let w0 = p - m;
                 let (wc, ws) = (w0.dot(&e1), w0.dot(&e2));
                 let phi0 = ws.atan2(wc);
-                let wr = wc.hypot(ws);
+                let wr = (wc * wc + ws * ws).sqrt();
                 let u0 = if wr > 0.0 {
                     (wc / wr, ws / wr)
                 } else {
