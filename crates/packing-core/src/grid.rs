@@ -134,6 +134,17 @@ impl CellGrid {
         self.grow_layers(self.layer_of(z) + 1);
     }
 
+    /// The height of a layer of cells.
+    pub fn layer_height(&self) -> f64 {
+        1.0 / self.inv_hz
+    }
+
+    /// The bottom of the layer of cells holding height `z` (0 for the lowest
+    /// layer, which also holds every centre below 0).
+    pub fn layer_floor(&self, z: f64) -> f64 {
+        self.layer_of(z) as f64 * self.layer_height()
+    }
+
     #[inline]
     fn layer_of(&self, z: f64) -> usize {
         if z > 0.0 {

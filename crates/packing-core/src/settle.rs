@@ -427,6 +427,23 @@ impl Settler {
                 project_onto(&mut p, [0, 1, 2].map(|k| self.contacts[k].c));
                 break Support::Spheres(ids);
             }
+            let dbg = std::env::var("KDBG").is_ok() && i == 8 && segments < 8;
+            if dbg {
+                eprintln!("seg {segments} p = {:?}", p);
+                for (k, c) in self.contacts.iter().enumerate() {
+                    eprintln!(
+                        "   contact {k}: id {} c {:?} n {:?} dist-1 {:e}",
+                        c.id,
+                        c.c,
+                        self.normals[k],
+                        (p - c.c).norm() - 1.0
+                    );
+                }
+                eprintln!(
+                    "   first order {:?}",
+                    stability::steepest_descent(&self.normals)
+                );
+            }
             let (face, dir) = match stability::steepest_descent(&self.normals) {
                 Some(d) => (d.face, d.dir),
                 None => {
@@ -574,6 +591,12 @@ impl Settler {
             |c: Vec3, r: f64, column: bool, lo: Vec3, hi: Vec3, cands: &mut Vec<(u32, Vec3)>| {
                 let r2 = (r + CONTACT_TOL) * (r + CONTACT_TOL);
                 let skip = i as u32;
+                // The filter keeps spheres out to r + CONTACT_TOL; so must the
+                // box, or a sphere touching the path's end from just across a
+                // cell boundary (lattice beds put centres exactly on them)
+                // would be missed and the next segment start inside it.
+                let tol = Vec3::repeat(CONTACT_TOL);
+                let (lo, hi) = (lo - tol, hi + tol);
                 // Two loops, not one with a test per entry: this is the
                 // innermost loop of a deposit.
                 if column {
@@ -616,13 +639,18 @@ impl Settler {
                 // stop once nothing lower can be met first.
                 let mut top = p.z.min(grid.top_near(p.x, p.y, 1.0));
                 let mut scanned = 0;
+                let layer = grid.layer_height();
                 loop {
-                    let bottom = top - 2.0;
+                    // Whole layers of cells, from the one holding top - 2 up;
+                    // the box's ends lie inside layers, so the next slab starts
+                    // at the layer below and no layer is read twice (its
+                    // spheres would be candidates, and contacts, twice).
+                    let floor = grid.layer_floor(top - 2.0);
                     collect(
                         *p,
                         1.0,
                         true,
-                        Vec3::new(p.x - 1.0, p.y - 1.0, bottom),
+                        Vec3::new(p.x - 1.0, p.y - 1.0, floor + 0.5 * layer),
                         Vec3::new(p.x + 1.0, p.y + 1.0, top),
                         &mut cands,
                     );
@@ -636,10 +664,12 @@ impl Settler {
                         best = best.min(t1);
                     }
                     scanned = cands.len();
-                    if bottom < p.z - best - 1.0 || bottom < -0.5 || top < -0.5 {
+                    // Done once nothing lower can be met first, or the lowest
+                    // layer (which holds everything below it) has been read.
+                    if floor < p.z - best - 1.0 || floor <= 0.0 {
                         break;
                     }
-                    top = bottom;
+                    top = floor - 0.5 * layer;
                 }
                 path.at(best)
             }

@@ -19,7 +19,7 @@
 //! equilibrium is unstable and the sphere rolls off along it.
 
 use crate::geometry::Vec3;
-use crate::tolerance::{DIRECTION_TOL, REACTION_TOL};
+use crate::tolerance::{DIRECTION_TOL, GRAZE_TOL, REACTION_TOL, TANGENT_TOL};
 
 /// The contacts a motion keeps, as indices into the normals slice.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -66,6 +66,48 @@ fn allowed(d: &Vec3, normals: &[Vec3], skip: &[usize]) -> bool {
         .iter()
         .enumerate()
         .all(|(i, n)| skip.contains(&i) || d.dot(n) >= -DIRECTION_TOL)
+}
+
+/// Whether a roll on contacts `a` and `b` along the unit direction `d` is
+/// allowed by every other contact k. Clear of the tangent band
+/// (|d . n_k| >= [`TANGENT_TOL`]) the first order decides, as for the other
+/// faces. Inside it the circle's second order does: with s = n_a + n_b, the
+/// squared distance to k's centre changes by 2 e t + c t^2 along the arc
+/// length t, e = d . n_k and c = 1 - 2 s . n_k / |s|^2 (the circle's
+/// curvature vector is -2 s / |s|^2). If c <= 0 the roll curves into k and
+/// would re-enter it within the window where it is taken for a contact
+/// being left: not allowed. If c > 0 it curves away, and is allowed unless
+/// it dips into k (e < 0) by more than [`GRAZE_TOL`] (the dip is e^2 / 2c).
+#[inline]
+fn pair_allowed(d: &Vec3, normals: &[Vec3], a: usize, b: usize) -> bool {
+    let s = normals[a] + normals[b];
+    normals.iter().enumerate().all(|(k, n)| {
+        if k == a || k == b {
+            return true;
+        }
+        let e = d.dot(n);
+        if e.abs() >= TANGENT_TOL {
+            return e > 0.0;
+        }
+        let c = 1.0 - 2.0 * s.dot(n) / s.norm_squared();
+        if c > 0.0 {
+            e >= -DIRECTION_TOL || e * e <= 2.0 * GRAZE_TOL * c
+        } else {
+            // Curving in: re-entry after an arc of 2 e / |c|, blocked when that
+            // falls inside the window (later re-entries are found as events).
+            2.0 * e >= -c * TANGENT_TOL
+        }
+    })
+}
+
+/// The vertical acceleration of the roll on contacts `a` and `b` at unit
+/// speed: the z component of the circle's curvature vector, -2 s / |s|^2
+/// with s = n_a + n_b. Of two rolls tied in rate (the same direction: a
+/// tangent third contact), the one with the lower value descends faster.
+#[inline]
+fn pair_fall(normals: &[Vec3], a: usize, b: usize) -> f64 {
+    let s = normals[a] + normals[b];
+    -2.0 * s.z / s.norm_squared()
 }
 
 /// The steepest allowed descent, or `None` when gravity is balanced to first
@@ -133,18 +175,27 @@ fn descent_among(normals: &[Vec3]) -> Option<Descent> {
             // that one is not allowed, or where the two tie (the sphere is exactly
             // where a reaction vanishes or a contact is grazed): then the
             // second order decides, through the sign of both reactions.
+            let dir = d / rate;
+            // Two rolls on pairs that go the same way to within the tangent
+            // band (a third contact is tangent to both) tie whatever their
+            // rates, which then differ by round-off's near-tangency alone;
+            // the one that descends faster at second order is taken.
             if let Some(bst) = best {
-                let better = rate > bst.rate + TIE_RATE;
-                let tie = (bst.rate - rate).abs() <= TIE_RATE;
+                let same_way =
+                    matches!(bst.face, Face::Two(..)) && (bst.dir - dir).norm() <= TANGENT_TOL;
+                let better = rate > bst.rate + TIE_RATE && !same_way;
+                let tie = (bst.rate - rate).abs() <= TIE_RATE || same_way;
                 let prefer = tie
-                    && matches!(bst.face, Face::One(_))
-                    && pair_reactions_positive(&normals[a], &normals[b]);
+                    && match bst.face {
+                        Face::One(_) => pair_reactions_positive(&normals[a], &normals[b]),
+                        Face::Two(x, y) => pair_fall(normals, a, b) < pair_fall(normals, x, y),
+                        Face::Free => false,
+                    };
                 if !(better || prefer) {
                     continue;
                 }
             }
-            let dir = d / rate;
-            if allowed(&dir, normals, &[a, b]) {
+            if pair_allowed(&dir, normals, a, b) {
                 best = Some(Descent {
                     face: Face::Two(a, b),
                     dir,

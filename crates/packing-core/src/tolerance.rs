@@ -31,6 +31,22 @@ pub const MOVE_TOL: f64 = 1e-12;
 /// normal is above `-DIRECTION_TOL` (unit vectors, so this is an angle).
 pub const DIRECTION_TOL: f64 = 1e-12;
 
+/// A roll on two contacts is tangent to a third contact when its direction's
+/// component along that contact's normal is within this. Tangential roots
+/// are ill-conditioned (a double root: 1e-16 in a distance moves them by
+/// 1e-8), so lattice-like beds make such near-tangencies at the 1e-8 level.
+/// A roll that leaves such a contact to first order but curves back into it
+/// re-enters it within about twice this, inside the kernel's window for
+/// contacts being left (`settle::ANGLE_WINDOW`, the same 1e-6), where the
+/// re-entry would not be seen; so there the roll's second order decides.
+pub const TANGENT_TOL: f64 = 1e-6;
+
+/// The deepest dip into a tangent contact (see [`TANGENT_TOL`]) that a roll
+/// curving away from it may make: a roll that pushes into it to first order
+/// by round-off's 1e-8 but leaves it at second order is allowed when the dip
+/// is below this, three orders below [`OVERLAP_TOL`].
+pub const GRAZE_TOL: f64 = 1e-12;
+
 /// A sphere is stable only when the upward vertical is inside the cone of its
 /// contact normals with every reaction above this (unit weight). Reactions
 /// within it of zero are the degenerate equilibria of model.md section 3

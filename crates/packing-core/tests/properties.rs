@@ -8,11 +8,17 @@ use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
 /// The fixed seed of the case generator, so that CI runs the same cases every
-/// time. Lattice drops with other seeds find the kernel defect recorded in
-/// `issue_overlap_in_the_smallest_box.rs` (exactly tangent contacts in
-/// symmetric lattice configurations); until it is fixed, a random seed would
-/// make this suite fail at random. Set `PROPTEST_CASES` higher to explore.
+/// time. To explore, set `POWDER_PROPTEST_SEED` to another seed and
+/// `PROPTEST_CASES` higher; the cases found that way are in
+/// `tangent_contacts.rs`.
 const SEED: u64 = 1;
+
+fn seed() -> u64 {
+    std::env::var("POWDER_PROPTEST_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(SEED)
+}
 
 fn deposit_checked(l: f64, drops: &[(f64, f64)], ties: &[f64]) -> Result<(), TestCaseError> {
     drop_sequence(l, drops, ties).map_err(TestCaseError::fail)
@@ -21,7 +27,7 @@ fn deposit_checked(l: f64, drops: &[(f64, f64)], ties: &[f64]) -> Result<(), Tes
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 48,
-        rng_seed: RngSeed::Fixed(SEED),
+        rng_seed: RngSeed::Fixed(seed()),
         failure_persistence: None,
         ..ProptestConfig::default()
     })]
