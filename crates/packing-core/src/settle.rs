@@ -303,6 +303,50 @@ impl Path {
     }
 }
 
+/// Appends to `cands` every sphere image other than `skip` whose cell meets
+/// the box `[lo, hi]` and whose centre is within `r` (plus the contact
+/// tolerance) of `c`, horizontally if `column`: the candidates a segment can
+/// meet or end touching.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn collect_candidates(
+    grid: &CellGrid,
+    skip: u32,
+    c: Vec3,
+    r: f64,
+    column: bool,
+    lo: Vec3,
+    hi: Vec3,
+    cands: &mut Vec<(u32, Vec3)>,
+) {
+    let r2 = (r + CONTACT_TOL) * (r + CONTACT_TOL);
+    // The filter keeps spheres out to r + CONTACT_TOL; so must the box, or a
+    // sphere touching the path's end from just across a cell boundary
+    // (lattice beds put centres exactly on them) would be missed and the
+    // next segment start inside it.
+    let tol = Vec3::repeat(CONTACT_TOL);
+    let (lo, hi) = (lo - tol, hi + tol);
+    // Two loops, not one with a test per entry: this is the innermost loop
+    // of a deposit. Entries are kept or dropped without a branch: about half
+    // pass, at random, which no predictor guesses.
+    if column {
+        grid.for_each_in_box(lo, hi, move |id, q| {
+            let w = q - c;
+            let keep = w.x * w.x + w.y * w.y <= r2 && id != skip;
+            cands.push((id, q));
+            let n = cands.len() - usize::from(!keep);
+            cands.truncate(n);
+        });
+    } else {
+        grid.for_each_in_box(lo, hi, move |id, q| {
+            let keep = (q - c).norm_squared() <= r2 && id != skip;
+            cands.push((id, q));
+            let n = cands.len() - usize::from(!keep);
+            cands.truncate(n);
+        });
+    }
+}
+
 /// The longest arc (radians) on which the kernel compares roots by the signs
 /// of sines rather than by angles: short of a half turn, where those signs
 /// stop telling before from after.
@@ -426,23 +470,6 @@ impl Settler {
                 ids.sort();
                 project_onto(&mut p, [0, 1, 2].map(|k| self.contacts[k].c));
                 break Support::Spheres(ids);
-            }
-            let dbg = std::env::var("KDBG").is_ok() && i == 8 && segments < 8;
-            if dbg {
-                eprintln!("seg {segments} p = {:?}", p);
-                for (k, c) in self.contacts.iter().enumerate() {
-                    eprintln!(
-                        "   contact {k}: id {} c {:?} n {:?} dist-1 {:e}",
-                        c.id,
-                        c.c,
-                        self.normals[k],
-                        (p - c.c).norm() - 1.0
-                    );
-                }
-                eprintln!(
-                    "   first order {:?}",
-                    stability::steepest_descent(&self.normals)
-                );
             }
             let (face, dir) = match stability::steepest_descent(&self.normals) {
                 Some(d) => (d.face, d.dir),
@@ -589,34 +616,7 @@ impl Settler {
         // be met and cannot touch the segment's end.
         let collect =
             |c: Vec3, r: f64, column: bool, lo: Vec3, hi: Vec3, cands: &mut Vec<(u32, Vec3)>| {
-                let r2 = (r + CONTACT_TOL) * (r + CONTACT_TOL);
-                let skip = i as u32;
-                // The filter keeps spheres out to r + CONTACT_TOL; so must the
-                // box, or a sphere touching the path's end from just across a
-                // cell boundary (lattice beds put centres exactly on them)
-                // would be missed and the next segment start inside it.
-                let tol = Vec3::repeat(CONTACT_TOL);
-                let (lo, hi) = (lo - tol, hi + tol);
-                // Two loops, not one with a test per entry: this is the
-                // innermost loop of a deposit.
-                if column {
-                    grid.for_each_in_box(lo, hi, move |id, q| {
-                        let w = q - c;
-                        let keep = w.x * w.x + w.y * w.y <= r2 && id != skip;
-                        cands.push((id, q));
-                        let n = cands.len() - usize::from(!keep);
-                        cands.truncate(n);
-                    });
-                } else {
-                    grid.for_each_in_box(lo, hi, move |id, q| {
-                        // Without a branch: about half the entries pass, at
-                        // random, which no predictor guesses.
-                        let keep = (q - c).norm_squared() <= r2 && id != skip;
-                        cands.push((id, q));
-                        let n = cands.len() - usize::from(!keep);
-                        cands.truncate(n);
-                    });
-                }
+                collect_candidates(grid, i as u32, c, r, column, lo, hi, cands)
             };
         let contacts = &self.contacts;
         let is_contact = |id: u32, q: &Vec3| {

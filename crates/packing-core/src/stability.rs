@@ -179,10 +179,12 @@ fn descent_among(normals: &[Vec3]) -> Option<Descent> {
             // Two rolls on pairs that go the same way to within the tangent
             // band (a third contact is tangent to both) tie whatever their
             // rates, which then differ by round-off's near-tangency alone;
-            // the one that descends faster at second order is taken.
+            // the one that descends faster at second order is taken. (Rates
+            // differ by less than directions do, which spares the norm.)
             if let Some(bst) = best {
-                let same_way =
-                    matches!(bst.face, Face::Two(..)) && (bst.dir - dir).norm() <= TANGENT_TOL;
+                let same_way = matches!(bst.face, Face::Two(..))
+                    && (bst.rate - rate).abs() <= TANGENT_TOL
+                    && (bst.dir - dir).norm() <= TANGENT_TOL;
                 let better = rate > bst.rate + TIE_RATE && !same_way;
                 let tie = (bst.rate - rate).abs() <= TIE_RATE || same_way;
                 let prefer = tie
