@@ -53,13 +53,22 @@ pub const ANGLE_WINDOW: f64 = 1e-6;
 /// segments need no such step: each path is built on its kept contacts, so
 /// it starts at distance exactly 1 from them. Only the supports are used,
 /// never a contact that is being left, which could pull the centre off them.
+///
+/// When the supports are nearly coplanar the step amplifies their residuals
+/// (contacts are found within [`CONTACT_TOL`]): 4e-11 once became a move of
+/// 3e-8, into a fourth contact. A step longer than `CONTACT_TOL` is
+/// therefore not taken; the centre stays where the kernel found it, within
+/// the tolerance of its supports, and a move that short cannot push it into
+/// anything by more than that.
 fn project_onto(p: &mut Vec3, c: [Vec3; 3]) {
+    let start = *p;
+    let mut q = *p;
     for _ in 0..4 {
-        let w = c.map(|ck| *p - ck);
+        let w = c.map(|ck| q - ck);
         let d = w.map(|wk| wk.norm());
         let r = nalgebra::Vector3::new(d[0] - 1.0, d[1] - 1.0, d[2] - 1.0);
         if r.amax() < 1e-15 {
-            return;
+            break;
         }
         let j = nalgebra::Matrix3::from_rows(&[
             (w[0] / d[0]).transpose(),
@@ -67,9 +76,12 @@ fn project_onto(p: &mut Vec3, c: [Vec3; 3]) {
             (w[2] / d[2]).transpose(),
         ]);
         match j.try_inverse() {
-            Some(inv) => *p -= inv * r,
-            None => return,
+            Some(inv) => q -= inv * r,
+            None => break,
         }
+    }
+    if (q - start).norm() <= CONTACT_TOL {
+        *p = q;
     }
 }
 
@@ -921,5 +933,44 @@ mod tests {
                 "x = {x:e}"
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod projection_tests {
+    use super::*;
+
+    /// A well-conditioned tripod: the centre is put at distance 1 from all
+    /// three to round-off. A nearly flat one (normals coplanar to 1e-4) with
+    /// residuals of 4e-11: the Newton step would be some 1e-7 long and is not
+    /// taken, so the centre moves by no more than the contact tolerance.
+    #[test]
+    fn projection_is_exact_on_a_tripod_and_bounded_on_a_flat_one() {
+        let s = (8.0f64 / 9.0).sqrt();
+        let tri = [
+            Vec3::new(s, 0.0, 1.0 / 3.0),
+            Vec3::new(-s / 2.0, s * 3f64.sqrt() / 2.0, 1.0 / 3.0),
+            Vec3::new(-s / 2.0, -s * 3f64.sqrt() / 2.0, 1.0 / 3.0),
+        ];
+        let mut p = Vec3::new(3e-11, -2e-11, 1e-11);
+        let c = tri.map(|n| Vec3::zeros() - n);
+        project_onto(&mut p, c);
+        for ck in c {
+            assert!(((p - ck).norm() - 1.0).abs() < 1e-15);
+        }
+        // Normals in the plane z = 0.99 x to within 1e-4, residuals 4e-11.
+        let flat = [
+            Vec3::new(0.5, 0.0, 0.495).normalize(),
+            Vec3::new(-0.5, 0.5, -0.495 + 1e-4).normalize(),
+            Vec3::new(-0.5, -0.5, -0.495).normalize(),
+        ];
+        let c = [
+            Vec3::zeros() - flat[0] * (1.0 + 4e-11),
+            Vec3::zeros() - flat[1],
+            Vec3::zeros() - flat[2] * (1.0 - 4e-11),
+        ];
+        let mut p = Vec3::zeros();
+        project_onto(&mut p, c);
+        assert!(p.norm() <= CONTACT_TOL, "moved by {}", p.norm());
     }
 }
