@@ -469,13 +469,7 @@ mod tests {
             let bbox = PeriodicBox::new(l).unwrap();
             // A deterministic scatter that puts many points near the edges.
             let mut pos = Vec::new();
-            let mut s: u64 = 12345;
-            let mut next = || {
-                s = s
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                (s >> 11) as f64 / (1u64 << 53) as f64
-            };
+            let mut next = crate::test_util::lcg(12345);
             for _ in 0..300 {
                 let edge = |u: f64| {
                     if u < 0.5 {
@@ -568,13 +562,7 @@ mod tests {
     fn random_edits_match_brute_force() {
         let l = 4.0;
         let bbox = PeriodicBox::new(l).unwrap();
-        let mut s: u64 = 99;
-        let mut next = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::test_util::lcg(99);
         let n = 90;
         let mut live: Vec<Option<Vec3>> = vec![None; n];
         let mut g = CellGrid::new(bbox, 1.0);

@@ -396,13 +396,8 @@ mod tests {
     /// coplanar normals), and it does fire on ordinary resting triples.
     #[test]
     fn clearly_stable_triple_agrees_with_the_general_tests() {
-        let mut s: u64 = 7;
-        let mut next = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut uniform = crate::test_util::lcg(7);
+        let mut next = || uniform() * 2.0 - 1.0;
         let mut fired = 0;
         for trial in 0..200_000 {
             let mut n: Vec<Vec3> = (0..3)
