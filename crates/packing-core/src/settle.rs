@@ -38,14 +38,8 @@ use crate::geometry::Vec3;
 use crate::grid::CellGrid;
 use crate::packing::{Packing, SphereId, Support};
 use crate::stability::{self, Face};
-use crate::tolerance::{CONTACT_TOL, MAX_SETTLE_EVENTS};
+use crate::tolerance::{ANGLE_WINDOW, CONTACT_TOL, DEGENERATE_PAIR, MAX_SETTLE_EVENTS, SINES_ARC};
 use std::f64::consts::{FRAC_PI_2, TAU};
-
-/// Roots of a contact equation along an arc closer than this (radians) to the
-/// segment's start are taken to belong to a contact already touching there.
-/// Round-off of 1e-16 in a squared distance moves a tangential root by about
-/// 1e-8; a real re-contact this close would overlap by less than 1e-12.
-pub const ANGLE_WINDOW: f64 = 1e-6;
 
 /// Puts a resting centre at distance exactly 1 from its three supports
 /// (Newton steps on the three distance equations; the corrections are at
@@ -359,11 +353,6 @@ fn collect_candidates(
     }
 }
 
-/// The longest arc (radians) on which the kernel compares roots by the signs
-/// of sines rather than by angles: short of a half turn, where those signs
-/// stop telling before from after.
-const SINES_ARC: f64 = std::f64::consts::PI - 1e-6;
-
 /// `x.rem_euclid(TAU)`, to the bit, without the library's `fmod` for the
 /// usual `|x| < TAU` (where `x % TAU` is `x` itself).
 #[inline]
@@ -584,7 +573,7 @@ impl Settler {
                 faces.push(Face::One(a));
             }
             for &b in &tangent[x + 1..] {
-                if self.normals[a].cross(&self.normals[b]).norm() > stability::DEGENERATE_PAIR {
+                if self.normals[a].cross(&self.normals[b]).norm() > DEGENERATE_PAIR {
                     faces.push(Face::Two(a, b));
                 }
             }

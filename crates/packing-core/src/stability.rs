@@ -19,7 +19,9 @@
 //! equilibrium is unstable and the sphere rolls off along it.
 
 use crate::geometry::Vec3;
-use crate::tolerance::{DIRECTION_TOL, GRAZE_TOL, REACTION_TOL, TANGENT_TOL};
+use crate::tolerance::{
+    DEGENERATE_PAIR, DIRECTION_TOL, GRAZE_TOL, REACTION_TOL, TANGENT_TOL, TIE_RATE,
+};
 
 /// The contacts a motion keeps, as indices into the normals slice.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -42,13 +44,6 @@ pub struct Descent {
     /// Rate of descent, `-dir_z` times the unprojected length: `|P g|`.
     pub rate: f64,
 }
-
-/// Two contact normals closer than this (as the sine of their angle) to
-/// parallel or antiparallel give no two-contact roll.
-pub const DEGENERATE_PAIR: f64 = 1e-6;
-
-/// Rates of descent closer than this are a tie between faces.
-const TIE_RATE: f64 = 1e-9;
 
 /// Whether both reactions of a sphere held by two contacts are positive:
 /// `e_z = la n_a + lb n_b + (tangential part)` with `la, lb > REACTION_TOL`.

@@ -37,7 +37,7 @@ pub const DIRECTION_TOL: f64 = 1e-12;
 /// 1e-8), so lattice-like beds make such near-tangencies at the 1e-8 level.
 /// A roll that leaves such a contact to first order but curves back into it
 /// re-enters it within about twice this, inside the kernel's window for
-/// contacts being left (`settle::ANGLE_WINDOW`, the same 1e-6), where the
+/// contacts being left ([`ANGLE_WINDOW`], the same 1e-6), where the
 /// re-entry would not be seen; so there the roll's second order decides.
 pub const TANGENT_TOL: f64 = 1e-6;
 
@@ -57,3 +57,24 @@ pub const REACTION_TOL: f64 = 1e-9;
 /// handful; a chain of thousands means something is wrong, and the call
 /// returns an error naming the sphere instead of looping.
 pub const MAX_SETTLE_EVENTS: usize = 10_000;
+
+/// Roots of a contact equation along an arc closer than this (radians) to the
+/// segment's start are taken to belong to a contact already touching there.
+/// Round-off of 1e-16 in a squared distance moves a tangential root by about
+/// 1e-8; a real re-contact this close would overlap by less than 1e-12.
+pub const ANGLE_WINDOW: f64 = 1e-6;
+
+/// The longest arc (radians) on which the kernel compares roots by the signs
+/// of sines rather than by angles: short of a half turn, where those signs
+/// stop telling before from after.
+pub const SINES_ARC: f64 = std::f64::consts::PI - 1e-6;
+
+/// Two contact normals closer than this (as the sine of their angle) to
+/// parallel or antiparallel give no two-contact roll: the circle of the pair
+/// shrinks to a point, and its axis would be round-off.
+pub const DEGENERATE_PAIR: f64 = 1e-6;
+
+/// Rates of descent closer than this are a tie between faces (then the
+/// second order chooses). Rates come from unit normals to round-off (1e-16);
+/// a difference this small is noise, one larger is a real preference.
+pub const TIE_RATE: f64 = 1e-9;
