@@ -333,24 +333,27 @@ fn collect_candidates(
     let tol = Vec3::repeat(CONTACT_TOL);
     let (lo, hi) = (lo - tol, hi + tol);
     // Two loops, not one with a test per entry: this is the innermost loop
-    // of a deposit. Entries are kept or dropped without a branch: about half
-    // pass, at random, which no predictor guesses.
+    // of a deposit.
     if column {
         grid.for_each_in_box(lo, hi, move |id, q| {
             let w = q - c;
-            let keep = w.x * w.x + w.y * w.y <= r2 && id != skip;
-            cands.push((id, q));
-            let n = cands.len() - usize::from(!keep);
-            cands.truncate(n);
+            push_if(cands, (id, q), w.x * w.x + w.y * w.y <= r2 && id != skip);
         });
     } else {
         grid.for_each_in_box(lo, hi, move |id, q| {
-            let keep = (q - c).norm_squared() <= r2 && id != skip;
-            cands.push((id, q));
-            let n = cands.len() - usize::from(!keep);
-            cands.truncate(n);
+            push_if(cands, (id, q), (q - c).norm_squared() <= r2 && id != skip);
         });
     }
+}
+
+/// Appends `x` to `v` if `keep`, without a branch on `keep`: the kernel's
+/// filters pass about half their entries in no predictable pattern, so a
+/// branch would be mispredicted about once per entry.
+#[inline(always)]
+fn push_if<T: Copy>(v: &mut Vec<T>, x: T, keep: bool) {
+    v.push(x);
+    let n = v.len() - usize::from(!keep);
+    v.truncate(n);
 }
 
 /// `x.rem_euclid(TAU)`, to the bit, without the library's `fmod` for the
@@ -534,13 +537,12 @@ impl Settler {
     fn contacts_from_candidates(&mut self, p: &Vec3) {
         self.contacts.clear();
         let r2 = (1.0 + CONTACT_TOL) * (1.0 + CONTACT_TOL);
-        // Without a branch per candidate: whether one touches is a coin toss
-        // to a predictor.
         for &(id, c) in &self.cands {
-            self.contacts.push(Contact { id, c });
-            let touches = (c - p).norm_squared() <= r2;
-            let n = self.contacts.len() - usize::from(!touches);
-            self.contacts.truncate(n);
+            push_if(
+                &mut self.contacts,
+                Contact { id, c },
+                (c - p).norm_squared() <= r2,
+            );
         }
     }
 
