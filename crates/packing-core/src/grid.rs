@@ -92,6 +92,47 @@ fn wrap_index(i: i64, n: i64) -> (usize, f64) {
     }
 }
 
+/// What a [`CellGrid`] over a box of side `l`, with cells at least
+/// `min_cell` wide, takes to hold centres up to height `top`: computed in
+/// f64, so that an absurd size gives a large number, never an overflow.
+/// Runners check it before building a grid (issue 9: a box of 1e5 asked for
+/// 40 GB at once, one of 1e300 overflowed the cell count).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridSize {
+    /// (x, y) columns: `floor(l / min_cell)^2`, the box's L^2 cells.
+    pub columns: f64,
+    /// Layers of cells the grid's tables cover (at least 8, as built).
+    pub layers: f64,
+    /// Bytes of the grid's arrays, with room for two centres per cell (the
+    /// capacity the grid gives each column; a dense packing has 1.1).
+    pub bytes: f64,
+}
+
+impl GridSize {
+    /// The size of a grid for `l`, `min_cell` and `top`.
+    pub fn of(l: f64, min_cell: f64, top: f64) -> Self {
+        let side = (l / min_cell).floor().max(1.0);
+        let layers = ((top.max(0.0) / min_cell).floor() + 1.0).max(8.0);
+        let columns = side * side;
+        // Per column: a layer table of u32 (layers + 1), two entries of
+        // (3 f64 + id, padded to 32 bytes) per layer, the column's top and
+        // its block top.
+        let per_column = 4.0 * (layers + 1.0) + 2.0 * 32.0 * layers + 16.0;
+        Self {
+            columns,
+            layers,
+            bytes: columns * per_column,
+        }
+    }
+
+    /// Whether every cell has a code the grid can store (a u32 per sphere
+    /// holds `column * layers + layer`; a growing grid's tables may cover a
+    /// quarter more layers than it uses).
+    pub fn codes_fit(&self) -> bool {
+        self.columns * self.layers * 1.25 < u32::MAX as f64
+    }
+}
+
 impl CellGrid {
     /// An empty grid over `bbox` whose cells are at least `min_cell` wide.
     pub fn new(bbox: PeriodicBox, min_cell: f64) -> Self {

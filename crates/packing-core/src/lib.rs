@@ -25,6 +25,6 @@ mod test_util;
 pub mod tolerance;
 
 pub use geometry::{BoxError, PeriodicBox};
-pub use grid::CellGrid;
+pub use grid::{CellGrid, GridSize};
 pub use packing::{Packing, SphereId, Support};
 pub use settle::{SettleError, SettleOutcome, Settler, TieBreak};

@@ -8,9 +8,10 @@
 //! whose acceptance falls below e the phase stops. N_MC counts every trial.
 //!
 //! Overlaps are checked against Verlet neighbour lists ([`SKIN`]) over
-//! unwrapped positions, refreshed sphere by sphere: the same accept/reject
-//! decisions as a check against all spheres, without a grid lookup per
-//! trial.
+//! unwrapped positions, with an exact fallback for the trials the lists
+//! cannot vouch for (see [`Neighbours`]): the accept/reject decisions are
+//! exactly those of a check against every sphere, for every step d, without
+//! a grid lookup for most trials at the paper's steps.
 
 use crate::cycle::{Bed, CycleError, CycleReport, Phase};
 use crate::rng::Stream;
@@ -29,25 +30,97 @@ pub struct Consolidation {
     pub batch: Option<u64>,
 }
 
-/// Skin of the neighbour lists (see [`Neighbours`]). 0.3 keeps about ten
-/// neighbours per sphere in a dilated bed and lets a sphere take some 30
-/// accepted steps of size 0.01 before its list is refreshed.
+/// Skin of the neighbour lists at small steps (see [`Neighbours`] and
+/// [`skin_for`]). 0.3 keeps about ten neighbours per sphere in a dilated bed
+/// and lets a sphere take some 30 accepted steps of size 0.01 before its
+/// list is refreshed.
 pub const SKIN: f64 = 0.3;
+
+/// The skin of the lists for step `d`. [`SKIN`] where a whole step fits in
+/// half of it (d <= 0.086); up to d = 0.5, one that holds a whole step,
+/// `2 sqrt(3) d` plus 0.1 of drift, so that every trial is still decided by
+/// a list; beyond, the lists such a skin needs hold hundreds of spheres
+/// each, and the grid decides the long trials faster. Measured on the
+/// paper's bed after a dilation at eps = 0.5 (trials per second, fixed skin
+/// with the grid against this skin): d = 0.1 5.3e6 / 1.24e7, d = 0.2
+/// 3.7e6 / 1.25e7, d = 0.5 3.8e6 / 5.5e6, d = 1 4.2e6 / 2.1e6. The skin
+/// changes no decision, only what they cost.
+pub fn skin_for(d: f64) -> f64 {
+    if d <= 0.5 {
+        SKIN.max(2.0 * 3f64.sqrt() * d + 0.1)
+    } else {
+        SKIN
+    }
+}
+
+/// Widening of every neighbour search radius beyond what the exactness
+/// argument of [`Neighbours`] needs, so that the round-off of the squared
+/// distances it compares (1e-15) can never make a listed-or-found sphere
+/// missing. Not a tolerance of the physics: a wider search finds more
+/// candidates, and every candidate is then tested at distance exactly 1.
+const SEARCH_MARGIN: f64 = 1e-9;
+
+/// One Monte Carlo trial that reached the overlap check (trials with
+/// `a_z >= 0` are rejected before it): the trial's number in the phase
+/// (from 0, over every trial), the sphere, where it would go (unwrapped),
+/// and whether it went.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trial {
+    /// Number of the trial among all trials of the phase, from 0.
+    pub index: u64,
+    /// The sphere moved.
+    pub sphere: u32,
+    /// The proposed centre, unwrapped.
+    pub to: Vec3,
+    /// Accepted: lower, and overlapping neither a sphere nor the base.
+    pub accepted: bool,
+}
 
 /// Verlet neighbour lists with a reference position per sphere: spheres i
 /// and j are listed as neighbours exactly when their reference positions are
-/// closer than `1 + SKIN`. Every sphere stays within `SKIN / 2` of its
-/// reference (when it would leave, its reference moves to where it is and its
-/// list is recomputed, in both directions), so two spheres that are not
-/// listed are at least `1 + SKIN - SKIN` apart: the lists never miss an
-/// overlap. Each entry carries the periodic shift (a multiple of L in x and
-/// y) that brings the neighbour's unwrapped position next to the sphere's.
+/// closer than `1 + s`, s the skin ([`skin_for`]). Every sphere stays within
+/// `s / 2` of its reference (a sphere whose accepted move takes it further
+/// has its reference moved to where it is and its list recomputed, in both
+/// directions).
+///
+/// **Why the decisions are exact.** A trial position `r` of sphere i within
+/// `s / 2` of i's reference is at least `1 + s - s/2 - s/2 = 1` from every
+/// sphere not on i's list, so the list decides it exactly. A trial further
+/// out (a step is up to `sqrt(3) d` long, from a sphere that may already be
+/// `s / 2` from its reference) could touch a sphere that is not listed.
+/// Where a whole step fits in half the skin (every d up to 0.5), such a
+/// trial first moves the sphere's reference to where the sphere is, and the
+/// fresh list decides it. Where it does not (d > 0.5), the trial is decided
+/// against the grid of references, which finds every sphere whose reference
+/// is within `1 + s / 2` of `r`, and so every sphere within 1 of it. Both
+/// ways test a pair with the same arithmetic ([`overlaps_at`]); lists,
+/// references and skins change no decision, only what it costs. (Before
+/// issue 9 such trials were decided by the old list, which could miss a
+/// sphere as close as `1 - sqrt(3) d`.)
+///
+/// Each list entry carries the periodic shift (a multiple of L in x and y)
+/// that brings the neighbour's unwrapped position next to the sphere's.
 struct Neighbours {
     bbox: packing_core::PeriodicBox,
+    /// The skin of these lists (see [`skin_for`]).
+    skin: f64,
     /// Per sphere: (neighbour, periods to add to its unwrapped x and y).
     lists: Vec<Vec<(u32, [i16; 2])>>,
     refs: Vec<Vec3>,
     grid: packing_core::CellGrid,
+}
+
+/// Whether a sphere at `r` overlaps the sphere at unwrapped `q` shifted by
+/// `shift` periods in x and y: the one pair test of the phase, so that the
+/// list and the grid decide a pair with the same bits.
+#[inline]
+fn overlaps_at(r: &Vec3, q: &Vec3, shift: [f64; 2], l: f64) -> bool {
+    let (dx, dy, dz) = (
+        r.x - q.x - l * shift[0],
+        r.y - q.y - l * shift[1],
+        r.z - q.z,
+    );
+    dx * dx + dy * dy + dz * dz < 1.0
 }
 
 impl Neighbours {
@@ -59,7 +132,7 @@ impl Neighbours {
         )
     }
 
-    fn build(bbox: packing_core::PeriodicBox, upos: &[Vec3]) -> Self {
+    fn build(bbox: packing_core::PeriodicBox, upos: &[Vec3], skin: f64) -> Self {
         let wrapped: Vec<Vec3> = upos
             .iter()
             .map(|u| Vec3::new(bbox.wrap_coord(u.x).0, bbox.wrap_coord(u.y).0, u.z))
@@ -67,6 +140,7 @@ impl Neighbours {
         let grid = packing_core::CellGrid::from_positions(bbox, 1.0, &wrapped);
         let mut nb = Self {
             bbox,
+            skin,
             lists: vec![Vec::new(); upos.len()],
             refs: upos.to_vec(),
             grid,
@@ -78,18 +152,27 @@ impl Neighbours {
         nb
     }
 
-    /// The spheres whose references are within `1 + SKIN` of `refs[i]`, with shifts.
-    fn query(&self, i: usize) -> Vec<(u32, [i16; 2])> {
+    /// The periods to add to sphere j's unwrapped position to bring it next
+    /// to the image of its reference found at `q`, relative to the point `c`
+    /// (unwrapped) whose wrapped copy `wc` the query was centred on.
+    #[inline]
+    fn shift_of(&self, j: usize, q: Vec3, wc: Vec3, c: Vec3) -> [i16; 2] {
         let l = self.bbox.length();
+        let s = (q - wc) + c - self.refs[j];
+        [(s.x / l).round() as i16, (s.y / l).round() as i16]
+    }
+
+    /// The spheres whose references are within `1 + skin` of `refs[i]`, with shifts.
+    fn query(&self, i: usize) -> Vec<(u32, [i16; 2])> {
         let ri = self.refs[i];
         let wi = self.wrapped(&ri);
         let mut out = Vec::with_capacity(16);
-        self.grid.for_each_within(wi, 1.0 + SKIN, |j, q, _| {
-            if j as usize != i {
-                let s = (q - wi) + ri - self.refs[j as usize];
-                out.push((j, [(s.x / l).round() as i16, (s.y / l).round() as i16]));
-            }
-        });
+        self.grid
+            .for_each_within(wi, 1.0 + self.skin + SEARCH_MARGIN, |j, q, _| {
+                if j as usize != i {
+                    out.push((j, self.shift_of(j as usize, q, wi, ri)));
+                }
+            });
         out
     }
 
@@ -108,43 +191,62 @@ impl Neighbours {
         self.lists[i] = found;
     }
 
+    /// Whether sphere i at `r` overlaps a sphere on its list: exact when `r`
+    /// is within half the skin of i's reference.
     #[inline]
-    fn overlaps(&self, i: usize, r: &Vec3, upos: &[Vec3]) -> bool {
+    fn overlaps_listed(&self, i: usize, r: &Vec3, upos: &[Vec3]) -> bool {
         let l = self.bbox.length();
-        self.lists[i].iter().any(|&(j, s)| {
-            let q = upos[j as usize];
-            let (dx, dy, dz) = (
-                r.x - q.x - l * s[0] as f64,
-                r.y - q.y - l * s[1] as f64,
-                r.z - q.z,
-            );
-            dx * dx + dy * dy + dz * dz < 1.0
+        self.lists[i]
+            .iter()
+            .any(|&(j, s)| overlaps_at(r, &upos[j as usize], [s[0] as f64, s[1] as f64], l))
+    }
+
+    /// Whether sphere i at `r` overlaps any other sphere: the grid of
+    /// references holds every sphere within half the skin of its reference,
+    /// so a box of half-width `1 + skin / 2` around `r` holds every sphere that
+    /// can overlap it.
+    fn overlaps_any(&self, i: usize, r: &Vec3, upos: &[Vec3]) -> bool {
+        let l = self.bbox.length();
+        let wr = self.wrapped(r);
+        let reach = 1.0 + 0.5 * self.skin + SEARCH_MARGIN;
+        let half = Vec3::new(reach, reach, reach);
+        self.grid.find_in_box(wr - half, wr + half, |j, q| {
+            let j = j as usize;
+            j != i && {
+                let s = self.shift_of(j, q, wr, *r);
+                overlaps_at(r, &upos[j], [s[0] as f64, s[1] as f64], l)
+            }
         })
     }
 }
 
-impl Phase for Consolidation {
-    fn name(&self) -> &'static str {
-        "consolidation"
-    }
-
-    fn apply(
-        &mut self,
+impl Consolidation {
+    /// The phase, calling `observe` with every trial that reached the
+    /// overlap check, in order: what tests compare against a check against
+    /// every sphere. [`Phase::apply`] is this with an observer that does
+    /// nothing (compiled away).
+    pub fn apply_observed(
+        &self,
         bed: &mut Bed,
         rng: &mut Stream,
         report: &mut CycleReport,
+        mut observe: impl FnMut(Trial),
     ) -> Result<(), CycleError> {
         let n = bed.packing.len();
         let batch = self.batch.unwrap_or(n as u64).max(1);
         // Moves are made on unwrapped positions, checked against neighbour
         // lists; the packing and its grid are brought up to date at the end.
         let mut upos: Vec<Vec3> = (0..n).map(|i| bed.packing.unwrapped(i)).collect();
-        let mut nb = Neighbours::build(bed.packing.bbox, &upos);
-        let half_skin2 = 0.25 * SKIN * SKIN;
+        let skin = skin_for(self.d);
+        let mut nb = Neighbours::build(bed.packing.bbox, &upos, skin);
+        let half_skin2 = 0.25 * skin * skin;
+        // Whether every step, up to sqrt(3) d long, stays within half a skin
+        // of where it starts (every d up to 0.5, see `skin_for`).
+        let short_steps = 3.0 * self.d * self.d <= half_skin2;
         let (mut trials, mut accepted_total) = (0u64, 0u64);
         loop {
             let mut accepted = 0u64;
-            for _ in 0..batch {
+            for t in 0..batch {
                 let i = rng.random_range(0..n);
                 // The vertical component first: a trial that cannot go down
                 // is rejected before the other two are drawn.
@@ -157,12 +259,34 @@ impl Phase for Consolidation {
                     2.0 * rng.random::<f64>() - 1.0,
                 );
                 let r = upos[i] + Vec3::new(ax * self.d, ay * self.d, az * self.d);
-                if r.z < 0.5 || nb.overlaps(i, &r, &upos) {
+                let mut within_skin = (r - nb.refs[i]).norm_squared() <= half_skin2;
+                if !within_skin && short_steps {
+                    // The list cannot vouch for this trial, but a list made
+                    // where the sphere is can (moving a reference changes no
+                    // decision). Cheaper than asking the grid: a sphere
+                    // jammed at the edge of its skin would send every
+                    // outward trial there (15 % of the phase at d = 0.01).
+                    nb.refresh(i, upos[i]);
+                    within_skin = (r - nb.refs[i]).norm_squared() <= half_skin2;
+                }
+                let ok = r.z >= 0.5
+                    && !if within_skin {
+                        nb.overlaps_listed(i, &r, &upos)
+                    } else {
+                        nb.overlaps_any(i, &r, &upos)
+                    };
+                observe(Trial {
+                    index: trials + t,
+                    sphere: i as u32,
+                    to: r,
+                    accepted: ok,
+                });
+                if !ok {
                     continue;
                 }
                 upos[i] = r;
                 accepted += 1;
-                if (r - nb.refs[i]).norm_squared() > half_skin2 {
+                if !within_skin {
                     nb.refresh(i, r);
                 }
             }
@@ -180,6 +304,21 @@ impl Phase for Consolidation {
         report.mc_accepted = accepted_total;
         report.phi_bed_consolidated = bed.bed_volume_fraction();
         Ok(())
+    }
+}
+
+impl Phase for Consolidation {
+    fn name(&self) -> &'static str {
+        "consolidation"
+    }
+
+    fn apply(
+        &mut self,
+        bed: &mut Bed,
+        rng: &mut Stream,
+        report: &mut CycleReport,
+    ) -> Result<(), CycleError> {
+        self.apply_observed(bed, rng, report, |_| {})
     }
 }
 

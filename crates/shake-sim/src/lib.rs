@@ -13,8 +13,10 @@ pub mod consolidate;
 pub mod cycle;
 pub mod deposit;
 pub mod dilate;
+pub mod footprint;
 pub mod rng;
 pub mod stabilize;
 
 pub use cycle::{Bed, CycleError, CycleReport, Phase, ShakeCycle, StageParams};
 pub use deposit::{DepositError, DepositParams, deposit};
+pub use footprint::Footprint;

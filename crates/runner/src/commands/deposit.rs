@@ -34,6 +34,13 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         box_length: a.box_length,
         seed: a.seed,
     };
+    crate::limits::check_bed(
+        "powder deposit: --n and --box",
+        params.n,
+        params.box_length,
+        0.0,
+        crate::limits::available_memory(),
+    )?;
     let run_id = format!("deposit-n{}-L{}-seed{}", a.n, a.box_length, a.seed);
     let out = a
         .out

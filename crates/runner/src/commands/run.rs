@@ -99,6 +99,14 @@ pub struct CycleRow {
 pub fn run(a: &Args) -> Result<ExitCode> {
     super::set_threads(a.threads);
     let scene = scene::load(&a.scene)?;
+    let max_eps = scene.stages.iter().map(|s| s.eps).fold(0.0, f64::max);
+    crate::limits::check_bed(
+        &format!("{}: system", a.scene.display()),
+        scene.n,
+        scene.box_length,
+        max_eps,
+        crate::limits::available_memory(),
+    )?;
     let run_id = format!("{}-seed{}", scene.name, scene.seed);
     let dir = a
         .out

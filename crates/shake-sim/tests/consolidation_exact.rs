@@ -1,0 +1,229 @@
+//! The Monte Carlo consolidation decides every trial exactly as a check
+//! against every sphere would, for every step d a scene accepts (issue 9).
+//!
+//! The phase's neighbour lists vouch only for trials within half a skin of
+//! a sphere's reference; before the fix, a trial further out was still
+//! decided by the list alone, so at d = 0.2 a sphere could move into one
+//! that was not listed (the paper's bed broke its invariants at cycle 28 of
+//! 40). Here the phase runs beside an independent brute-force reference on
+//! the same stream, and every decision, the accepted sequence and the final
+//! positions must agree bit for bit.
+
+use packing_core::check::check_packing;
+use packing_core::geometry::Vec3;
+use rand::RngExt;
+use shake_sim::consolidate::{Consolidation, Trial};
+use shake_sim::cycle::{Bed, CycleReport, Phase, ShakeCycle};
+use shake_sim::dilate::Dilation;
+use shake_sim::rng::{Stream, cycle_stream};
+use shake_sim::{DepositParams, StageParams, deposit};
+
+/// A deposited bed right after one dilation at `eps`.
+fn dilated_bed(n: usize, box_length: f64, eps: f64, seed: u64) -> Bed {
+    let p = deposit(
+        &DepositParams {
+            n,
+            box_length,
+            seed,
+        },
+        |_| {},
+    )
+    .unwrap();
+    let mut bed = Bed::new(p);
+    Dilation { eps, lateral: true }
+        .apply(
+            &mut bed,
+            &mut cycle_stream(seed, 1),
+            &mut CycleReport::default(),
+        )
+        .unwrap();
+    bed
+}
+
+/// The rule of model.md section 5, phase 2, with a check of every trial
+/// against every other sphere (nearest periodic image: L >= 3, so no other
+/// image can be within 1) and the base. Draws from the stream in the order
+/// the phase documents: the sphere, a_z, then a_x and a_y if a_z < 0.
+/// Returns the trials that reached a check, the final unwrapped positions
+/// and N_MC.
+fn brute_force(bed: &Bed, c: &Consolidation, rng: &mut Stream) -> (Vec<Trial>, Vec<Vec3>, u64) {
+    let n = bed.packing.len();
+    let l = bed.packing.bbox.length();
+    let batch = c.batch.unwrap_or(n as u64).max(1);
+    let mut upos: Vec<Vec3> = (0..n).map(|i| bed.packing.unwrapped(i)).collect();
+    let mut log = Vec::new();
+    let mut trials = 0u64;
+    loop {
+        let mut accepted = 0u64;
+        for t in 0..batch {
+            let i = rng.random_range(0..n);
+            let az = 2.0 * rng.random::<f64>() - 1.0;
+            if az >= 0.0 {
+                continue;
+            }
+            let (ax, ay) = (
+                2.0 * rng.random::<f64>() - 1.0,
+                2.0 * rng.random::<f64>() - 1.0,
+            );
+            let r = upos[i] + Vec3::new(ax * c.d, ay * c.d, az * c.d);
+            let hits_sphere = (0..n).any(|j| {
+                if j == i {
+                    return false;
+                }
+                let q = upos[j];
+                let (kx, ky) = (((r.x - q.x) / l).round(), ((r.y - q.y) / l).round());
+                // The distance written as the phase writes it, so that a pair
+                // at distance 1 to the last bit is decided the same way.
+                let (dx, dy, dz) = (r.x - q.x - l * kx, r.y - q.y - l * ky, r.z - q.z);
+                dx * dx + dy * dy + dz * dz < 1.0
+            });
+            let ok = r.z >= 0.5 && !hits_sphere;
+            log.push(Trial {
+                index: trials + t,
+                sphere: i as u32,
+                to: r,
+                accepted: ok,
+            });
+            if ok {
+                upos[i] = r;
+                accepted += 1;
+            }
+        }
+        trials += batch;
+        if (accepted as f64 / batch as f64) < c.e {
+            break;
+        }
+    }
+    (log, upos, trials)
+}
+
+/// Runs the phase and the reference from the same bed and stream, and
+/// requires the same decisions, positions and trial count, bit for bit.
+/// Returns (trials checked, accepted) for the caller's own assertions.
+fn compare(bed: &Bed, c: Consolidation, stream_id: u64) -> (usize, usize) {
+    let (want, want_pos, want_trials) = brute_force(bed, &c, &mut cycle_stream(7, stream_id));
+    let mut got = Vec::with_capacity(want.len());
+    let mut fast = bed.clone();
+    let mut rep = CycleReport::default();
+    c.apply_observed(&mut fast, &mut cycle_stream(7, stream_id), &mut rep, |t| {
+        got.push(t)
+    })
+    .unwrap();
+    assert_eq!(rep.mc_trials, want_trials, "N_MC at d = {}", c.d);
+    assert_eq!(got.len(), want.len(), "trials checked at d = {}", c.d);
+    for (g, w) in got.iter().zip(&want) {
+        let same = g.index == w.index
+            && g.sphere == w.sphere
+            && g.accepted == w.accepted
+            && [g.to.x, g.to.y, g.to.z].map(f64::to_bits)
+                == [w.to.x, w.to.y, w.to.z].map(f64::to_bits);
+        assert!(same, "d = {}: phase decided {g:?}, reference {w:?}", c.d);
+    }
+    for (i, u) in want_pos.iter().enumerate() {
+        let (x, ix) = fast.packing.bbox.wrap_coord(u.x);
+        let (y, iy) = fast.packing.bbox.wrap_coord(u.y);
+        let p = fast.packing.pos[i];
+        assert!(
+            [p.x, p.y, p.z].map(f64::to_bits) == [x, y, u.z].map(f64::to_bits)
+                && fast.packing.image[i] == [ix, iy],
+            "d = {}: sphere {i} ended at {p:?} {:?}, reference {:?} {:?}",
+            c.d,
+            fast.packing.image[i],
+            Vec3::new(x, y, u.z),
+            [ix, iy]
+        );
+    }
+    let accepted = want.iter().filter(|t| t.accepted).count();
+    assert_eq!(rep.mc_accepted as usize, accepted);
+    (want.len(), accepted)
+}
+
+/// Every step the scene accepts, from the paper's smallest up to the
+/// largest allowed (d = 1), on the paper's bed dilated at eps = 0.5 and on a
+/// small bed dilated at eps = 0.05 (narrow gaps, crowded lists): one long
+/// batch each, and for the larger steps the phase run to its own stop.
+#[test]
+fn every_decision_matches_a_check_against_every_sphere() {
+    let beds = [
+        ("N 1300, L 8, eps 0.5", dilated_bed(1300, 8.0, 0.5, 1)),
+        ("N 300, L 5, eps 0.05", dilated_bed(300, 5.0, 0.05, 2)),
+    ];
+    let steps = [0.001, 0.01, 0.05, 0.2, 0.5, 1.0];
+    // (checked, accepted) per step, over both beds.
+    let mut made = [(0usize, 0usize); 6];
+    for (b, (name, bed)) in beds.iter().enumerate() {
+        let n = bed.packing.len() as u64;
+        for (k, &d) in steps.iter().enumerate() {
+            // One batch of 20 sweeps (e above 1 stops after the first batch).
+            let (checked, accepted) = compare(
+                bed,
+                Consolidation {
+                    d,
+                    e: 1.1,
+                    batch: Some(20 * n),
+                },
+                10 * b as u64 + k as u64,
+            );
+            eprintln!("{name}, d = {d}: {accepted} of {checked} checked trials accepted");
+            made[k].0 += checked;
+            made[k].1 += accepted;
+            if d >= 0.05 {
+                // The phase to its own stop, as a run uses it.
+                compare(
+                    bed,
+                    Consolidation {
+                        d,
+                        e: 0.05,
+                        batch: None,
+                    },
+                    100 + 10 * b as u64 + k as u64,
+                );
+            }
+        }
+    }
+    // The comparison means something only if both kinds of decision were
+    // made many times at every step (a tight bed accepts few large steps).
+    for (k, &(checked, accepted)) in made.iter().enumerate() {
+        assert!(
+            accepted > 50 && checked - accepted > 200,
+            "d = {}: {accepted} of {checked} accepted",
+            steps[k]
+        );
+    }
+}
+
+/// The scene of issue 9: the paper's bed at eps = 0.5 with d = 0.2 broke its
+/// invariants at cycle 28 (two spheres 0.106 deep) before the fix. Forty
+/// cycles must now complete with no overlap and every sphere stable.
+#[test]
+fn issue_mc_large_step_paper_bed_completes_40_cycles() {
+    let mut bed = Bed::new(
+        deposit(
+            &DepositParams {
+                n: 1300,
+                box_length: 8.0,
+                seed: 1,
+            },
+            |_| {},
+        )
+        .unwrap(),
+    );
+    let mut cycle = ShakeCycle::new(&StageParams {
+        eps: 0.5,
+        d: 0.2,
+        e: 0.01,
+        batch: Some(1300),
+        lateral: true,
+        monte_carlo: true,
+    });
+    for c in 1..=40 {
+        cycle.run(&mut bed, &mut cycle_stream(1, c)).unwrap();
+        let check = check_packing(&bed.packing);
+        assert!(
+            check.is_ok(),
+            "cycle {c}: overlaps {:?}, unstable {:?}",
+            &check.overlaps[..check.overlaps.len().min(5)],
+            &check.unstable[..check.unstable.len().min(5)]
+        );
+    }
+}
