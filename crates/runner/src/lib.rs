@@ -4,6 +4,7 @@
 //! `shake-sim` and `analysis`.
 
 pub mod commands;
+pub mod crash;
 pub mod progress;
 pub mod scene;
 pub mod store;

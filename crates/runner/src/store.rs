@@ -6,6 +6,7 @@
 //! written to a temporary name beside the target, synced, then renamed, so an
 //! interrupted write never leaves a file that looks complete.
 
+use crate::crash;
 use anyhow::{Context, Result, anyhow, bail};
 use arrow::array::{
     Array, ArrayRef, BooleanArray, Float64Array, Int32Array, RecordBatch, StringArray, UInt32Array,
@@ -123,6 +124,35 @@ fn temp_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
 }
 
+/// Whether `name` is one of our temporary names (`.<name>.tmp-<pid>`).
+fn is_temp_name(name: &str) -> bool {
+    name.starts_with('.') && name.contains(".tmp-")
+}
+
+/// Removes the temporary files that a killed process left in `dir` (they
+/// are never under a final name, so they are only litter). A folder takes
+/// one writer at a time, so any temporary file found is a dead one's.
+pub fn remove_stale_temps(dir: &Path) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(()); // no folder, nothing left over
+    };
+    for e in entries {
+        let e = e.with_context(|| format!("cannot list {}", dir.display()))?;
+        if is_temp_name(&e.file_name().to_string_lossy()) {
+            std::fs::remove_file(e.path())
+                .with_context(|| format!("cannot remove {}", e.path().display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// Syncs a folder, so that the renames into it survive a power loss.
+pub fn sync_dir(dir: &Path) -> Result<()> {
+    File::open(dir)
+        .and_then(|d| d.sync_all())
+        .with_context(|| format!("cannot sync folder {}", dir.display()))
+}
+
 /// Writes record batches of `schema` to `path` atomically (temporary file,
 /// fsync, rename), with zstd compression and the given key-value metadata.
 pub fn write_table_atomic(
@@ -135,9 +165,9 @@ pub fn write_table_atomic(
 }
 
 /// Writes a table atomically (temporary file, rename). With `durable` the
-/// data is synced to disk before the rename, so it also survives a power
-/// loss; without, it survives the process being killed at any instant,
-/// which is all the run's per-cycle parts need.
+/// data is synced to disk before the rename and the folder after it, so it
+/// also survives a power loss; without, it survives the process being
+/// killed at any instant, which is all the run's per-cycle parts need.
 pub fn write_table(
     path: &Path,
     schema: SchemaRef,
@@ -145,14 +175,7 @@ pub fn write_table(
     metadata: &[(String, String)],
     durable: bool,
 ) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create folder {}", dir.display()))?;
-    }
-    let tmp = temp_path(path);
-    let result = (|| -> Result<()> {
-        let file =
-            File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    write_atomic(path, durable, |file| {
         let kv = metadata
             .iter()
             .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
@@ -165,9 +188,41 @@ pub fn write_table(
         for b in batches {
             w.write(b)?;
         }
-        let file = w.into_inner()?;
+        Ok(w.into_inner()?)
+    })
+}
+
+/// Writes `bytes` to `path` atomically, like [`write_table`].
+pub fn write_bytes(path: &Path, bytes: &[u8], durable: bool) -> Result<()> {
+    write_atomic(path, durable, |mut file| {
+        std::io::Write::write_all(&mut file, bytes)?;
+        Ok(file)
+    })
+}
+
+/// The one way files are written: `fill` writes the temporary file (and
+/// hands it back), which is then synced if `durable`, renamed into place,
+/// and its folder synced if `durable`. On an error the temporary file is
+/// removed and the error names `path` (one line, as the binary prints it).
+/// Each step is a crash point for the tests ([`crate::crash`]).
+fn write_atomic(path: &Path, durable: bool, fill: impl FnOnce(File) -> Result<File>) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create folder {}", dir.display()))?;
+    crash::file_point(path, "begin");
+    let tmp = temp_path(path);
+    let result = (|| -> Result<()> {
+        let file =
+            File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        crash::file_point(path, "temp-created");
+        let file = fill(file)?;
+        crash::file_point(path, "temp-written");
         if durable {
             file.sync_all()?;
+            crash::file_point(path, "synced");
         }
         Ok(())
     })();
@@ -175,8 +230,15 @@ pub fn write_table(
         let _ = std::fs::remove_file(&tmp);
         return Err(e.context(format!("cannot write {}", path.display())));
     }
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot move {} into place", path.display()))?;
+    if let Err(e) = std::fs::rename(&tmp, path) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(anyhow!(e).context(format!("cannot move {} into place", path.display())));
+    }
+    crash::file_point(path, "renamed");
+    if durable {
+        sync_dir(dir)?;
+        crash::file_point(path, "dir-synced");
+    }
     Ok(())
 }
 

@@ -179,6 +179,9 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             manifest.total_cycles
         );
     }
+    // An analysis that was killed leaves temporary files: litter, never
+    // under a final name.
+    store::remove_stale_temps(&dir.join("analysis"))?;
     let default_from = {
         let stages = &manifest.scene.stages;
         let last_start = 1 + stages[..stages.len() - 1]

@@ -20,6 +20,7 @@
 //! bit-identical to an uninterrupted one. Wall-clock timings live in their
 //! own table because they are the one thing that differs between two runs.
 
+use crate::crash;
 use crate::progress::Progress;
 use crate::scene::{self, Initial, Scene, Stage};
 use crate::store::{self, batch_of};
@@ -113,14 +114,11 @@ fn manifest_path(dir: &Path) -> PathBuf {
     dir.join("manifest.json")
 }
 
-fn write_manifest(dir: &Path, m: &Manifest) -> Result<()> {
-    let path = manifest_path(dir);
-    let tmp = dir.join(".manifest.json.tmp");
+/// Replaces the manifest (atomic). `durable` for the last one, which
+/// declares the run complete: it must not reach the disk before the tables.
+fn write_manifest(dir: &Path, m: &Manifest, durable: bool) -> Result<()> {
     let text = serde_json::to_string_pretty(m)?;
-    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, &path)
-        .with_context(|| format!("cannot move {} into place", path.display()))?;
-    Ok(())
+    store::write_bytes(&manifest_path(dir), text.as_bytes(), durable)
 }
 
 /// Reads a run folder's manifest, if there is one.
@@ -499,11 +497,15 @@ pub fn execute(
                 dir.display(),
                 m.cycles_done
             );
+            remove_leftovers(dir)?;
             return read_cycle_rows(&dir.join("cycles.parquet"));
         }
     }
     std::fs::create_dir_all(dir.join("parts"))
         .with_context(|| format!("cannot create {}", dir.display()))?;
+    // A killed run leaves temporary files: never under a final name, but litter.
+    store::remove_stale_temps(dir)?;
+    store::remove_stale_temps(&dir.join("parts"))?;
     let params_json = serde_json::to_string(scene)?;
     let md = |kind: &str| -> Vec<(String, String)> {
         let mut m = store::frame_metadata(run_id, scene.box_length, &params_json);
@@ -543,14 +545,16 @@ pub fn execute(
         let cb = cycles_batch(run_id, scene.n, &[row]);
         write_part(dir, "cycles", 0, cb, &md("cycles"))?;
         write_checkpoint(&checkpoint, frame, &md("frames"))?;
-        write_manifest(dir, &manifest)?;
+        write_manifest(dir, &manifest, false)?;
         (0, p)
     };
     // Parts beyond the checkpoint belong to a cycle that did not complete.
     for table in ["frames", "cycles", "timings"] {
         for c in part_cycles(dir, table)? {
             if c > start {
-                std::fs::remove_file(part(dir, table, c))?;
+                let p = part(dir, table, c);
+                std::fs::remove_file(&p)
+                    .with_context(|| format!("cannot remove {}", p.display()))?;
             }
         }
     }
@@ -607,7 +611,7 @@ pub fn execute(
         write_part(dir, "timings", cyc, tb, &md("timings"))?;
         write_checkpoint(&checkpoint, frame, &md("frames"))?;
         manifest.cycles_done = cyc;
-        write_manifest(dir, &manifest)?;
+        write_manifest(dir, &manifest, false)?;
         if let Some(b) = &mut bar {
             let msg = row.phi_bulk.map(|p| format!("phi {p:.4}"));
             b.update(cyc, msg.as_deref());
@@ -620,10 +624,28 @@ pub fn execute(
     consolidate(dir, &md)?;
     manifest.cycles_done = total;
     manifest.status = "complete".into();
-    write_manifest(dir, &manifest)?;
-    std::fs::remove_dir_all(dir.join("parts")).ok();
-    std::fs::remove_file(&checkpoint).ok();
+    write_manifest(dir, &manifest, true)?;
+    remove_leftovers(dir)?;
     Ok(rows)
+}
+
+/// Removes what a complete run no longer needs: the parts, the checkpoint
+/// and any temporary file. Also called when a run is found complete, in
+/// case the process that completed it was killed before it got here.
+fn remove_leftovers(dir: &Path) -> Result<()> {
+    let parts = dir.join("parts");
+    if parts.exists() {
+        std::fs::remove_dir_all(&parts)
+            .with_context(|| format!("cannot remove {}", parts.display()))?;
+    }
+    crash::point("run.parts-removed");
+    let checkpoint = dir.join("checkpoint.parquet");
+    if checkpoint.exists() {
+        std::fs::remove_file(&checkpoint)
+            .with_context(|| format!("cannot remove {}", checkpoint.display()))?;
+    }
+    crash::point("run.checkpoint-removed");
+    store::remove_stale_temps(dir)
 }
 
 /// Joins the parts of each table into one file, in cycle order.
