@@ -115,6 +115,33 @@ fn crash_at(args: &[&str], label: &str, k: u64) {
     );
 }
 
+/// Runs powder with the write step `label:k` made to fail (an injected
+/// I/O error); returns its output (the caller checks the error).
+fn fail_at(args: &[&str], label: &str, k: u64) -> Output {
+    Command::new(bin())
+        .args(args)
+        .env("POWDER_FAIL_AT", format!("{label}:{k}"))
+        .output()
+        .expect("powder runs")
+}
+
+/// The steps of a write (`runner::store`), where a failure can be injected.
+const WRITE_STEPS: [&str; 6] = [
+    "begin",
+    "temp-created",
+    "temp-written",
+    "synced",
+    "renamed",
+    "dir-synced",
+];
+
+/// The file class and step of a write's crash label, if it is one.
+fn write_step(label: &str) -> Option<(&str, &str)> {
+    label
+        .rsplit_once('.')
+        .filter(|(_, step)| WRITE_STEPS.contains(step))
+}
+
 /// Starts powder, SIGKILLs it after `delay`; returns whether the kill
 /// landed (false: it had already ended, successfully).
 fn kill_after(args: &[&str], delay: Duration) -> bool {
@@ -453,6 +480,44 @@ impl Reference {
         landed
     }
 
+    /// Makes the write step `label:k` of `powder run` fail: a one-line
+    /// error naming that file, a consistent folder, and the same command
+    /// then finishes with the reference's bytes.
+    fn run_failure(&self, i: usize, label: &str, k: u64) {
+        let dir = self.trial_dir(&format!("run-fail-{i}"));
+        let context = format!("run failing at {label}:{k}");
+        let o = fail_at(&run_args(&self.scene, &dir), label, k);
+        let named = named_file(&o, &dir, "injected failure", &context);
+        let class = write_step(label).unwrap().0;
+        assert_eq!(
+            runner::crash::file_class(&dir.join(&named)),
+            class,
+            "{context}"
+        );
+        self.check_stopped_run(&dir, &context);
+        complete(&run_args(&self.scene, &dir), &[]);
+        self.check_finished_run(&dir, &context);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    fn analyze_failure(&self, i: usize, label: &str, k: u64) {
+        let dir = self.trial_dir(&format!("analyze-fail-{i}"));
+        copy_dir(&self.run, &dir);
+        let context = format!("analyze failing at {label}:{k}");
+        let o = fail_at(&analyze_args(&dir), label, k);
+        let named = named_file(&o, &dir, "injected failure", &context);
+        let class = write_step(label).unwrap().0;
+        assert_eq!(
+            runner::crash::file_class(&dir.join(&named)),
+            class,
+            "{context}"
+        );
+        self.check_stopped_analysis(&dir, &context);
+        complete(&analyze_args(&dir), &[]);
+        self.check_finished_analysis(&dir, &context);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     fn analyze_point(&self, i: usize, label: &str, k: u64) {
         let dir = self.trial_dir(&format!("analyze-point-{i}"));
         copy_dir(&self.run, &dir);
@@ -491,9 +556,11 @@ fn choose(points: &[(String, u64)], which: &Points, rng: &mut Rng) -> Vec<(Strin
             let mut pick: Vec<usize> = Vec::new();
             for a in *always {
                 // The last hit of such a label: the end of the run.
-                if let Some(i) = points.iter().rposition(|p| p.0 == *a) {
-                    pick.push(i);
-                }
+                let i = points
+                    .iter()
+                    .rposition(|p| p.0 == *a)
+                    .unwrap_or_else(|| panic!("no crash point `{a}` any more"));
+                pick.push(i);
             }
             while pick.len() < always.len() + n {
                 let i = rng.below(points.len());
@@ -511,8 +578,10 @@ struct Campaign {
     seed: u64,
     run_points: Points,
     run_kills: usize,
+    run_failures: Points,
     analyze_points: Points,
     analyze_kills: usize,
+    analyze_failures: Points,
 }
 
 fn campaign(c: Campaign) {
@@ -543,6 +612,20 @@ fn campaign(c: Campaign) {
     for (i, (label, k)) in analyze_points.iter().enumerate() {
         r.analyze_point(i, label, *k);
     }
+    let writes = |p: &[(String, u64)]| -> Vec<(String, u64)> {
+        p.iter()
+            .filter(|x| write_step(&x.0).is_some())
+            .cloned()
+            .collect()
+    };
+    let run_failures = choose(&writes(&r.run_points), &c.run_failures, &mut rng);
+    for (i, (label, k)) in run_failures.iter().enumerate() {
+        r.run_failure(i, label, *k);
+    }
+    let analyze_failures = choose(&writes(&r.analyze_points), &c.analyze_failures, &mut rng);
+    for (i, (label, k)) in analyze_failures.iter().enumerate() {
+        r.analyze_failure(i, label, *k);
+    }
     // Random delays over the whole length of an uninterrupted command, and
     // a little past it (the end is where consolidation happens).
     let mut landed = (0, 0);
@@ -555,16 +638,21 @@ fn campaign(c: Campaign) {
         landed.1 += r.analyze_kill(i, d) as usize;
     }
     eprintln!(
-        "crash points: run {} labelled of {}, {} random kills ({} landed before the end); \
-         analyze {} labelled of {}, {} random kills ({} landed); {:.1} s",
+        "crash points: run {} labelled of {}, {} random kills ({} landed before the end), \
+         {} failed writes of {}; analyze {} labelled of {}, {} random kills ({} landed), \
+         {} failed writes of {}; {:.1} s",
         run_points.len(),
         r.run_points.len(),
         c.run_kills,
         landed.0,
+        run_failures.len(),
+        writes(&r.run_points).len(),
         analyze_points.len(),
         r.analyze_points.len(),
         c.analyze_kills,
         landed.1,
+        analyze_failures.len(),
+        writes(&r.analyze_points).len(),
         t0.elapsed().as_secs_f64()
     );
 }
@@ -584,8 +672,10 @@ fn a_sample_of_crash_points_resumes_to_the_same_bytes() {
             ],
         ),
         run_kills: 3,
+        run_failures: Points::Sample(3, &["manifest.temp-written", "frames.synced"]),
         analyze_points: Points::Sample(4, &["analysis/steady.renamed"]),
         analyze_kills: 2,
+        analyze_failures: Points::Sample(2, &[]),
     });
 }
 
@@ -598,9 +688,86 @@ fn every_crash_point_resumes_to_the_same_bytes() {
         seed: 2,
         run_points: Points::All,
         run_kills: 60,
+        run_failures: Points::All,
         analyze_points: Points::All,
         analyze_kills: 40,
+        analyze_failures: Points::All,
     });
+}
+
+/// Regression: a run killed after its manifest said `complete` but before
+/// it removed its parts and checkpoint kept them for ever (a rerun found
+/// the run complete and stopped there). A complete run now removes them.
+#[test]
+fn issue_a_run_killed_as_it_completed_kept_its_parts_and_checkpoint() {
+    let r = Reference::new();
+    // The last manifest is the one durable manifest write: one dir-synced.
+    for (i, label) in ["manifest.dir-synced", "run.parts-removed"]
+        .iter()
+        .enumerate()
+    {
+        let dir = r.trial_dir(&format!("completed-{i}"));
+        crash_at(&run_args(&r.scene, &dir), label, 1);
+        assert!(
+            dir.join("checkpoint.parquet").exists(),
+            "{label}: no leftover to remove"
+        );
+        let o = complete(&run_args(&r.scene, &dir), &[]);
+        assert!(text(&o.stderr).contains("already complete"), "{label}");
+        r.check_finished_run(&dir, label);
+    }
+}
+
+/// Regression: a write killed between its temporary file and the rename
+/// left `.<name>.tmp-<pid>` in the run folder or in `analysis/` for ever
+/// (the parts folder alone was removed at the end). A rerun now removes
+/// them.
+#[test]
+fn issue_killed_writes_left_temporary_files() {
+    let r = Reference::new();
+    let temps = |d: &Path| {
+        files(d)
+            .iter()
+            .filter(|f| is_temp(&f.file_name().unwrap().to_string_lossy()))
+            .count()
+    };
+    let dir = r.trial_dir("temp-run");
+    crash_at(&run_args(&r.scene, &dir), "checkpoint.temp-written", 3);
+    assert_eq!(temps(&dir), 1, "the killed write left its temporary file");
+    complete(&run_args(&r.scene, &dir), &[]);
+    r.check_finished_run(&dir, "run killed with a temporary checkpoint");
+    let dir = r.trial_dir("temp-analyze");
+    copy_dir(&r.run, &dir);
+    crash_at(&analyze_args(&dir), "analysis/holes.temp-written", 1);
+    assert_eq!(temps(&dir.join("analysis")), 1);
+    complete(&analyze_args(&dir), &[]);
+    r.check_finished_analysis(&dir, "analyze killed with a temporary table");
+}
+
+/// Regression: the manifest was written with a plain `fs::write` to a
+/// fixed temporary name: a failed write (a full disk) named
+/// `.manifest.json.tmp` instead of the manifest and left it behind,
+/// partial. It is now written like every table.
+#[test]
+fn issue_a_failed_manifest_write_named_its_temporary_file() {
+    let r = Reference::new();
+    for k in [1, 4] {
+        let dir = r.trial_dir(&format!("manifest-{k}"));
+        let context = format!("manifest write {k} failing");
+        let o = fail_at(&run_args(&r.scene, &dir), "manifest.temp-written", k);
+        let named = named_file(&o, &dir, "injected failure", &context);
+        assert_eq!(named, Path::new("manifest.json"), "{context}");
+        assert!(
+            files(&dir)
+                .iter()
+                .all(|f| !f.to_string_lossy().contains(".tmp")),
+            "{context}: a temporary file is left: {:?}",
+            files(&dir)
+        );
+        r.check_stopped_run(&dir, &context);
+        complete(&run_args(&r.scene, &dir), &[]);
+        r.check_finished_run(&dir, &context);
+    }
 }
 
 /// One line on stderr, naming a file under `dir` as the one that could not
@@ -625,7 +792,10 @@ fn named_file(o: &Output, dir: &Path, reason: &str, context: &str) -> PathBuf {
         .strip_prefix(dir)
         .unwrap_or_else(|_| panic!("{context}: {file:?} is not in {dir:?}: {e}"));
     let name = rel.file_name().unwrap().to_string_lossy();
-    assert!(!is_temp(&name), "{context}: names the temporary file: {e}");
+    assert!(
+        !name.starts_with('.'),
+        "{context}: names a temporary file: {e}"
+    );
     rel.to_path_buf()
 }
 

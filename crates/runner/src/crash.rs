@@ -7,11 +7,14 @@
 //! form `<file>.<step>`, e.g. `part/frames.temp-written`, `checkpoint.renamed`,
 //! `analysis/holes.synced`, `run.parts-removed`.
 //!
-//! Two environment variables, read once:
+//! Environment variables, read once:
 //!
 //! - `POWDER_CRASH_AT=<label>:<k>` aborts the process (`std::process::abort`,
 //!   as abrupt as SIGKILL for the files: no destructor, no flush) at the k-th
 //!   hit (from 1) of that label.
+//! - `POWDER_FAIL_AT=<label>:<k>` makes that step of a write fail instead
+//!   (an I/O error, as a full disk would give), to check that every write
+//!   that fails is reported and leaves the run resumable.
 //! - `POWDER_CRASH_LOG=<file>` appends every label hit, one per line, so a
 //!   test can list the crash points of an uninterrupted run.
 //!
@@ -25,6 +28,7 @@ use std::sync::{Mutex, OnceLock};
 
 struct Hook {
     target: Option<(String, u64)>,
+    fail: Option<(String, u64)>,
     log: Option<std::fs::File>,
     hits: HashMap<String, u64>,
 }
@@ -32,17 +36,8 @@ struct Hook {
 fn hook() -> Option<&'static Mutex<Hook>> {
     static HOOK: OnceLock<Option<Mutex<Hook>>> = OnceLock::new();
     HOOK.get_or_init(|| {
-        let target = std::env::var("POWDER_CRASH_AT").ok().map(|s| {
-            // A malformed value is a mistake in a test: say so, do not ignore it.
-            let (label, k) = s
-                .rsplit_once(':')
-                .and_then(|(l, k)| Some((l.to_string(), k.parse::<u64>().ok()?)))
-                .unwrap_or_else(|| {
-                    eprintln!("error: POWDER_CRASH_AT=`{s}` is not <label>:<k>");
-                    std::process::exit(2)
-                });
-            (label, k)
-        });
+        let target = label_count("POWDER_CRASH_AT");
+        let fail = label_count("POWDER_FAIL_AT");
         let log = std::env::var_os("POWDER_CRASH_LOG").map(|p| {
             std::fs::OpenOptions::new()
                 .create(true)
@@ -53,9 +48,10 @@ fn hook() -> Option<&'static Mutex<Hook>> {
                     std::process::exit(2)
                 })
         });
-        (target.is_some() || log.is_some()).then(|| {
+        (target.is_some() || fail.is_some() || log.is_some()).then(|| {
             Mutex::new(Hook {
                 target,
+                fail,
                 log,
                 hits: HashMap::new(),
             })
@@ -64,14 +60,29 @@ fn hook() -> Option<&'static Mutex<Hook>> {
     .as_ref()
 }
 
+/// `<label>:<k>` from the environment variable `var`.
+fn label_count(var: &str) -> Option<(String, u64)> {
+    let s = std::env::var(var).ok()?;
+    // A malformed value is a mistake in a test: say so, do not ignore it.
+    let parsed = s
+        .rsplit_once(':')
+        .and_then(|(l, k)| Some((l.to_string(), k.parse::<u64>().ok()?)));
+    if parsed.is_none() {
+        eprintln!("error: {var}=`{s}` is not <label>:<k>");
+        std::process::exit(2)
+    }
+    parsed
+}
+
 /// Whether any crash point is armed (tests only; false in normal use).
 pub fn armed() -> bool {
     hook().is_some()
 }
 
-/// A named crash point: logs it and aborts if it is the requested hit.
-pub fn point(label: &str) {
-    let Some(h) = hook() else { return };
+/// A named crash point: logs it, aborts if it is the `POWDER_CRASH_AT`
+/// hit, fails if it is the `POWDER_FAIL_AT` hit.
+pub fn point(label: &str) -> std::io::Result<()> {
+    let Some(h) = hook() else { return Ok(()) };
     let mut h = h.lock().unwrap_or_else(|e| e.into_inner());
     let n = {
         let n = h.hits.entry(label.to_string()).or_insert(0);
@@ -82,20 +93,25 @@ pub fn point(label: &str) {
         // Written before aborting, so the log also shows where a crash was.
         let _ = writeln!(f, "{label}");
     }
-    if h.target
-        .as_ref()
-        .is_some_and(|(l, k)| l == label && *k == n)
-    {
+    let is = |t: &Option<(String, u64)>| t.as_ref().is_some_and(|(l, k)| l == label && *k == n);
+    if is(&h.target) {
         std::process::abort();
     }
+    if is(&h.fail) {
+        return Err(std::io::Error::other(format!(
+            "injected failure at {label}:{n} (POWDER_FAIL_AT)"
+        )));
+    }
+    Ok(())
 }
 
 /// A crash point of a write to `path`: the label is the file's class
 /// ([`file_class`]) and `step`.
-pub fn file_point(path: &Path, step: &str) {
-    if armed() {
-        point(&format!("{}.{step}", file_class(path)));
+pub fn file_point(path: &Path, step: &str) -> std::io::Result<()> {
+    if !armed() {
+        return Ok(());
     }
+    point(&format!("{}.{step}", file_class(path)))
 }
 
 /// The class of a file for crash labels: its name without extension and

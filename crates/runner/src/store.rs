@@ -212,32 +212,33 @@ fn write_atomic(path: &Path, durable: bool, fill: impl FnOnce(File) -> Result<Fi
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create folder {}", dir.display()))?;
-    crash::file_point(path, "begin");
+    let cannot_write = || format!("cannot write {}", path.display());
+    crash::file_point(path, "begin").with_context(cannot_write)?;
     let tmp = temp_path(path);
     let result = (|| -> Result<()> {
         let file =
             File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-        crash::file_point(path, "temp-created");
+        crash::file_point(path, "temp-created")?;
         let file = fill(file)?;
-        crash::file_point(path, "temp-written");
+        crash::file_point(path, "temp-written")?;
         if durable {
             file.sync_all()?;
-            crash::file_point(path, "synced");
+            crash::file_point(path, "synced")?;
         }
         Ok(())
     })();
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
-        return Err(e.context(format!("cannot write {}", path.display())));
+        return Err(e.context(cannot_write()));
     }
     if let Err(e) = std::fs::rename(&tmp, path) {
         let _ = std::fs::remove_file(&tmp);
         return Err(anyhow!(e).context(format!("cannot move {} into place", path.display())));
     }
-    crash::file_point(path, "renamed");
+    crash::file_point(path, "renamed").with_context(cannot_write)?;
     if durable {
         sync_dir(dir)?;
-        crash::file_point(path, "dir-synced");
+        crash::file_point(path, "dir-synced").with_context(cannot_write)?;
     }
     Ok(())
 }

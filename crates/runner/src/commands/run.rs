@@ -638,13 +638,13 @@ fn remove_leftovers(dir: &Path) -> Result<()> {
         std::fs::remove_dir_all(&parts)
             .with_context(|| format!("cannot remove {}", parts.display()))?;
     }
-    crash::point("run.parts-removed");
+    crash::point("run.parts-removed")?;
     let checkpoint = dir.join("checkpoint.parquet");
     if checkpoint.exists() {
         std::fs::remove_file(&checkpoint)
             .with_context(|| format!("cannot remove {}", checkpoint.display()))?;
     }
-    crash::point("run.checkpoint-removed");
+    crash::point("run.checkpoint-removed")?;
     store::remove_stale_temps(dir)
 }
 
