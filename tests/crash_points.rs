@@ -783,6 +783,7 @@ fn named_file(o: &Output, dir: &Path, reason: &str, context: &str) -> PathBuf {
     );
     assert!(e.contains(reason), "{context}: no `{reason}` in: {e}");
     assert!(!e.contains("panicked"), "{context}: {e}");
+    assert_eq!(e.matches(reason).count(), 1, "{context}: said twice: {e}");
     let at = e
         .find("cannot write ")
         .unwrap_or_else(|| panic!("{context}: names no file: {e}"));

@@ -184,12 +184,22 @@ pub fn write_table(
             .set_compression(Compression::ZSTD(ZstdLevel::try_new(3)?))
             .set_key_value_metadata(Some(kv))
             .build();
-        let mut w = ArrowWriter::try_new(file, schema, Some(props))?;
+        let mut w = ArrowWriter::try_new(file, schema, Some(props)).map_err(parquet_error)?;
         for b in batches {
-            w.write(b)?;
+            w.write(b).map_err(parquet_error)?;
         }
-        Ok(w.into_inner()?)
+        w.into_inner().map_err(parquet_error)
     })
+}
+
+/// A Parquet writer's error as the binary prints it. An I/O error (a full
+/// disk) comes wrapped as `External: <error>` whose source is the same
+/// error again, which would print twice: unwrap it.
+fn parquet_error(e: parquet::errors::ParquetError) -> anyhow::Error {
+    match e {
+        parquet::errors::ParquetError::External(inner) => anyhow!("{inner}"),
+        other => anyhow::Error::new(other),
+    }
 }
 
 /// Writes `bytes` to `path` atomically, like [`write_table`].
