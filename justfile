@@ -25,6 +25,12 @@ test:
 validate:
     cargo test --release -p shake-sim --test validate_steady_state -- --ignored
 
+# Kill `powder run` and `powder analyze` at every crash point and at random
+# moments, make every write fail, and fill a tmpfs at many sizes (mounting
+# needs root); each must resume to an uninterrupted run's bytes.
+crash-test:
+    cargo test -p runner --test crash_points -- --ignored --nocapture
+
 # Criterion benchmarks of the hot loops.
 bench:
     cargo bench --workspace
