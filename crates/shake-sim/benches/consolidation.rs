@@ -37,24 +37,32 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("shake_sim::consolidation");
     g.throughput(Throughput::Elements(trials));
     g.sample_size(20);
-    // One batch of 10^6 trials: e above 1 stops after the first batch.
-    g.bench_function("n1300_after_dilation_eps0.5", |b| {
-        b.iter_batched(
-            || bed.clone(),
-            |mut bed| {
-                let mut rep = CycleReport::default();
-                Consolidation {
-                    d: 0.01,
-                    e: 1.1,
-                    batch: Some(trials),
-                }
-                .apply(&mut bed, &mut cycle_stream(1, 2), &mut rep)
-                .unwrap();
-                bed
-            },
-            BatchSize::LargeInput,
-        )
-    });
+    // One batch of 10^6 trials: e above 1 stops after the first batch. The
+    // paper's step, and two long ones (lists with a wider skin at d = 0.2,
+    // the grid of references at d = 1; see `consolidate::skin_for`).
+    for (name, d) in [
+        ("n1300_after_dilation_eps0.5", 0.01),
+        ("n1300_after_dilation_eps0.5_d0.2", 0.2),
+        ("n1300_after_dilation_eps0.5_d1", 1.0),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter_batched(
+                || bed.clone(),
+                |mut bed| {
+                    let mut rep = CycleReport::default();
+                    Consolidation {
+                        d,
+                        e: 1.1,
+                        batch: Some(trials),
+                    }
+                    .apply(&mut bed, &mut cycle_stream(1, 2), &mut rep)
+                    .unwrap();
+                    bed
+                },
+                BatchSize::LargeInput,
+            )
+        });
+    }
     g.finish();
 
     let mut g = c.benchmark_group("shake_sim::stabilization");
