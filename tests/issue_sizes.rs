@@ -1,6 +1,6 @@
-//! Sizes that validation accepts must run or be refused before any work
-//! (issue 9). Before the fix, `box = 1e300` panicked in the cell grid, a box
-//! of 1e5 aborted on a 40 GB allocation (the grid is L^2 columns), and
+//! Sizes that validation accepts must run or be refused before any work.
+//! Before the fix, `box = 1e300` panicked in the cell grid, a box of 1e5
+//! aborted on a 40 GB allocation (the grid is L^2 columns), and
 //! `deposit --n 4000000000` aborted on a 96 GB one. Each now ends with one
 //! line that says what the bed would need, exit status 1, and no output.
 

@@ -95,7 +95,7 @@ fn wrap_index(i: i64, n: i64) -> (usize, f64) {
 /// What a [`CellGrid`] over a box of side `l`, with cells at least
 /// `min_cell` wide, takes to hold centres up to height `top`: computed in
 /// f64, so that an absurd size gives a large number, never an overflow.
-/// Runners check it before building a grid (issue 9: a box of 1e5 asked for
+/// Runners check it before building a grid (a box of 1e5 once asked for
 /// 40 GB at once, one of 1e300 overflowed the cell count).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GridSize {

@@ -1,6 +1,6 @@
 //! Sizes refused before any work: a bed whose grid or spheres the machine
 //! cannot hold ends with one line saying what it would need, instead of an
-//! allocation failure, an abort or the OOM killer halfway through (issue 9).
+//! allocation failure, an abort or the OOM killer halfway through.
 
 use anyhow::{Result, bail};
 use shake_sim::Footprint;
@@ -100,7 +100,7 @@ mod tests {
     const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
 
     #[test]
-    fn the_sizes_of_issue_9_are_refused_with_what_they_need() {
+    fn absurd_boxes_and_sphere_counts_are_refused_with_what_they_need() {
         for (n, l) in [(100, 1e300), (100, 1e5), (4_000_000_000, 8.0)] {
             let e = check_bed("s.toml: system", n, l, 0.5, Some(24.0 * GIB))
                 .unwrap_err()

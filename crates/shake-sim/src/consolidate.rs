@@ -94,9 +94,9 @@ pub struct Trial {
 /// against the grid of references, which finds every sphere whose reference
 /// is within `1 + s / 2` of `r`, and so every sphere within 1 of it. Both
 /// ways test a pair with the same arithmetic ([`overlaps_at`]); lists,
-/// references and skins change no decision, only what it costs. (Before
-/// issue 9 such trials were decided by the old list, which could miss a
-/// sphere as close as `1 - sqrt(3) d`.)
+/// references and skins change no decision, only what it costs. (Deciding such
+/// a trial by the old list, as this phase once did, can miss a sphere as
+/// close as `1 - sqrt(3) d`: at d = 0.2 the paper's bed broke at cycle 28.)
 ///
 /// Each list entry carries the periodic shift (a multiple of L in x and y)
 /// that brings the neighbour's unwrapped position next to the sphere's.

@@ -1,6 +1,6 @@
 //! What a bed of a given size needs in memory, known before any work, so
 //! that a size the machine cannot hold is refused up front rather than met
-//! by an allocation failure halfway through a run (issue 9).
+//! by an allocation failure halfway through a run.
 //!
 //! The cell grid covers the box's L x L columns whatever the number of
 //! spheres, so a thin bed in a wide box pays for its columns; a deep bed

@@ -1,5 +1,5 @@
 //! The Monte Carlo consolidation decides every trial exactly as a check
-//! against every sphere would, for every step d a scene accepts (issue 9).
+//! against every sphere would, for every step d a scene accepts.
 //!
 //! The phase's neighbour lists vouch only for trials within half a skin of
 //! a sphere's reference; before the fix, a trial further out was still
@@ -192,7 +192,7 @@ fn every_decision_matches_a_check_against_every_sphere() {
     }
 }
 
-/// The scene of issue 9: the paper's bed at eps = 0.5 with d = 0.2 broke its
+/// The scene that broke: the paper's bed at eps = 0.5 with d = 0.2 broke its
 /// invariants at cycle 28 (two spheres 0.106 deep) before the fix. Forty
 /// cycles must now complete with no overlap and every sphere stable.
 #[test]
