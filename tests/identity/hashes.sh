@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Content hashes of everything the paper scenes produce: frames.parquet,
+# cycles.parquet and every analysis table, for a refactoring that must not
+# change a byte. Run it on the code before and after and diff the outputs:
+#
+#   tests/identity/hashes.sh [POWDER_BINARY] > after.txt
+#   diff tests/identity/paper-scenes.sha256 after.txt
+#
+# timings.parquet holds wall-clock seconds and is left out. Takes about two
+# minutes with a release or test-profile binary (the physics is optimized in
+# both).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+bin="${1:-target/release/powder}"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+for scene in pipelines/paper-eps0.05.toml pipelines/paper-eps0.5.toml pipelines/no-mc-eps0.5.toml; do
+    name="$(basename "$scene" .toml)"
+    "$bin" run "$scene" --out "$work/$name" >/dev/null 2>&1
+    "$bin" analyze "$work/$name" >/dev/null 2>&1
+    (cd "$work" && sha256sum "$name/frames.parquet" "$name/cycles.parquet" "$name"/analysis/*.parquet)
+done
