@@ -3,6 +3,10 @@
 //! serialization and the terminal; the physics is in `packing-core`,
 //! `shake-sim` and `analysis`.
 
+// The doc comments of clap arguments are the command's --help text, where
+// `<N>` is the usual placeholder notation, not an HTML tag.
+#![allow(rustdoc::invalid_html_tags)]
+
 pub mod commands;
 pub mod crash;
 pub mod limits;

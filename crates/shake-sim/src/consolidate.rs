@@ -9,7 +9,7 @@
 //!
 //! Overlaps are checked against Verlet neighbour lists ([`SKIN`]) over
 //! unwrapped positions, with an exact fallback for the trials the lists
-//! cannot vouch for (see [`Neighbours`]): the accept/reject decisions are
+//! cannot vouch for (see the private `Neighbours`): the accept/reject decisions are
 //! exactly those of a check against every sphere, for every step d, without
 //! a grid lookup for most trials at the paper's steps.
 
@@ -30,7 +30,7 @@ pub struct Consolidation {
     pub batch: Option<u64>,
 }
 
-/// Skin of the neighbour lists at small steps (see [`Neighbours`] and
+/// Skin of the neighbour lists at small steps (see `Neighbours` and
 /// [`skin_for`]). 0.3 keeps about ten neighbours per sphere in a dilated bed
 /// and lets a sphere take some 30 accepted steps of size 0.01 before its
 /// list is refreshed.
