@@ -37,5 +37,6 @@ bench:
 
 # Format and lint.
 lint:
+    RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
     cargo fmt --all -- --check
     cargo clippy --workspace --all-targets -- -D warnings

@@ -4,10 +4,10 @@
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use shake_sim::consolidate::Consolidation;
-use shake_sim::cycle::{Bed, CycleReport, Phase};
 use shake_sim::dilate::Dilation;
 use shake_sim::rng::cycle_stream;
 use shake_sim::stabilize::Stabilization;
+use shake_sim::{Bed, Phase};
 use shake_sim::{DepositParams, deposit};
 
 fn dilated_bed() -> Bed {
@@ -21,12 +21,11 @@ fn dilated_bed() -> Bed {
     )
     .unwrap();
     let mut bed = Bed::new(p);
-    let mut rep = CycleReport::default();
     Dilation {
         eps: 0.5,
         lateral: true,
     }
-    .apply(&mut bed, &mut cycle_stream(1, 1), &mut rep)
+    .apply(&mut bed, &mut cycle_stream(1, 1))
     .unwrap();
     bed
 }
@@ -49,13 +48,12 @@ fn bench(c: &mut Criterion) {
             b.iter_batched(
                 || bed.clone(),
                 |mut bed| {
-                    let mut rep = CycleReport::default();
                     Consolidation {
                         d,
                         e: 1.1,
                         batch: Some(trials),
                     }
-                    .apply(&mut bed, &mut cycle_stream(1, 2), &mut rep)
+                    .apply(&mut bed, &mut cycle_stream(1, 2))
                     .unwrap();
                     bed
                 },
@@ -72,9 +70,8 @@ fn bench(c: &mut Criterion) {
         b.iter_batched(
             || bed.clone(),
             |mut bed| {
-                let mut rep = CycleReport::default();
                 Stabilization
-                    .apply(&mut bed, &mut cycle_stream(1, 3), &mut rep)
+                    .apply(&mut bed, &mut cycle_stream(1, 3))
                     .unwrap();
                 bed
             },

@@ -5,9 +5,9 @@
 //! `shake-sim/benches/consolidation.rs` is the reference figure; this one
 //! times whole processes against each other (A/B of two builds).
 use shake_sim::consolidate::Consolidation;
-use shake_sim::cycle::{Bed, CycleReport, Phase};
 use shake_sim::dilate::Dilation;
 use shake_sim::rng::cycle_stream;
+use shake_sim::{Bed, Phase};
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
@@ -27,29 +27,24 @@ fn main() {
         eps: 0.5,
         lateral: true,
     }
-    .apply(
-        &mut bed,
-        &mut cycle_stream(1, 1),
-        &mut CycleReport::default(),
-    )
+    .apply(&mut bed, &mut cycle_stream(1, 1))
     .unwrap();
-    let mut rep = CycleReport::default();
     let t = std::time::Instant::now();
     // e above 1: one batch of `trials`, whatever the acceptance.
-    Consolidation {
+    let rep = Consolidation {
         d,
         e: 1.1,
         batch: Some(trials),
     }
-    .apply(&mut bed, &mut cycle_stream(1, 2), &mut rep)
+    .apply_observed(&mut bed, &mut cycle_stream(1, 2), |_| {})
     .unwrap();
     let dt = t.elapsed().as_secs_f64();
     let check = packing_core::check::check_overlaps(&bed.packing);
     println!(
         "d = {d}: {trials} trials in {dt:.3} s, {:.3e} trials/s, {} accepted, bed phi {:.4}, {} overlaps",
         trials as f64 / dt,
-        rep.mc_accepted,
-        rep.phi_bed_consolidated,
+        rep.accepted,
+        rep.phi_bed,
         check.overlaps.len()
     );
 }

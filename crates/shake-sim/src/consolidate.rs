@@ -13,7 +13,8 @@
 //! exactly those of a check against every sphere, for every step d, without
 //! a grid lookup for most trials at the paper's steps.
 
-use crate::cycle::{Bed, CycleError, CycleReport, Phase};
+use crate::bed::Bed;
+use crate::phase::{ConsolidationReport, CycleError, Phase, PhaseKind, PhaseReport};
 use crate::rng::Stream;
 use packing_core::geometry::Vec3;
 use rand::RngExt;
@@ -229,9 +230,8 @@ impl Consolidation {
         &self,
         bed: &mut Bed,
         rng: &mut Stream,
-        report: &mut CycleReport,
         mut observe: impl FnMut(Trial),
-    ) -> Result<(), CycleError> {
+    ) -> Result<ConsolidationReport, CycleError> {
         let n = bed.packing.len();
         let batch = self.batch.unwrap_or(n as u64).max(1);
         // Moves are made on unwrapped positions, checked against neighbour
@@ -244,7 +244,7 @@ impl Consolidation {
         // of where it starts (every d up to 0.5, see `skin_for`).
         let short_steps = 3.0 * self.d * self.d <= half_skin2;
         let (mut trials, mut accepted_total) = (0u64, 0u64);
-        loop {
+        let last_acceptance = loop {
             let mut accepted = 0u64;
             for t in 0..batch {
                 let i = rng.random_range(0..n);
@@ -294,31 +294,28 @@ impl Consolidation {
             accepted_total += accepted;
             let acceptance = accepted as f64 / batch as f64;
             if acceptance < self.e {
-                report.mc_last_acceptance = acceptance;
-                break;
+                break acceptance;
             }
-        }
+        };
         write_back(bed, &upos);
         bed.rebuild_grid();
-        report.mc_trials = trials;
-        report.mc_accepted = accepted_total;
-        report.phi_bed_consolidated = bed.bed_volume_fraction();
-        Ok(())
+        Ok(ConsolidationReport {
+            trials,
+            accepted: accepted_total,
+            last_acceptance,
+            phi_bed: bed.bed_volume_fraction(),
+        })
     }
 }
 
 impl Phase for Consolidation {
-    fn name(&self) -> &'static str {
-        "consolidation"
+    fn kind(&self) -> PhaseKind {
+        PhaseKind::Consolidation
     }
 
-    fn apply(
-        &mut self,
-        bed: &mut Bed,
-        rng: &mut Stream,
-        report: &mut CycleReport,
-    ) -> Result<(), CycleError> {
-        self.apply_observed(bed, rng, report, |_| {})
+    fn apply(&mut self, bed: &mut Bed, rng: &mut Stream) -> Result<PhaseReport, CycleError> {
+        self.apply_observed(bed, rng, |_| {})
+            .map(PhaseReport::Consolidation)
     }
 }
 

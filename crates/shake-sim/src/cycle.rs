@@ -3,107 +3,54 @@
 //! Each phase is one [`Phase`]: dilation (with or without lateral shifts),
 //! Monte Carlo consolidation, nonsequential stabilization. A stage of a scene
 //! builds the cycle from the effects it asks for; an effect left out is not
-//! in the list and costs nothing.
+//! in the list and costs nothing, and its report is `None`.
 
+use crate::bed::Bed;
 use crate::consolidate::Consolidation;
 use crate::dilate::Dilation;
+use crate::phase::{
+    ConsolidationReport, CycleError, DilationReport, Phase, PhaseKind, PhaseReport,
+    StabilizationReport,
+};
 use crate::rng::Stream;
 use crate::stabilize::Stabilization;
-use packing_core::{CellGrid, Packing, SettleError, Settler};
-use std::f64::consts::PI;
 use std::time::Instant;
 
-/// The packing being shaken, with its neighbour grid and kernel buffers.
-#[derive(Debug, Clone)]
-pub struct Bed {
-    /// The spheres.
-    pub packing: Packing,
-    /// The neighbour grid, always in step with `packing`.
-    pub grid: CellGrid,
-    /// The settle kernel's scratch buffers.
-    pub settler: Settler,
+/// What one cycle did: each phase's report (`None` for a phase the cycle
+/// does not have), the bridges it left and each phase's wall time. (Bulk
+/// measures come from the analysis passes.)
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CycleReport {
+    /// The dilation's report.
+    pub dilation: Option<DilationReport>,
+    /// The consolidation's report.
+    pub consolidation: Option<ConsolidationReport>,
+    /// The stabilization's report.
+    pub stabilization: Option<StabilizationReport>,
+    /// Pairs of spheres that support each other after the cycle.
+    pub mutual_supports: u64,
+    /// Wall seconds of each phase that ran, in order. Measured, never used
+    /// by the physics.
+    pub seconds: Vec<(PhaseKind, f64)>,
 }
 
-impl Bed {
-    /// A bed over an existing packing.
-    pub fn new(packing: Packing) -> Self {
-        let grid = CellGrid::from_positions(packing.bbox, 1.0, &packing.pos);
-        Self {
-            packing,
-            grid,
-            settler: Settler::new(),
+impl CycleReport {
+    /// Files a phase's report under its kind.
+    pub fn record(&mut self, report: PhaseReport) {
+        match report {
+            PhaseReport::Dilation(r) => self.dilation = Some(r),
+            PhaseReport::Consolidation(r) => self.consolidation = Some(r),
+            PhaseReport::Stabilization(r) => self.stabilization = Some(r),
         }
     }
 
-    /// Rebuilds the grid after every position changed.
-    pub fn rebuild_grid(&mut self) {
-        self.grid = CellGrid::from_positions(self.packing.bbox, 1.0, &self.packing.pos);
+    /// Wall seconds of the phase of this kind, if the cycle had one.
+    pub fn seconds_of(&self, kind: PhaseKind) -> Option<f64> {
+        self.seconds
+            .iter()
+            .find(|(k, _)| *k == kind)
+            .map(|(_, s)| *s)
     }
-
-    /// Whole-bed volume fraction: sphere volume over the box up to the top of
-    /// the highest sphere, `N (pi/6) / (L^2 (z_max + 1/2))`.
-    pub fn bed_volume_fraction(&self) -> f64 {
-        let l = self.packing.bbox.length();
-        self.packing.len() as f64 * PI / 6.0 / (l * l * (self.packing.max_height() + 0.5))
-    }
-}
-
-/// Why a cycle failed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum CycleError {
-    /// The kernel failed on one sphere.
-    #[error(transparent)]
-    Settle(#[from] SettleError),
-    /// Stabilization did not finish within its bound.
-    #[error(
-        "stabilization did not finish after {settles} settle calls; most resettled spheres (id, count): {worst:?}"
-    )]
-    Stuck {
-        /// Settle calls made.
-        settles: u64,
-        /// The spheres settled most often, with their counts.
-        worst: Vec<(u32, u32)>,
-    },
-}
-
-/// What one cycle did: the per-cycle diagnostics that shake-sim can know.
-/// (Bulk measures come from the analysis passes.)
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct CycleReport {
-    /// Whole-bed volume fraction after dilation (NaN if no dilation).
-    pub phi_bed_dilated: f64,
-    /// Whole-bed volume fraction after consolidation (NaN if no Monte Carlo).
-    pub phi_bed_consolidated: f64,
-    /// Lateral shifts kept.
-    pub lateral_kept: u64,
-    /// Monte Carlo trials, N_MC.
-    pub mc_trials: u64,
-    /// Monte Carlo trials accepted.
-    pub mc_accepted: u64,
-    /// Acceptance of the last batch (NaN if no Monte Carlo).
-    pub mc_last_acceptance: f64,
-    /// Settle calls during stabilization.
-    pub settles: u64,
-    /// Of those, calls for spheres that had lost a support (re-queued).
-    pub resettles: u64,
-    /// Pairs of spheres that support each other after the cycle.
-    pub mutual_supports: u64,
-    /// Wall seconds of each phase, by phase name, in order.
-    pub seconds: Vec<(&'static str, f64)>,
-}
-
-/// One phase of a cycle.
-pub trait Phase: Send {
-    /// A short name, used for timings.
-    fn name(&self) -> &'static str;
-    /// Applies the phase to the bed, drawing from `rng`, and records what it
-    /// did in `report`.
-    fn apply(
-        &mut self,
-        bed: &mut Bed,
-        rng: &mut Stream,
-        report: &mut CycleReport,
-    ) -> Result<(), CycleError>;
 }
 
 /// Parameters of a shaking stage.
@@ -169,25 +116,21 @@ impl ShakeCycle {
         Self { phases }
     }
 
-    /// The names of the phases, in order.
-    pub fn phase_names(&self) -> Vec<&'static str> {
-        self.phases.iter().map(|p| p.name()).collect()
+    /// The kinds of the phases, in order.
+    pub fn phase_kinds(&self) -> Vec<PhaseKind> {
+        self.phases.iter().map(|p| p.kind()).collect()
     }
 
     /// Runs one cycle on `bed`.
     pub fn run(&mut self, bed: &mut Bed, rng: &mut Stream) -> Result<CycleReport, CycleError> {
-        let mut report = CycleReport {
-            phi_bed_dilated: f64::NAN,
-            phi_bed_consolidated: f64::NAN,
-            mc_last_acceptance: f64::NAN,
-            ..Default::default()
-        };
+        let mut report = CycleReport::default();
         for phase in &mut self.phases {
             let t = Instant::now();
-            phase.apply(bed, rng, &mut report)?;
+            let r = phase.apply(bed, rng)?;
             report
                 .seconds
-                .push((phase.name(), t.elapsed().as_secs_f64()));
+                .push((phase.kind(), t.elapsed().as_secs_f64()));
+            report.record(r);
         }
         report.mutual_supports = bed.packing.mutual_support_pairs() as u64;
         Ok(report)

@@ -3,7 +3,8 @@
 //! eps in x and in y, kept only if it overlaps nothing as the packing is at
 //! that moment.
 
-use crate::cycle::{Bed, CycleError, CycleReport, Phase};
+use crate::bed::Bed;
+use crate::phase::{CycleError, DilationReport, Phase, PhaseKind, PhaseReport};
 use crate::rng::Stream;
 use packing_core::Support;
 use packing_core::geometry::Vec3;
@@ -20,16 +21,12 @@ pub struct Dilation {
 }
 
 impl Phase for Dilation {
-    fn name(&self) -> &'static str {
-        "dilation"
+    fn kind(&self) -> PhaseKind {
+        PhaseKind::Dilation
     }
 
-    fn apply(
-        &mut self,
-        bed: &mut Bed,
-        rng: &mut Stream,
-        report: &mut CycleReport,
-    ) -> Result<(), CycleError> {
+    fn apply(&mut self, bed: &mut Bed, rng: &mut Stream) -> Result<PhaseReport, CycleError> {
+        let mut lateral_kept = 0;
         let s = 1.0 + self.eps;
         for (p, sup) in bed
             .packing
@@ -50,11 +47,13 @@ impl Phase for Dilation {
                 if !bed.grid.any_closer_than(r, 1.0, i as u32) {
                     bed.packing.set_position(i, r);
                     bed.grid.update(i as u32, &bed.packing.pos[i]);
-                    report.lateral_kept += 1;
+                    lateral_kept += 1;
                 }
             }
         }
-        report.phi_bed_dilated = bed.bed_volume_fraction();
-        Ok(())
+        Ok(PhaseReport::Dilation(DilationReport {
+            phi_bed: bed.bed_volume_fraction(),
+            lateral_kept,
+        }))
     }
 }

@@ -9,14 +9,23 @@
 //! so a run resumed at any cycle continues bit for bit.
 #![warn(missing_docs)]
 
+pub mod bed;
 pub mod consolidate;
 pub mod cycle;
 pub mod deposit;
 pub mod dilate;
 pub mod footprint;
+pub mod phase;
 pub mod rng;
+pub mod schedule;
 pub mod stabilize;
 
-pub use cycle::{Bed, CycleError, CycleReport, Phase, ShakeCycle, StageParams};
+pub use bed::Bed;
+pub use cycle::{CycleReport, ShakeCycle, StageParams};
 pub use deposit::{DepositError, DepositParams, deposit};
 pub use footprint::Footprint;
+pub use phase::{
+    ConsolidationReport, CycleError, DilationReport, Phase, PhaseKind, PhaseReport,
+    StabilizationReport,
+};
+pub use schedule::{CycleDone, CycleFailed, Schedule};

@@ -11,7 +11,8 @@
 //! the total height, so the phase ends; a bound on settle calls turns a bug
 //! into an error naming the spheres involved.
 
-use crate::cycle::{Bed, CycleError, CycleReport, Phase};
+use crate::bed::Bed;
+use crate::phase::{CycleError, Phase, PhaseKind, PhaseReport, StabilizationReport};
 use crate::rng::{self, Stream};
 use packing_core::tolerance::MOVE_TOL;
 use std::cmp::Reverse;
@@ -41,16 +42,12 @@ impl Ord for Key {
 }
 
 impl Phase for Stabilization {
-    fn name(&self) -> &'static str {
-        "stabilization"
+    fn kind(&self) -> PhaseKind {
+        PhaseKind::Stabilization
     }
 
-    fn apply(
-        &mut self,
-        bed: &mut Bed,
-        rng: &mut Stream,
-        report: &mut CycleReport,
-    ) -> Result<(), CycleError> {
+    fn apply(&mut self, bed: &mut Bed, rng: &mut Stream) -> Result<PhaseReport, CycleError> {
+        let mut report = StabilizationReport::default();
         let n = bed.packing.len();
         // leaning[j]: spheres whose supports include j.
         let mut leaning: Vec<Vec<u32>> = vec![Vec::new(); n];
@@ -110,6 +107,6 @@ impl Phase for Stabilization {
                 }
             }
         }
-        Ok(())
+        Ok(PhaseReport::Stabilization(report))
     }
 }

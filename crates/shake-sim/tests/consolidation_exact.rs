@@ -13,9 +13,9 @@ use packing_core::check::check_packing;
 use packing_core::geometry::Vec3;
 use rand::RngExt;
 use shake_sim::consolidate::{Consolidation, Trial};
-use shake_sim::cycle::{Bed, CycleReport, Phase, ShakeCycle};
 use shake_sim::dilate::Dilation;
 use shake_sim::rng::{Stream, cycle_stream};
+use shake_sim::{Bed, Phase, ShakeCycle};
 use shake_sim::{DepositParams, StageParams, deposit};
 
 /// A deposited bed right after one dilation at `eps`.
@@ -31,11 +31,7 @@ fn dilated_bed(n: usize, box_length: f64, eps: f64, seed: u64) -> Bed {
     .unwrap();
     let mut bed = Bed::new(p);
     Dilation { eps, lateral: true }
-        .apply(
-            &mut bed,
-            &mut cycle_stream(seed, 1),
-            &mut CycleReport::default(),
-        )
+        .apply(&mut bed, &mut cycle_stream(seed, 1))
         .unwrap();
     bed
 }
@@ -104,12 +100,10 @@ fn compare(bed: &Bed, c: Consolidation, stream_id: u64) -> (usize, usize) {
     let (want, want_pos, want_trials) = brute_force(bed, &c, &mut cycle_stream(7, stream_id));
     let mut got = Vec::with_capacity(want.len());
     let mut fast = bed.clone();
-    let mut rep = CycleReport::default();
-    c.apply_observed(&mut fast, &mut cycle_stream(7, stream_id), &mut rep, |t| {
-        got.push(t)
-    })
-    .unwrap();
-    assert_eq!(rep.mc_trials, want_trials, "N_MC at d = {}", c.d);
+    let rep = c
+        .apply_observed(&mut fast, &mut cycle_stream(7, stream_id), |t| got.push(t))
+        .unwrap();
+    assert_eq!(rep.trials, want_trials, "N_MC at d = {}", c.d);
     assert_eq!(got.len(), want.len(), "trials checked at d = {}", c.d);
     for (g, w) in got.iter().zip(&want) {
         let same = g.index == w.index
@@ -134,7 +128,7 @@ fn compare(bed: &Bed, c: Consolidation, stream_id: u64) -> (usize, usize) {
         );
     }
     let accepted = want.iter().filter(|t| t.accepted).count();
-    assert_eq!(rep.mc_accepted as usize, accepted);
+    assert_eq!(rep.accepted as usize, accepted);
     (want.len(), accepted)
 }
 

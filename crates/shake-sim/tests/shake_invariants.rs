@@ -4,10 +4,10 @@
 
 use packing_core::check::{check_overlaps, check_packing};
 use shake_sim::consolidate::Consolidation;
-use shake_sim::cycle::{Bed, CycleError, CycleReport, Phase, ShakeCycle};
 use shake_sim::dilate::Dilation;
 use shake_sim::rng::{Stream, cycle_stream};
 use shake_sim::stabilize::Stabilization;
+use shake_sim::{Bed, CycleError, CycleReport, Phase, PhaseKind, PhaseReport, ShakeCycle};
 use shake_sim::{DepositParams, StageParams, deposit};
 
 /// Runs an inner phase, then checks the invariants it must leave.
@@ -17,17 +17,12 @@ struct Checked<P: Phase> {
 }
 
 impl<P: Phase> Phase for Checked<P> {
-    fn name(&self) -> &'static str {
-        self.inner.name()
+    fn kind(&self) -> PhaseKind {
+        self.inner.kind()
     }
-    fn apply(
-        &mut self,
-        bed: &mut Bed,
-        rng: &mut Stream,
-        report: &mut CycleReport,
-    ) -> Result<(), CycleError> {
+    fn apply(&mut self, bed: &mut Bed, rng: &mut Stream) -> Result<PhaseReport, CycleError> {
         let height_before: f64 = bed.packing.pos.iter().map(|p| p.z).sum();
-        self.inner.apply(bed, rng, report)?;
+        let report = self.inner.apply(bed, rng)?;
         let rep = if self.stable_after {
             check_packing(&bed.packing)
         } else {
@@ -36,7 +31,7 @@ impl<P: Phase> Phase for Checked<P> {
         assert!(
             rep.is_ok() && rep.max_depth < 1e-9,
             "after {}: {:?}",
-            self.name(),
+            self.kind().name(),
             rep
         );
         let height_after: f64 = bed.packing.pos.iter().map(|p| p.z).sum();
@@ -59,10 +54,10 @@ impl<P: Phase> Phase for Checked<P> {
                 a,
                 b,
                 "grid out of step around sphere {i} after {}",
-                self.name()
+                self.kind().name()
             );
         }
-        Ok(())
+        Ok(report)
     }
 }
 
@@ -118,12 +113,16 @@ fn shake(eps: f64, monte_carlo: bool, cycles: u64) -> (Bed, Vec<CycleReport>) {
 fn every_phase_keeps_the_invariants_at_large_eps() {
     let (_, r) = shake(0.5, true, 3);
     for c in &r {
-        assert!(c.mc_trials > 0 && c.mc_last_acceptance < 0.01);
-        assert!(
-            c.phi_bed_dilated < c.phi_bed_consolidated,
-            "consolidation compacts: {c:?}"
+        let (dil, mc, st) = (
+            c.dilation.unwrap(),
+            c.consolidation.unwrap(),
+            c.stabilization.unwrap(),
         );
-        assert!(c.settles >= 600);
+        assert!(mc.trials > 0 && mc.last_acceptance < 0.01);
+        assert!(dil.phi_bed < mc.phi_bed, "consolidation compacts: {c:?}");
+        assert!(st.settles >= 600);
+        // Every phase's time is filed under its own kind.
+        assert!(c.seconds_of(PhaseKind::Consolidation).is_some());
     }
     assert!(
         r.last().unwrap().mutual_supports > 0,
@@ -136,24 +135,31 @@ fn every_phase_keeps_the_invariants_at_large_eps() {
 fn every_phase_keeps_the_invariants_at_small_eps_and_without_monte_carlo() {
     shake(0.05, true, 3);
     let (_, r) = shake(0.5, false, 2);
-    assert!(
-        r.iter()
-            .all(|c| c.mc_trials == 0 && c.phi_bed_consolidated.is_nan())
-    );
+    assert!(r.iter().all(|c| c.consolidation.is_none()
+        && c.seconds_of(PhaseKind::Consolidation).is_none()
+        && c.dilation.is_some()
+        && c.stabilization.is_some()));
 }
 
 #[test]
 fn the_cycle_has_only_the_phases_asked_for() {
     let all = ShakeCycle::new(&StageParams::default());
     assert_eq!(
-        all.phase_names(),
-        vec!["dilation", "consolidation", "stabilization"]
+        all.phase_kinds(),
+        vec![
+            PhaseKind::Dilation,
+            PhaseKind::Consolidation,
+            PhaseKind::Stabilization
+        ]
     );
     let no_mc = ShakeCycle::new(&StageParams {
         monte_carlo: false,
         ..StageParams::default()
     });
-    assert_eq!(no_mc.phase_names(), vec!["dilation", "stabilization"]);
+    assert_eq!(
+        no_mc.phase_kinds(),
+        vec![PhaseKind::Dilation, PhaseKind::Stabilization]
+    );
 }
 
 #[test]

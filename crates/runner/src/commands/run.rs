@@ -32,8 +32,10 @@ use arrow::array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array
 use packing_core::Packing;
 use packing_core::check::check_packing;
 use serde::{Deserialize, Serialize};
-use shake_sim::rng::cycle_stream;
-use shake_sim::{Bed, CycleReport, DepositParams, ShakeCycle, StageParams, deposit};
+use shake_sim::{
+    Bed, ConsolidationReport, CycleFailed, CycleReport, DepositParams, DilationReport, PhaseKind,
+    Schedule, StabilizationReport, StageParams, deposit,
+};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -295,6 +297,12 @@ fn opt(v: f64) -> Option<f64> {
     (!v.is_nan()).then_some(v)
 }
 
+/// N_MC of a cycle: 0 for a cycle without Monte Carlo, as the table has
+/// always said (its other Monte Carlo columns are null there).
+fn mc_trials(c: &CycleReport) -> u64 {
+    c.consolidation.map_or(0, |m| m.trials)
+}
+
 /// `cycles.parquet` rows as a record batch.
 pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
     let f = |g: &dyn Fn(&CycleRow) -> Option<f64>| -> ArrayRef {
@@ -329,25 +337,49 @@ pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
         ("sigma2", f(&|r| opt(r.sigma2))),
         (
             "phi_bed_dilated",
-            f(&|r| r.report.as_ref().and_then(|c| opt(c.phi_bed_dilated))),
+            f(&|r| {
+                r.report
+                    .as_ref()
+                    .and_then(|c| c.dilation)
+                    .map(|d| d.phi_bed)
+            }),
         ),
         (
             "phi_bed_consolidated",
-            f(&|r| r.report.as_ref().and_then(|c| opt(c.phi_bed_consolidated))),
+            f(&|r| {
+                r.report
+                    .as_ref()
+                    .and_then(|c| c.consolidation)
+                    .map(|m| m.phi_bed)
+            }),
         ),
-        ("lateral_kept", u(&|c| c.lateral_kept)),
-        ("mc_trials", u(&|c| c.mc_trials)),
+        (
+            "lateral_kept",
+            u(&|c| c.dilation.map_or(0, |d| d.lateral_kept)),
+        ),
+        ("mc_trials", u(&mc_trials)),
         (
             "mc_trials_per_sphere",
-            f(&|r| r.report.as_ref().map(|c| c.mc_trials as f64 / n as f64)),
+            f(&|r| r.report.as_ref().map(|c| mc_trials(c) as f64 / n as f64)),
         ),
-        ("mc_accepted", u(&|c| c.mc_accepted)),
+        (
+            "mc_accepted",
+            u(&|c| c.consolidation.map_or(0, |m| m.accepted)),
+        ),
         (
             "mc_last_acceptance",
-            f(&|r| r.report.as_ref().and_then(|c| opt(c.mc_last_acceptance))),
+            f(&|r| {
+                r.report
+                    .as_ref()
+                    .and_then(|c| c.consolidation)
+                    .map(|m| m.last_acceptance)
+            }),
         ),
-        ("settles", u(&|c| c.settles)),
-        ("resettles", u(&|c| c.resettles)),
+        ("settles", u(&|c| c.stabilization.map_or(0, |s| s.settles))),
+        (
+            "resettles",
+            u(&|c| c.stabilization.map_or(0, |s| s.resettles)),
+        ),
         (
             "mutual_supports",
             Arc::new(UInt64Array::from_iter_values(
@@ -377,17 +409,21 @@ pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
 }
 
 fn timings_batch(run_id: &str, cycle: u64, r: &CycleReport) -> RecordBatch {
-    let sec =
-        |name: &str| -> Option<f64> { r.seconds.iter().find(|(n, _)| *n == name).map(|(_, s)| *s) };
     let total: f64 = r.seconds.iter().map(|(_, s)| s).sum();
     let col = |v: Option<f64>| -> ArrayRef { Arc::new(Float64Array::from(vec![v])) };
     batch_of(
         vec![
             ("run_id", Arc::new(StringArray::from(vec![run_id]))),
             ("cycle", Arc::new(UInt64Array::from(vec![cycle]))),
-            ("seconds_dilation", col(sec("dilation"))),
-            ("seconds_consolidation", col(sec("consolidation"))),
-            ("seconds_stabilization", col(sec("stabilization"))),
+            ("seconds_dilation", col(r.seconds_of(PhaseKind::Dilation))),
+            (
+                "seconds_consolidation",
+                col(r.seconds_of(PhaseKind::Consolidation)),
+            ),
+            (
+                "seconds_stabilization",
+                col(r.seconds_of(PhaseKind::Stabilization)),
+            ),
             ("seconds_total", col(Some(total))),
         ],
         &[
@@ -453,15 +489,23 @@ fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
             getu("mutual_supports")?,
         );
         for r in 0..b.num_rows() {
+            // A shaken cycle's row; the Monte Carlo's columns are null when
+            // the cycle had none.
             let report = lat.is_valid(r).then(|| CycleReport {
-                phi_bed_dilated: val(pd, r).unwrap_or(f64::NAN),
-                phi_bed_consolidated: val(pc, r).unwrap_or(f64::NAN),
-                lateral_kept: lat.value(r),
-                mc_trials: tr.value(r),
-                mc_accepted: ta.value(r),
-                mc_last_acceptance: val(acc, r).unwrap_or(f64::NAN),
-                settles: se.value(r),
-                resettles: rs.value(r),
+                dilation: val(pd, r).map(|phi_bed| DilationReport {
+                    phi_bed,
+                    lateral_kept: lat.value(r),
+                }),
+                consolidation: val(pc, r).map(|phi_bed| ConsolidationReport {
+                    trials: tr.value(r),
+                    accepted: ta.value(r),
+                    last_acceptance: val(acc, r).unwrap_or(f64::NAN),
+                    phi_bed,
+                }),
+                stabilization: Some(StabilizationReport {
+                    settles: se.value(r),
+                    resettles: rs.value(r),
+                }),
                 mutual_supports: ms.value(r),
                 seconds: Vec::new(),
             });
@@ -573,24 +617,28 @@ pub fn execute(
 
     let mut bed = Bed::new(packing);
     let mut bar = show_progress.then(|| Progress::new("cycles", total));
-    let mut current: Option<(usize, ShakeCycle)> = None;
-    for cyc in start + 1..=total {
-        let k = scene.stage_of(cyc);
-        if current.as_ref().is_none_or(|(s, _)| *s != k) {
-            current = Some((k, ShakeCycle::new(&stage_params(&scene.stages[k]))));
-        }
-        let cycle = &mut current.as_mut().expect("set above").1;
-        let report = cycle
-            .run(&mut bed, &mut cycle_stream(scene.seed, cyc))
-            .with_context(|| format!("{}: cycle {cyc}", dir.display()))?;
+    let schedule = Schedule {
+        seed: scene.seed,
+        stages: scene
+            .stages
+            .iter()
+            .map(|s| shake_sim::schedule::Stage {
+                params: stage_params(s),
+                cycles: s.cycles,
+            })
+            .collect(),
+    };
+    let shaken = schedule.run(&mut bed, start, |done| -> Result<()> {
+        let (cyc, k, report) = (done.cycle, done.stage, done.report);
+        let packing = &done.bed.packing;
         let (check, row) = rayon::join(
-            || check_packing(&bed.packing),
+            || check_packing(packing),
             || {
                 measure(
                     cyc,
                     k as u32,
                     scene.stages[k].eps,
-                    &bed.packing,
+                    packing,
                     Some(report.clone()),
                 )
             },
@@ -609,13 +657,13 @@ pub fn execute(
             );
         }
         let last = cyc == total;
-        let frame = store::frame_batch(run_id, cyc, &bed.packing);
+        let frame = store::frame_batch(run_id, cyc, packing);
         if cyc % scene.store_every == 0 || last {
             write_part(dir, "frames", cyc, frame.clone(), &md("frames"))?;
         }
         let cb = cycles_batch(run_id, scene.n, std::slice::from_ref(&row));
         write_part(dir, "cycles", cyc, cb, &md("cycles"))?;
-        let tb = timings_batch(run_id, cyc, &report);
+        let tb = timings_batch(run_id, cyc, report);
         write_part(dir, "timings", cyc, tb, &md("timings"))?;
         write_checkpoint(&checkpoint, frame, &md("frames"))?;
         manifest.cycles_done = cyc;
@@ -625,6 +673,14 @@ pub fn execute(
             b.update(cyc, msg.as_deref());
         }
         rows.push(row);
+        Ok(())
+    });
+    if let Err(e) = shaken {
+        // A failed cycle is named with its run folder, as every error is.
+        return Err(match e.downcast::<CycleFailed>() {
+            Ok(failed) => anyhow!("{}: {failed}", dir.display()),
+            Err(e) => e,
+        });
     }
     if let Some(b) = bar {
         b.finish();
@@ -707,7 +763,7 @@ fn print_summary(scene: &Scene, dir: &Path, rows: &[CycleRow]) {
         };
         let (mc, br) = match &r.report {
             Some(c) => (
-                format!("{:.1}", c.mc_trials as f64 / scene.n as f64),
+                format!("{:.1}", mc_trials(c) as f64 / scene.n as f64),
                 c.mutual_supports.to_string(),
             ),
             None => ("-".into(), r.mutual_supports.to_string()),

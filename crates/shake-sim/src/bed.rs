@@ -1,0 +1,39 @@
+//! The packing being shaken, with what every phase needs beside it.
+
+use packing_core::{CellGrid, Packing, Settler};
+use std::f64::consts::PI;
+
+/// The packing being shaken, with its neighbour grid and kernel buffers.
+#[derive(Debug, Clone)]
+pub struct Bed {
+    /// The spheres.
+    pub packing: Packing,
+    /// The neighbour grid, always in step with `packing`.
+    pub grid: CellGrid,
+    /// The settle kernel's scratch buffers.
+    pub settler: Settler,
+}
+
+impl Bed {
+    /// A bed over an existing packing.
+    pub fn new(packing: Packing) -> Self {
+        let grid = CellGrid::from_positions(packing.bbox, 1.0, &packing.pos);
+        Self {
+            packing,
+            grid,
+            settler: Settler::new(),
+        }
+    }
+
+    /// Rebuilds the grid after every position changed.
+    pub fn rebuild_grid(&mut self) {
+        self.grid = CellGrid::from_positions(self.packing.bbox, 1.0, &self.packing.pos);
+    }
+
+    /// Whole-bed volume fraction: sphere volume over the box up to the top of
+    /// the highest sphere, `N (pi/6) / (L^2 (z_max + 1/2))`.
+    pub fn bed_volume_fraction(&self) -> f64 {
+        let l = self.packing.bbox.length();
+        self.packing.len() as f64 * PI / 6.0 / (l * l * (self.packing.max_height() + 0.5))
+    }
+}
