@@ -23,7 +23,7 @@ test:
 
 # Slow statistical validations (ignored in the default run).
 validate:
-    cargo test --release -p shake-sim --test validate_steady_state -- --ignored
+    cargo test --release -p runner --test validate_steady_state -- --ignored
 
 # Kill `powder run` and `powder analyze` at every crash point and at random
 # moments, make every write fail, and fill a tmpfs at many sizes (mounting
