@@ -565,17 +565,22 @@ fn analyze(run: &Path, extra: &[&str]) -> String {
     text(&o.stdout)
 }
 
-const PASSES: [&str; 9] = [
-    "volume",
-    "coordination",
-    "contacts",
-    "pairs",
-    "displacement",
-    "holes",
-    "surface",
-    "bridges",
-    "steady",
-];
+/// Every pass's name, in running order, as the analysis crate lists them.
+fn passes() -> Vec<&'static str> {
+    analysis::PassKind::ALL.iter().map(|p| p.name()).collect()
+}
+
+/// Every table and the version of the pass that writes it.
+fn table_versions() -> Vec<(String, u32)> {
+    analysis::PassKind::ALL
+        .iter()
+        .flat_map(|p| {
+            p.tables()
+                .iter()
+                .map(move |t| (format!("{t}.parquet"), p.version()))
+        })
+        .collect()
+}
 
 fn analysis_tables(run: &Path) -> Vec<(String, Vec<u8>)> {
     let mut t: Vec<(String, Vec<u8>)> = std::fs::read_dir(run.join("analysis"))
@@ -597,29 +602,23 @@ fn analyze_recomputes_only_what_changed() {
     let dir = tempfile::tempdir().unwrap();
     let run = analysis_run(dir.path(), "a");
     let first = analyze(&run, &[]);
-    for p in PASSES {
+    for p in passes() {
         assert!(
             first.contains(&format!("{p:<13} no {p}")) || first.contains(&format!("{p:<13} no ")),
             "{p} not computed: {first}"
         );
     }
     let tables = analysis_tables(&run);
+    let mut expected = table_versions();
+    expected.sort();
     assert_eq!(
-        tables.len(),
-        14,
-        "{:?}",
-        tables.iter().map(|t| &t.0).collect::<Vec<_>>()
+        tables.iter().map(|t| t.0.clone()).collect::<Vec<_>>(),
+        expected.iter().map(|t| t.0.clone()).collect::<Vec<_>>()
     );
-    for (name, _) in &tables {
+    for ((name, _), (_, version)) in tables.iter().zip(&expected) {
         let (md, _) = store::read_table(&run.join("analysis").join(name)).unwrap();
         assert_eq!(md["powder.run_id"], "a-seed2", "{name}");
-        let expect = match name.as_str() {
-            "pairs.parquet" | "holes.parquet" | "hole_clusters.parquet" | "hole_slice.parquet" => {
-                "2"
-            }
-            _ => "1",
-        };
-        assert_eq!(md["powder.pass_version"], expect, "{name}");
+        assert_eq!(md["powder.pass_version"], version.to_string(), "{name}");
         assert!(md.contains_key("powder.params") && md.contains_key("powder.input"));
     }
     // Nothing changed: nothing done, and the files are untouched.
@@ -653,7 +652,7 @@ fn analyze_recomputes_only_what_changed() {
     let other = analysis_run(dir.path(), "b");
     std::fs::copy(other.join("frames.parquet"), run.join("frames.parquet")).unwrap();
     let changed = analyze(&run, &["--from-cycle", "2"]);
-    for p in &PASSES[..8] {
+    for p in passes().iter().filter(|p| **p != "steady") {
         assert!(
             changed.contains(&format!("{p:<13} input changed")),
             "{p}: {changed}"

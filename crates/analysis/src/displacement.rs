@@ -18,6 +18,7 @@ use packing_core::Packing;
 
 /// Parameters of the displacement correlations.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct DisplacementParams {
     /// Bin width in r and z.
     pub bin: f64,

@@ -21,6 +21,7 @@ pub const SMALLEST_HOLE: f64 = 0.112_372_435_695_794_5;
 
 /// Parameters of the holes pass.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct HoleParams {
     /// Margin of the bulk slab (see [`crate::BULK_MARGIN`]); a hole is in the
     /// bulk when its centre is.
@@ -50,6 +51,11 @@ impl Default for HoleParams {
         }
     }
 }
+
+/// Version of what this pass computes (see [`crate::pass`]). 2: only the
+/// layers within the image band of the slab are triangulated (the same
+/// holes; centres and radii can differ in the last bits).
+pub const VERSION: u32 = 2;
 
 /// One hole.
 #[derive(Debug, Clone, Copy, PartialEq)]

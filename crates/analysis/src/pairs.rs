@@ -17,6 +17,7 @@ use std::f64::consts::PI;
 
 /// Parameters of the pair-distribution pass.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PairParams {
     /// Bin width in r and z. The height of the contact peak depends on it.
     pub bin: f64,
@@ -37,6 +38,10 @@ impl Default for PairParams {
         }
     }
 }
+
+/// Version of what this pass computes (see [`crate::pass`]). 2: the
+/// `contact_bin` column marks the bin of h(1) and g(1).
+pub const VERSION: u32 = 2;
 
 /// h(r) and g(z) accumulated over frames.
 #[derive(Debug, Clone, PartialEq)]

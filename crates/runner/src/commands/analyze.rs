@@ -16,13 +16,13 @@
 use crate::commands::run::read_manifest;
 use crate::progress::Progress;
 use crate::store::{self, batch_of, keys};
-use analysis::contacts::{ContactAutocorrelation, ContactFrame, ContactParams};
-use analysis::displacement::{DisplacementParams, Displacements};
-use analysis::holes::{HoleParams, slice};
-use analysis::pairs::{PairParams, Pairs};
+use analysis::contacts::{ContactAutocorrelation, ContactFrame};
+use analysis::displacement::Displacements;
+use analysis::holes::slice;
+use analysis::pairs::Pairs;
 use analysis::{
-    BULK_MARGIN, Slab, block_average, bridges_of, surface::surface_of, volume::volume_fraction_in,
-    volume_profile,
+    PassKind, PassParams, Slab, block_average, bridges_of, surface::surface_of,
+    volume::volume_fraction_in, volume_profile,
 };
 use anyhow::{Context, Result, anyhow, bail};
 use arrow::array::{
@@ -82,76 +82,63 @@ pub enum PassName {
     Steady,
 }
 
-const ALL: [PassName; 9] = [
-    PassName::Volume,
-    PassName::Coordination,
-    PassName::Contacts,
-    PassName::Pairs,
-    PassName::Displacement,
-    PassName::Holes,
-    PassName::Surface,
-    PassName::Bridges,
-    PassName::Steady,
-];
-
 impl PassName {
+    /// The pass in the analysis crate, which owns its identity.
+    pub fn kind(self) -> PassKind {
+        match self {
+            PassName::Volume => PassKind::Volume,
+            PassName::Coordination => PassKind::Coordination,
+            PassName::Contacts => PassKind::Contacts,
+            PassName::Pairs => PassKind::Pairs,
+            PassName::Displacement => PassKind::Displacement,
+            PassName::Holes => PassKind::Holes,
+            PassName::Surface => PassKind::Surface,
+            PassName::Bridges => PassKind::Bridges,
+            PassName::Steady => PassKind::Steady,
+        }
+    }
+
+    /// The command-line name of an analysis pass.
+    pub fn of(kind: PassKind) -> Self {
+        match kind {
+            PassKind::Volume => PassName::Volume,
+            PassKind::Coordination => PassName::Coordination,
+            PassKind::Contacts => PassName::Contacts,
+            PassKind::Pairs => PassName::Pairs,
+            PassKind::Displacement => PassName::Displacement,
+            PassKind::Holes => PassName::Holes,
+            PassKind::Surface => PassName::Surface,
+            PassKind::Bridges => PassName::Bridges,
+            PassKind::Steady => PassName::Steady,
+        }
+    }
+
+    /// Every pass, in running order.
+    pub fn all() -> [PassName; 9] {
+        PassKind::ALL.map(PassName::of)
+    }
+
     /// The name used in file names and metadata.
     pub fn name(self) -> &'static str {
-        match self {
-            PassName::Volume => "volume",
-            PassName::Coordination => "coordination",
-            PassName::Contacts => "contacts",
-            PassName::Pairs => "pairs",
-            PassName::Displacement => "displacement",
-            PassName::Holes => "holes",
-            PassName::Surface => "surface",
-            PassName::Bridges => "bridges",
-            PassName::Steady => "steady",
-        }
+        self.kind().name()
     }
 
     /// The pass's version: bumped whenever what it computes changes, which
     /// makes every table it wrote stale.
     pub fn version(self) -> u32 {
-        match self {
-            // 2: the contact_bin column.
-            PassName::Pairs => 2,
-            // 2: only the layers within the image band of the slab are
-            // triangulated (the same holes; centres and radii can differ
-            // in the last bits).
-            PassName::Holes => 2,
-            _ => 1,
-        }
+        self.kind().version()
     }
 
     /// The tables the pass writes.
     pub fn tables(self) -> &'static [&'static str] {
-        match self {
-            PassName::Volume => &["volume", "volume_profile"],
-            PassName::Coordination => &["coordination", "coordination_pn"],
-            PassName::Contacts => &["contacts"],
-            PassName::Pairs => &["pairs"],
-            PassName::Displacement => &["displacement"],
-            PassName::Holes => &["holes", "hole_clusters", "hole_slice"],
-            PassName::Surface => &["surface"],
-            PassName::Bridges => &["bridges", "bridge_sizes"],
-            PassName::Steady => &["steady"],
-        }
+        self.kind().tables()
     }
 }
 
-/// Width of the slabs of the volume-fraction profile: a tenth of a
-/// diameter resolves the layering near the base (period about 0.9).
-const PROFILE_WIDTH: f64 = 0.1;
-
 /// The passes whose per-frame tables `steady` summarizes.
-const SUMMARIZED: [PassName; 5] = [
-    PassName::Volume,
-    PassName::Coordination,
-    PassName::Holes,
-    PassName::Surface,
-    PassName::Bridges,
-];
+fn summarized() -> [PassName; 5] {
+    PassKind::SUMMARIZED.map(PassName::of)
+}
 
 /// Everything a pass needs: the run, its frames (read once, when a pass
 /// needs them) and the steady-state window.
@@ -162,6 +149,9 @@ struct RunInputs {
     from_cycle: u64,
     box_length: f64,
     frames: Option<Vec<(u64, Packing)>>,
+    /// Every pass's parameters: what the passes compute with and what
+    /// their tables are keyed on.
+    params: PassParams,
 }
 
 /// Runs the analyze command.
@@ -206,15 +196,16 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         from_cycle,
         box_length: manifest.scene.box_length,
         frames: None,
+        params: PassParams::default(),
     };
     let mut chosen: Vec<PassName> = if a.passes.is_empty() {
-        ALL.to_vec()
+        PassName::all().to_vec()
     } else {
         a.passes.clone()
     };
     if chosen.contains(&PassName::Steady) {
         // steady summarizes these tables: bring them up to date first.
-        chosen.extend(SUMMARIZED);
+        chosen.extend(summarized());
     }
     chosen.sort();
     chosen.dedup();
@@ -312,37 +303,40 @@ fn table_path(dir: &Path, table: &str) -> PathBuf {
     dir.join("analysis").join(format!("{table}.parquet"))
 }
 
-/// The parameters of a pass, as canonical JSON.
+/// The parameters of a pass as canonical JSON: the pass's parameter struct
+/// serialized field by field (so a field added to it changes the key), and
+/// what the runner adds (the steady window, the slice's place).
 fn params_of(pass: PassName, ctx: &RunInputs) -> Result<String> {
+    let p = &ctx.params;
+    let from_cycle = serde_json::json!({ "from_cycle": ctx.from_cycle });
     let v = match pass {
-        PassName::Volume => {
-            serde_json::json!({"margin": BULK_MARGIN, "profile_width": PROFILE_WIDTH})
-        }
-        PassName::Coordination | PassName::Surface | PassName::Bridges => {
-            serde_json::json!({"margin": BULK_MARGIN})
-        }
-        PassName::Contacts => {
-            let p = ContactParams::default();
-            serde_json::json!({"max_lag": p.max_lag, "margin": p.margin, "from_cycle": ctx.from_cycle})
-        }
-        PassName::Pairs => {
-            let p = PairParams::default();
-            serde_json::json!({"bin": p.bin, "z_max": p.z_max, "margin": p.margin, "from_cycle": ctx.from_cycle})
-        }
-        PassName::Displacement => {
-            let p = DisplacementParams::default();
-            serde_json::json!({"bin": p.bin, "z_max": p.z_max, "margin": p.margin, "from_cycle": ctx.from_cycle})
-        }
-        PassName::Holes => {
-            let p = HoleParams::default();
-            serde_json::json!({"margin": p.margin, "image_band": p.image_band, "merge_tol": p.merge_tol, "slice_y": "L/2 of the last frame"})
-        }
+        PassName::Volume => key_json(&p.volume, None)?,
+        PassName::Coordination | PassName::Surface | PassName::Bridges => key_json(&p.bulk, None)?,
+        PassName::Contacts => key_json(&p.contacts, Some(from_cycle))?,
+        PassName::Pairs => key_json(&p.pairs, Some(from_cycle))?,
+        PassName::Displacement => key_json(&p.displacement, Some(from_cycle))?,
+        PassName::Holes => key_json(
+            &p.holes,
+            Some(serde_json::json!({ "slice_y": "L/2 of the last frame" })),
+        )?,
         PassName::Steady => serde_json::json!({
             "from_cycle": ctx.from_cycle,
             "error": "block averaging, blocks doubled while at least 8 remain",
         }),
     };
     Ok(serde_json::to_string(&v)?)
+}
+
+/// A parameter struct as a JSON object, with the fields of `extra` added.
+fn key_json<T: serde::Serialize>(
+    params: &T,
+    extra: Option<serde_json::Value>,
+) -> Result<serde_json::Value> {
+    let mut v = serde_json::to_value(params)?;
+    if let (Some(obj), Some(serde_json::Value::Object(more))) = (v.as_object_mut(), extra) {
+        obj.extend(more);
+    }
+    Ok(v)
 }
 
 /// The input a pass's tables must have been made from.
@@ -352,7 +346,7 @@ fn input_of(pass: PassName, ctx: &RunInputs) -> Result<String> {
     }
     // The keys of the tables it summarizes: fresh ones are computed first.
     let mut parts = Vec::new();
-    for p in SUMMARIZED {
+    for p in summarized() {
         let md = store::read_metadata(&table_path(&ctx.dir, p.tables()[0])).ok();
         let get = |k: &str| {
             md.as_ref()
@@ -494,7 +488,8 @@ fn compute(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
     let l = ctx.box_length;
     // Frames are stored in cycle order: the steady window is a tail.
     let steady_frames = &frames[frames.partition_point(|(c, _)| *c < ctx.from_cycle)..];
-    let bulk = |p: &Packing| Slab::bulk(p, BULK_MARGIN);
+    let params = &ctx.params;
+    let bulk = |p: &Packing| Slab::bulk(p, params.bulk.margin);
     match pass {
         PassName::Volume => {
             let rows = per_frame("volume", frames, |c, p| {
@@ -503,7 +498,7 @@ fn compute(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
                     c,
                     slab,
                     volume_fraction_in(p, slab),
-                    volume_profile(p, PROFILE_WIDTH),
+                    volume_profile(p, params.volume.profile_width),
                 ))
             })?;
             write(
@@ -524,7 +519,7 @@ fn compute(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
                 for &(z, v) in &r.3 {
                     cyc.push(r.0);
                     lo.push(z);
-                    hi.push(z + PROFILE_WIDTH);
+                    hi.push(z + params.volume.profile_width);
                     phi.push(v);
                 }
             }
@@ -550,7 +545,7 @@ fn compute(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
         }
         PassName::Coordination => {
             let rows = per_frame("coordination", frames, |c, p| {
-                let mut pass = analysis::Coordination::new(BULK_MARGIN);
+                let mut pass = analysis::Coordination::new(params.bulk.margin);
                 pass.accumulate(c, p)?;
                 Ok(pass.finish().remove(0))
             })?;
@@ -603,7 +598,7 @@ fn compute(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
             Ok(mean_line("c", &vals))
         }
         PassName::Contacts => {
-            let params = ContactParams::default();
+            let params = params.contacts;
             let cf = per_frame("contacts", steady_frames, |c, p| {
                 Ok(ContactFrame::of(c, p, params.margin)?)
             })?;
@@ -632,7 +627,7 @@ fn compute(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
             ))
         }
         PassName::Pairs => {
-            let params = PairParams::default();
+            let params = params.pairs;
             let parts = per_frame("pairs", steady_frames, |_, p| {
                 let mut pass = Pairs::new(params);
                 pass.accumulate(p)?;
@@ -685,7 +680,7 @@ fn compute(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
             ))
         }
         PassName::Displacement => {
-            let params = DisplacementParams::default();
+            let params = params.displacement;
             let windows: Vec<usize> = (0..frames.len().saturating_sub(1))
                 .filter(|&k| frames[k].0 >= ctx.from_cycle && frames[k + 1].0 == frames[k].0 + 1)
                 .collect();
@@ -743,7 +738,7 @@ fn compute(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
             })
         }
         PassName::Holes => {
-            let params = HoleParams::default();
+            let params = params.holes;
             let rows = per_frame("holes", frames, |c, p| {
                 let mut pass = analysis::Holes::new(params);
                 pass.accumulate(c, p)?;
@@ -1117,4 +1112,41 @@ fn steady(ctx: &RunInputs, key: &Key) -> Result<String> {
         ],
     )?;
     Ok(format!("{}from cycle {}", line, ctx.from_cycle))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use analysis::PairParams;
+
+    /// The key of a pass's tables is its parameter struct serialized field
+    /// by field: a field added to the struct changes the key by itself.
+    #[test]
+    fn a_field_added_to_a_pass_parameters_changes_its_key() {
+        #[derive(serde::Serialize)]
+        struct PairParamsWithMore {
+            bin: f64,
+            z_max: f64,
+            margin: f64,
+            smoothing: f64,
+        }
+        let p = PairParams::default();
+        let now = key_json(&p, None).unwrap();
+        let keys: Vec<&String> = now.as_object().unwrap().keys().collect();
+        assert_eq!(keys, ["bin", "margin", "z_max"]);
+        let more = key_json(
+            &PairParamsWithMore {
+                bin: p.bin,
+                z_max: p.z_max,
+                margin: p.margin,
+                smoothing: 0.0,
+            },
+            None,
+        )
+        .unwrap();
+        assert_ne!(now.to_string(), more.to_string());
+        // A changed value changes it too.
+        let wider = key_json(&PairParams { bin: 0.05, ..p }, None).unwrap();
+        assert_ne!(now.to_string(), wider.to_string());
+    }
 }
