@@ -36,6 +36,6 @@ pub use holes::{Hole, HoleFrame, HoleParams, Holes, SMALLEST_HOLE};
 pub use pairs::{PairDistributions, PairParams, Pairs};
 pub use pass::{BulkParams, PassKind, PassParams, VolumeParams};
 pub use slab::{BULK_MARGIN, Slab, SlabError};
-pub use steady::{SteadyValue, block_average, transient_cut};
+pub use steady::{SteadyRow, SteadyValue, block_average, default_window, transient_cut};
 pub use surface::{SurfaceFrame, SurfaceWidth};
 pub use volume::{VolumeFraction, VolumeFrame, sphere_volume_between, volume_profile};

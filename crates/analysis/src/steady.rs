@@ -60,9 +60,140 @@ pub fn block_average(values: &[f64]) -> SteadyValue {
     }
 }
 
+/// The first cycle of the steady window of a run whose stages last
+/// `stage_cycles` cycles: the start of the last stage plus its
+/// [`transient_cut`]. Cycles are counted from 1 over the whole run.
+pub fn default_window(stage_cycles: &[u64]) -> u64 {
+    let Some((&last, before)) = stage_cycles.split_last() else {
+        return 1;
+    };
+    1 + before.iter().sum::<u64>() + transient_cut(last as usize) as u64
+}
+
+/// A quantity's values, one per cycle, in cycle order.
+pub type Series = (String, Vec<(u64, f64)>);
+
+/// The per-cycle series that come from the long tables, sorted by name:
+/// `P(n)` for every n seen in `pn` (rows of cycle, n, fraction), 0 for a
+/// cycle of `cycles` in which no sphere had n contacts; and the holes'
+/// count, mean and smallest radius per cycle from `hole_radii` (rows of
+/// cycle, radius; a cycle without holes counts 0, with a NaN mean and an
+/// infinite smallest radius).
+pub fn long_table_series(
+    cycles: &[u64],
+    pn: &[(u64, u32, f64)],
+    hole_radii: &[(u64, f64)],
+) -> Vec<Series> {
+    use std::collections::{BTreeMap, BTreeSet};
+    let mut grouped: BTreeMap<String, BTreeMap<u64, f64>> = BTreeMap::new();
+    let ns: BTreeSet<u32> = pn.iter().map(|r| r.1).collect();
+    for n in ns {
+        let m = grouped.entry(format!("P({n})")).or_default();
+        for &c in cycles {
+            m.insert(c, 0.0);
+        }
+    }
+    for &(c, n, f) in pn {
+        grouped
+            .get_mut(&format!("P({n})"))
+            .expect("every n was seen above")
+            .insert(c, f);
+    }
+    let mut sum: BTreeMap<u64, (f64, f64, f64)> = cycles
+        .iter()
+        .map(|&c| (c, (0.0, 0.0, f64::INFINITY)))
+        .collect();
+    for &(c, r) in hole_radii {
+        let e = sum.entry(c).or_insert((0.0, 0.0, f64::INFINITY));
+        e.0 += r;
+        e.1 += 1.0;
+        e.2 = e.2.min(r);
+    }
+    let (mut mean, mut count, mut min) = (BTreeMap::new(), BTreeMap::new(), BTreeMap::new());
+    for (c, (s, n, m)) in sum {
+        mean.insert(c, if n > 0.0 { s / n } else { f64::NAN });
+        count.insert(c, n);
+        min.insert(c, m);
+    }
+    grouped.insert("hole_radius_mean".into(), mean);
+    grouped.insert("holes".into(), count);
+    grouped.insert("hole_radius_min".into(), min);
+    grouped
+        .into_iter()
+        .map(|(name, m)| (name, m.into_iter().collect()))
+        .collect()
+}
+
+/// The steady state of one quantity: its block average over the window,
+/// and the cycles the window held.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SteadyRow {
+    /// The quantity's name.
+    pub quantity: String,
+    /// Mean, error and count over the window.
+    pub value: SteadyValue,
+    /// First cycle in the window (0 if none).
+    pub first_cycle: u64,
+    /// Last cycle in the window (0 if none).
+    pub last_cycle: u64,
+}
+
+/// The steady state of every series over the cycles from `from_cycle` on.
+pub fn summarize(series: &[Series], from_cycle: u64) -> Vec<SteadyRow> {
+    series
+        .iter()
+        .map(|(name, v)| {
+            let sel: Vec<(u64, f64)> = v.iter().copied().filter(|r| r.0 >= from_cycle).collect();
+            let vals: Vec<f64> = sel.iter().map(|r| r.1).collect();
+            SteadyRow {
+                quantity: name.clone(),
+                value: block_average(&vals),
+                first_cycle: sel.first().map_or(0, |r| r.0),
+                last_cycle: sel.last().map_or(0, |r| r.0),
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_default_window_starts_a_third_into_the_last_stage() {
+        // The paper runs: 150 cycles, steady from cycle 51.
+        assert_eq!(default_window(&[150]), 51);
+        assert_eq!(default_window(&[20, 30]), 21 + 10);
+        assert_eq!(default_window(&[]), 1);
+    }
+
+    #[test]
+    fn long_tables_become_series_with_zeros_where_a_value_is_absent() {
+        let pn = [(1, 4, 0.5), (1, 5, 0.5), (2, 5, 1.0)];
+        let holes = [(1, 0.2), (1, 0.4)];
+        let s = long_table_series(&[1, 2], &pn, &holes);
+        let get = |name: &str| s.iter().find(|x| x.0 == name).unwrap().1.clone();
+        assert_eq!(get("P(4)"), [(1, 0.5), (2, 0.0)]);
+        assert_eq!(get("P(5)"), [(1, 0.5), (2, 1.0)]);
+        assert_eq!(get("holes"), [(1, 2.0), (2, 0.0)]);
+        assert!((get("hole_radius_mean")[0].1 - 0.3).abs() < 1e-15);
+        assert!(get("hole_radius_mean")[1].1.is_nan());
+        assert_eq!(get("hole_radius_min")[1].1, f64::INFINITY);
+        let names: Vec<&str> = s.iter().map(|x| x.0.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "P(4)",
+                "P(5)",
+                "hole_radius_mean",
+                "hole_radius_min",
+                "holes"
+            ]
+        );
+        let rows = summarize(&s, 2);
+        assert_eq!((rows[1].first_cycle, rows[1].last_cycle), (2, 2));
+        assert_eq!(rows[1].value.mean, 1.0);
+    }
 
     #[test]
     fn uncorrelated_values_give_the_naive_error() {

@@ -172,15 +172,8 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     // An analysis that was killed leaves temporary files: litter, never
     // under a final name.
     store::remove_stale_temps(&dir.join("analysis"))?;
-    let default_from = {
-        let stages = &manifest.scene.stages;
-        let last_start = 1 + stages[..stages.len() - 1]
-            .iter()
-            .map(|s| s.cycles)
-            .sum::<u64>();
-        let last = stages.last().expect("a scene has a stage").cycles;
-        last_start + analysis::transient_cut(last as usize) as u64
-    };
+    let stage_cycles: Vec<u64> = manifest.scene.stages.iter().map(|s| s.cycles).collect();
+    let default_from = analysis::default_window(&stage_cycles);
     let from_cycle = a.from_cycle.unwrap_or(default_from);
     if from_cycle > manifest.total_cycles {
         bail!(
@@ -1011,90 +1004,44 @@ fn steady(ctx: &RunInputs, key: &Key) -> Result<String> {
     read("surface", &[("sigma2", "sigma2"), ("z0", "z0")])?;
     read("bridges", &[("pairs", "bridge_pairs")])?;
     // Per-frame P(n) and hole statistics, from their long tables.
-    let mut grouped: BTreeMap<String, BTreeMap<u64, f64>> = BTreeMap::new();
     let cycles: Vec<u64> = series[0].1.iter().map(|r| r.0).collect();
-    {
-        let path = table_path(&ctx.dir, "coordination_pn");
-        let (_, batches) = store::read_table(&path)?;
-        let mut ns = std::collections::BTreeSet::new();
-        let mut rows = Vec::new();
-        for b in &batches {
-            let (c, n, f) = (
-                col::<UInt64Array>(&path, b, "cycle")?,
-                col::<UInt32Array>(&path, b, "n")?,
-                col::<Float64Array>(&path, b, "fraction")?,
-            );
-            for r in 0..b.num_rows() {
-                ns.insert(n.value(r));
-                rows.push((c.value(r), n.value(r), f.value(r)));
-            }
-        }
-        for n in ns {
-            let m = grouped.entry(format!("P({n})")).or_default();
-            for &c in &cycles {
-                m.insert(c, 0.0);
-            }
-        }
-        for (c, n, f) in rows {
-            grouped
-                .get_mut(&format!("P({n})"))
-                .expect("n seen")
-                .insert(c, f);
-        }
+    let mut pn = Vec::new();
+    let path = table_path(&ctx.dir, "coordination_pn");
+    for b in &store::read_table(&path)?.1 {
+        let (c, n, f) = (
+            col::<UInt64Array>(&path, b, "cycle")?,
+            col::<UInt32Array>(&path, b, "n")?,
+            col::<Float64Array>(&path, b, "fraction")?,
+        );
+        pn.extend((0..b.num_rows()).map(|r| (c.value(r), n.value(r), f.value(r))));
     }
-    {
-        let path = table_path(&ctx.dir, "holes");
-        let (_, batches) = store::read_table(&path)?;
-        let mut sum: BTreeMap<u64, (f64, f64, f64)> = cycles
-            .iter()
-            .map(|&c| (c, (0.0, 0.0, f64::INFINITY)))
-            .collect();
-        for b in &batches {
-            let (c, r) = (
-                col::<UInt64Array>(&path, b, "cycle")?,
-                col::<Float64Array>(&path, b, "radius")?,
-            );
-            for k in 0..b.num_rows() {
-                let e = sum.entry(c.value(k)).or_insert((0.0, 0.0, f64::INFINITY));
-                e.0 += r.value(k);
-                e.1 += 1.0;
-                e.2 = e.2.min(r.value(k));
-            }
-        }
-        let (mut mean, mut count, mut min) = (BTreeMap::new(), BTreeMap::new(), BTreeMap::new());
-        for (c, (s, n, m)) in sum {
-            mean.insert(c, if n > 0.0 { s / n } else { f64::NAN });
-            count.insert(c, n);
-            min.insert(c, m);
-        }
-        grouped.insert("hole_radius_mean".into(), mean);
-        grouped.insert("holes".into(), count);
-        grouped.insert("hole_radius_min".into(), min);
+    let mut radii = Vec::new();
+    let path = table_path(&ctx.dir, "holes");
+    for b in &store::read_table(&path)?.1 {
+        let (c, r) = (
+            col::<UInt64Array>(&path, b, "cycle")?,
+            col::<Float64Array>(&path, b, "radius")?,
+        );
+        radii.extend((0..b.num_rows()).map(|k| (c.value(k), r.value(k))));
     }
-    for (name, m) in grouped {
-        series.push((name, m.into_iter().collect()));
-    }
-    let (mut q, mut mean, mut err, mut n, mut first, mut last) =
-        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    series.extend(analysis::steady::long_table_series(&cycles, &pn, &radii));
+    let rows = analysis::steady::summarize(&series, ctx.from_cycle);
     let mut line = String::new();
-    for (name, v) in &series {
-        let sel: Vec<(u64, f64)> = v
-            .iter()
-            .copied()
-            .filter(|r| r.0 >= ctx.from_cycle)
-            .collect();
-        let vals: Vec<f64> = sel.iter().map(|r| r.1).collect();
-        let s = block_average(&vals);
-        if name == "phi" || name == "c" {
-            line.push_str(&format!("{name} = {:.4} +/- {:.4}  ", s.mean, s.error));
-        }
-        q.push(name.as_str());
-        mean.push(s.mean);
-        err.push(s.error);
-        n.push(s.count as u64);
-        first.push(sel.first().map_or(0, |r| r.0));
-        last.push(sel.last().map_or(0, |r| r.0));
+    for r in rows
+        .iter()
+        .filter(|r| r.quantity == "phi" || r.quantity == "c")
+    {
+        line.push_str(&format!(
+            "{} = {:.4} +/- {:.4}  ",
+            r.quantity, r.value.mean, r.value.error
+        ));
     }
+    let q: Vec<&str> = rows.iter().map(|r| r.quantity.as_str()).collect();
+    let mean = rows.iter().map(|r| r.value.mean).collect();
+    let err = rows.iter().map(|r| r.value.error).collect();
+    let n = rows.iter().map(|r| r.value.count as u64).collect();
+    let first = rows.iter().map(|r| r.first_cycle).collect();
+    let last = rows.iter().map(|r| r.last_cycle).collect();
     let l = ctx.box_length;
     write(
         ctx,
