@@ -14,6 +14,7 @@ use crate::delaunay::{self, DelaunayError, NONE};
 use crate::slab::{Slab, SlabError};
 use packing_core::Packing;
 use packing_core::geometry::Vec3;
+use packing_core::tolerance::CIRCUMCENTRE_TOL;
 
 /// The radius of the smallest possible hole, the one inside a regular
 /// tetrahedron of touching spheres: sqrt(6)/4 - 1/2 (diameter 0.2247).
@@ -40,13 +41,12 @@ pub struct HoleParams {
 impl Default for HoleParams {
     /// The usual bulk; a band of 1.5 diameters, twice the circumradius of the
     /// largest holes of loose random packings (about 0.75), so the retry is
-    /// rare; merging to 1e-9, the overlap tolerance of the packings, far
-    /// below any physical difference between two holes.
+    /// rare; merging to [`CIRCUMCENTRE_TOL`].
     fn default() -> Self {
         Self {
             margin: crate::BULK_MARGIN,
             image_band: 1.5,
-            merge_tol: 1e-9,
+            merge_tol: CIRCUMCENTRE_TOL,
         }
     }
 }
@@ -694,7 +694,7 @@ mod tests {
         let inside = |v: &Vec3| v.x >= x0 && v.x < x0 + 6.0 && v.y >= y0 && v.y < y0 + 3.0 * s3;
         let raw: Vec<[f64; 3]> = pts.iter().map(|v| [v.x, v.y, v.z]).collect();
         let keep = |c: &[f64; 3]| inside(&Vec3::new(c[0], c[1], c[2])) && slab.contains(c[2]);
-        let (central, _, _) = holes_of_points(&raw, keep, 1e-9).unwrap();
+        let (central, _, _) = holes_of_points(&raw, keep, CIRCUMCENTRE_TOL).unwrap();
         let spheres = pts
             .iter()
             .filter(|v| inside(v) && slab.contains(v.z))

@@ -38,7 +38,10 @@ use crate::geometry::Vec3;
 use crate::grid::CellGrid;
 use crate::packing::{Packing, SphereId, Support};
 use crate::stability::{self, Face};
-use crate::tolerance::{ANGLE_WINDOW, CONTACT_TOL, DEGENERATE_PAIR, MAX_SETTLE_EVENTS, SINES_ARC};
+use crate::tolerance::{
+    ANGLE_WINDOW, CONTACT_TOL, DEGENERATE_PAIR, ESCAPE_TANGENT_TOL, GRAZE_TOL, MAX_SETTLE_EVENTS,
+    SINES_ARC,
+};
 use std::f64::consts::{FRAC_PI_2, TAU};
 
 /// Puts a resting centre at distance exactly 1 from its three supports
@@ -54,6 +57,12 @@ use std::f64::consts::{FRAC_PI_2, TAU};
 /// therefore not taken; the centre stays where the kernel found it, within
 /// the tolerance of its supports, and a move that short cannot push it into
 /// anything by more than that.
+/// Newton's stop in [`project_onto`]: residuals of the distance equations at
+/// the round-off of a unit distance (a few ulps of 1), which further steps
+/// cannot reduce. A stopping rule of the iteration, not a tolerance of the
+/// physics: whether the projection is taken is decided by [`CONTACT_TOL`].
+const NEWTON_RESIDUAL: f64 = 1e-15;
+
 fn project_onto(p: &mut Vec3, c: [Vec3; 3]) {
     let start = *p;
     let mut q = *p;
@@ -61,7 +70,7 @@ fn project_onto(p: &mut Vec3, c: [Vec3; 3]) {
         let w = c.map(|ck| q - ck);
         let d = w.map(|wk| wk.norm());
         let r = nalgebra::Vector3::new(d[0] - 1.0, d[1] - 1.0, d[2] - 1.0);
-        if r.amax() < 1e-15 {
+        if r.amax() < NEWTON_RESIDUAL {
             break;
         }
         let j = nalgebra::Matrix3::from_rows(&[
@@ -356,6 +365,28 @@ fn push_if<T: Copy>(v: &mut Vec<T>, x: T, keep: bool) {
     v.truncate(n);
 }
 
+/// The length of the probe along each way out of a degenerate equilibrium
+/// in [`Settler::escape_face`]. A probe length, not a tolerance: it only
+/// ranks the ways out by their second-order drops (of order its square,
+/// 1e-8, far above round-off); the segment then taken finds its events
+/// exactly.
+const ESCAPE_PROBE: f64 = 1e-4;
+
+/// The squared distance below which two centres are one image of a sphere:
+/// the same stored centre reached by two grid queries, whose periodic shifts
+/// may be summed differently (round-off of 1e-15). Not a tolerance of the
+/// physics: images of one sphere are L >= 3 apart and two spheres cannot be
+/// closer than 1 without overlapping, so any threshold between round-off
+/// and 1 gives the same answer.
+const SAME_IMAGE_SQ: f64 = 1e-12;
+
+/// Whether `a` and `b` are the centre of one sphere image (see
+/// [`SAME_IMAGE_SQ`]).
+#[inline]
+fn same_image(a: &Vec3, b: &Vec3) -> bool {
+    (a - b).norm_squared() < SAME_IMAGE_SQ
+}
+
 /// `x.rem_euclid(TAU)`, to the bit, without the library's `fmod` for the
 /// usual `|x| < TAU` (where `x % TAU` is `x` itself).
 #[inline]
@@ -565,13 +596,12 @@ impl Settler {
     /// decides, for example, that a sphere on three supports in one vertical
     /// plane rolls over the middle one and leaves the outer two.
     fn escape_face(&self, p: &Vec3, e: &Vec3) -> Face {
-        const PROBE: f64 = 1e-4;
         let tangent: Vec<usize> = (0..self.normals.len())
-            .filter(|&k| self.normals[k].dot(e).abs() <= 1e-9)
+            .filter(|&k| self.normals[k].dot(e).abs() <= ESCAPE_TANGENT_TOL)
             .collect();
         let mut faces: Vec<Face> = Vec::new();
         for (x, &a) in tangent.iter().enumerate() {
-            if self.normals[a].xy().norm() <= 1e-9 {
+            if self.normals[a].xy().norm() <= ESCAPE_TANGENT_TOL {
                 faces.push(Face::One(a));
             }
             for &b in &tangent[x + 1..] {
@@ -583,11 +613,11 @@ impl Settler {
         let mut best: Option<(Face, f64)> = None;
         for &face in &faces {
             let (ca, cb) = self.face_centres(face);
-            let q = Path::new(p, face, ca, cb, e).at(PROBE);
+            let q = Path::new(p, face, ca, cb, e).at(ESCAPE_PROBE);
             let clear = self
                 .contacts
                 .iter()
-                .all(|c| (q - c.c).norm() >= 1.0 - 1e-12);
+                .all(|c| (q - c.c).norm() >= 1.0 - GRAZE_TOL);
             let drop = p.z - q.z;
             if clear && best.is_none_or(|(_, d)| drop > d) {
                 best = Some((face, drop));
@@ -622,16 +652,13 @@ impl Settler {
                 collect_candidates(grid, i as u32, c, r, column, lo, hi, cands)
             };
         let contacts = &self.contacts;
-        let is_contact = |id: u32, q: &Vec3| {
-            contacts
-                .iter()
-                .any(|c| c.id == id && (c.c - q).norm_squared() < 1e-12)
-        };
+        let is_contact =
+            |id: u32, q: &Vec3| contacts.iter().any(|c| c.id == id && same_image(&c.c, q));
         let (ca, cb) = self.face_centres(face);
         let kept = |q: &Vec3| match face {
             Face::Free => false,
-            Face::One(_) => (q - ca).norm_squared() < 1e-12,
-            Face::Two(..) => (q - ca).norm_squared() < 1e-12 || (q - cb).norm_squared() < 1e-12,
+            Face::One(_) => same_image(q, &ca),
+            Face::Two(..) => same_image(q, &ca) || same_image(q, &cb),
         };
         let path = Path::new(p, face, ca, cb, dir);
         let end = match path {

@@ -20,7 +20,7 @@
 
 use crate::geometry::Vec3;
 use crate::tolerance::{
-    DEGENERATE_PAIR, DIRECTION_TOL, GRAZE_TOL, REACTION_TOL, TANGENT_TOL, TIE_RATE,
+    DEGENERATE_PAIR, DIRECTION_TOL, GRAZE_TOL, REACTION_TOL, SAME_ESCAPE, TANGENT_TOL, TIE_RATE,
 };
 
 /// The contacts a motion keeps, as indices into the normals slice.
@@ -206,7 +206,7 @@ fn descent_among(normals: &[Vec3]) -> Option<Descent> {
 
 /// Horizontal unit directions along which a first-order equilibrium can be
 /// left without pushing into any contact (second-order descent), merged when
-/// closer than 1e-9. Empty when the sphere is strictly stable. When no
+/// closer than [`SAME_ESCAPE`]. Empty when the sphere is strictly stable. When no
 /// contact constrains a horizontal move (a sphere exactly on an apex) the
 /// answer is `[Vec3::zeros()]`: every horizontal direction is free.
 pub fn horizontal_escapes(normals: &[Vec3]) -> Vec<Vec3> {
@@ -233,7 +233,7 @@ pub fn horizontal_escapes_into(normals: &[Vec3], out: &mut Vec<Vec3>) {
             let ok = normals
                 .iter()
                 .all(|k| cand.dot(&Vec3::new(k.x, k.y, 0.0)) >= -DIRECTION_TOL);
-            if ok && !out.iter().any(|o| (o - cand).norm() < 1e-9) {
+            if ok && !out.iter().any(|o| (o - cand).norm() < SAME_ESCAPE) {
                 out.push(cand);
             }
         }
@@ -266,13 +266,26 @@ pub fn reactions(na: &Vec3, nb: &Vec3, nc: &Vec3) -> Option<[f64; 3]> {
     ])
 }
 
+/// The smallest `|det N|` of three normals for [`clearly_stable_triple`].
+/// With [`SHORTCUT_MIN_REACTION`], where the shortcut applies: not a
+/// tolerance of the physics, since inside these bounds the general tests
+/// are proved to give the same answer, so they decide only how often the
+/// search is skipped. Smaller bounds would break the proof; larger ones
+/// would take the shortcut less often.
+const SHORTCUT_MIN_DET: f64 = 0.01;
+
+/// The smallest reaction for [`clearly_stable_triple`] (see
+/// [`SHORTCUT_MIN_DET`]).
+const SHORTCUT_MIN_REACTION: f64 = 1e-6;
+
 /// Whether three contact normals hold a sphere so clearly that
 /// [`steepest_descent`] returns `None`, [`horizontal_escapes`] is empty and
 /// [`support_triple`] is `[0, 1, 2]`: a shortcut for the common case of a
 /// sphere coming to rest on three, with the same answer.
 ///
-/// Conditions: `|det N| >= 0.01` (N has the normals as rows) and every
-/// reaction `lambda_k >= 1e-6` in `e_z = sum lambda_k n_k`. Proof that the
+/// Conditions: `|det N| >= 0.01` ([`SHORTCUT_MIN_DET`]; N has the normals as
+/// rows) and every reaction `lambda_k >= 1e-6` ([`SHORTCUT_MIN_REACTION`]) in
+/// `e_z = sum lambda_k n_k`. Proof that the
 /// general tests agree: each `|lambda_k| <= 1 / |det N| <= 100` (a cofactor
 /// of unit rows is at most 1), so `Lambda = sum lambda_k <= 300`.
 /// - A descent direction `d` (unit, `d_z = -rate`) that is allowed has every
@@ -292,11 +305,11 @@ pub fn clearly_stable_triple(normals: &[Vec3]) -> bool {
     };
     let (bc, ca, ab) = (nb.cross(nc), nc.cross(na), na.cross(nb));
     let det = na.dot(&bc);
-    if det.abs() < 0.01 {
+    if det.abs() < SHORTCUT_MIN_DET {
         return false;
     }
     // lambda_k = (e_z . cofactor_k) / det.
-    let lo = 1e-6 * det.abs();
+    let lo = SHORTCUT_MIN_REACTION * det.abs();
     [bc.z, ca.z, ab.z].iter().all(|&c| c * det.signum() >= lo)
 }
 

@@ -18,7 +18,7 @@ pub const CONTACT_TOL: f64 = 1e-10;
 
 /// Checks report an overlap when a centre distance is below `1 - OVERLAP_TOL`
 /// (or a centre below `0.5 - OVERLAP_TOL`). The kernel keeps overlaps at
-/// round-off level; this is the acceptance bound of issue 2.
+/// round-off level; this is the bound every stored configuration is held to.
 pub const OVERLAP_TOL: f64 = 1e-9;
 
 /// A settle that moves a sphere less than this is no move: the stabilization
@@ -44,8 +44,36 @@ pub const TANGENT_TOL: f64 = 1e-6;
 /// The deepest dip into a tangent contact (see [`TANGENT_TOL`]) that a roll
 /// curving away from it may make: a roll that pushes into it to first order
 /// by round-off's 1e-8 but leaves it at second order is allowed when the dip
-/// is below this, three orders below [`OVERLAP_TOL`].
+/// is below this, three orders below [`OVERLAP_TOL`]. By the same rule, a
+/// probe of the ways out of a degenerate equilibria (see
+/// [`ESCAPE_TANGENT_TOL`]) is clear of a contact it ends no deeper than this
+/// inside.
 pub const GRAZE_TOL: f64 = 1e-12;
+
+/// A contact is tangent to a horizontal escape direction `e` from a
+/// degenerate equilibrium (see [`crate::stability::horizontal_escapes`]) when
+/// `|n . e|` is within this, and it is directly below the sphere (an apex)
+/// when the horizontal part of its normal is this short: the contacts the
+/// motion along `e` may keep. Escapes are built perpendicular to the
+/// horizontal parts of normals, so for a tangent contact the product is
+/// round-off (1e-16); a contact further from tangent is left, or pushed
+/// into, to first order.
+pub const ESCAPE_TANGENT_TOL: f64 = 1e-9;
+
+/// Two horizontal escape directions closer than this (unit vectors) are one
+/// escape. Contacts whose normals have parallel horizontal parts (supports
+/// in one vertical plane) give the same candidates to round-off, and
+/// counting one twice would weigh it twice when the tie-break draws among
+/// the escapes; distinct escapes differ by the angles between contacts.
+pub const SAME_ESCAPE: f64 = 1e-9;
+
+/// Circumcentres of adjacent Delaunay tetrahedra closer than this are one
+/// hole (the default of the holes pass): the tetrahedra of cospherical
+/// centres, which lattice-like beds make. Their circumcentres, computed from
+/// centres that carry round-off, agree far better than this; merging to the
+/// bound the positions themselves are trusted to ([`OVERLAP_TOL`]) is far
+/// below any physical difference between two holes.
+pub const CIRCUMCENTRE_TOL: f64 = 1e-9;
 
 /// A sphere is stable only when the upward vertical is inside the cone of its
 /// contact normals with every reaction above this (unit weight). Reactions
