@@ -10,7 +10,6 @@
 //! is what makes the vectors comparable.
 
 use crate::slab::{Slab, SlabError};
-use packing_core::tolerance::CONTACT_TOL;
 use packing_core::{CellGrid, Packing};
 
 /// Which spheres each sphere touches in one frame, and which are in the bulk.
@@ -29,7 +28,7 @@ pub struct ContactFrame {
 }
 
 impl ContactFrame {
-    /// The contacts of one frame (within [`CONTACT_TOL`] of touching).
+    /// The contacts of one frame ([`CellGrid::for_each_contact`]).
     pub fn of(cycle: u64, packing: &Packing, margin: f64) -> Result<Self, SlabError> {
         let slab = Slab::bulk(packing, margin)?;
         let grid = CellGrid::from_positions(packing.bbox, 1.0, &packing.pos);
@@ -38,11 +37,7 @@ impl ContactFrame {
         offsets.push(0);
         for (i, r) in packing.pos.iter().enumerate() {
             let start = ids.len();
-            grid.for_each_within(*r, 1.0 + CONTACT_TOL, |j, _, _| {
-                if j as usize != i {
-                    ids.push(j);
-                }
-            });
+            grid.for_each_contact(*r, i as u32, |j, _, _| ids.push(j));
             ids[start..].sort_unstable();
             offsets.push(ids.len() as u32);
         }
@@ -89,7 +84,8 @@ pub struct ContactParams {
 }
 
 impl Default for ContactParams {
-    /// Lags up to 20 cycles (what the issue asks to report), the usual bulk.
+    /// Lags up to 20 cycles (z(20) is the longest lag the steady-state figures
+    /// quote), the usual bulk.
     fn default() -> Self {
         Self {
             max_lag: 20,

@@ -1,9 +1,9 @@
 //! Coordination of bulk spheres (model.md section 7.2): contacts per sphere,
-//! recomputed from positions with `packing_core`'s contact tolerance, the
+//! recomputed from positions with `packing_core`'s contact finder, the
 //! mean c and the fractions P(n).
 
 use crate::slab::{Slab, SlabError};
-use packing_core::tolerance::CONTACT_TOL;
+use packing_core::geometry::on_base;
 use packing_core::{CellGrid, Packing};
 
 /// Coordination of one frame.
@@ -33,12 +33,8 @@ pub fn contact_numbers(packing: &Packing) -> Vec<usize> {
     let grid = CellGrid::from_positions(packing.bbox, 1.0, &packing.pos);
     (0..packing.len())
         .map(|i| {
-            let mut n = usize::from(packing.pos[i].z <= 0.5 + CONTACT_TOL);
-            grid.for_each_within(packing.pos[i], 1.0 + CONTACT_TOL, |j, _, _| {
-                if j as usize != i {
-                    n += 1;
-                }
-            });
+            let mut n = usize::from(on_base(packing.pos[i].z));
+            grid.for_each_contact(packing.pos[i], i as u32, |_, _, _| n += 1);
             n
         })
         .collect()

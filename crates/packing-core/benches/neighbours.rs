@@ -37,8 +37,8 @@ fn bench_neighbours(c: &mut Criterion) {
     g.bench_function("contacts_of_every_sphere_n20000", |b| {
         b.iter(|| {
             let mut total = 0usize;
-            for q in &p.pos {
-                grid.for_each_within(*q, 1.0 + 1e-9, |_, _, _| total += 1);
+            for (i, q) in p.pos.iter().enumerate() {
+                grid.for_each_contact(*q, i as u32, |_, _, _| total += 1);
             }
             black_box(total)
         })

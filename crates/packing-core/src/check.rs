@@ -1,13 +1,14 @@
 //! Invariant checks from positions alone: no overlap, every sphere stable.
 //!
 //! These never look at stored supports: contacts are recomputed from the
-//! centres with [`CONTACT_TOL`], so a check of a file cannot be fooled by
+//! centres ([`CellGrid::for_each_contact`]), so a check of a file cannot be fooled by
 //! support columns that disagree with the positions.
 
+use crate::geometry::on_base;
 use crate::grid::CellGrid;
 use crate::packing::Packing;
 use crate::stability;
-use crate::tolerance::{CONTACT_TOL, OVERLAP_TOL};
+use crate::tolerance::OVERLAP_TOL;
 
 /// One overlapping pair, or a sphere overlapping the base (`j = None`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -75,10 +76,7 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
     for i in 0..packing.len() {
         let p = packing.pos[i];
         normals.clear();
-        grid.for_each_within(p, 1.0 + CONTACT_TOL, |j, q, d| {
-            if j as usize == i {
-                return;
-            }
+        grid.for_each_contact(p, i as u32, |j, q, d| {
             let depth = 1.0 - d;
             if depth > rep.max_depth {
                 rep.max_depth = depth;
@@ -103,7 +101,7 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
                 depth: base_depth,
             });
         }
-        let on_base = p.z <= 0.5 + CONTACT_TOL;
+        let on_base = on_base(p.z);
         if on_base {
             rep.on_base += 1;
         }

@@ -1,5 +1,6 @@
-//! The periodic box and the pair predicates.
+//! The periodic box and the contact predicates.
 
+use crate::tolerance::CONTACT_TOL;
 use nalgebra::Vector3;
 
 /// A 3-vector of f64, the one vector type of the workspace.
@@ -75,36 +76,23 @@ impl PeriodicBox {
     }
 }
 
-/// How two spheres of diameter 1 at centre distance `dist` relate, given a
-/// tolerance `tol`: overlapping below `1 - tol`, touching within `tol` of 1,
-/// apart above `1 + tol`. Never panics: a NaN distance is reported as
-/// overlapping, so that corrupt input cannot pass a check.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PairRelation {
-    /// Centres closer than `1 - tol`.
-    Overlap,
-    /// Centre distance within `tol` of 1.
-    Touch,
-    /// Centres farther than `1 + tol`.
-    Apart,
+/// The centre distance out to which two spheres touch: `1 + CONTACT_TOL`.
+pub const CONTACT_RANGE: f64 = 1.0 + CONTACT_TOL;
+
+/// Whether two spheres whose centres are `d2` apart (the squared distance,
+/// any sign convention) touch, or overlap: `d2 <= CONTACT_RANGE^2`. The one
+/// contact rule of the workspace: the kernel, the checks and the passes all
+/// decide contacts with it, on squared distances, so they agree to the bit.
+#[inline]
+pub fn in_contact(d2: f64) -> bool {
+    d2 <= CONTACT_RANGE * CONTACT_RANGE
 }
 
-/// Classifies a centre distance (see [`PairRelation`]).
+/// Whether a sphere with centre height `z` touches (or overlaps) the base,
+/// which it touches at `z = 1/2`: `z <= 1/2 + CONTACT_TOL`.
 #[inline]
-pub fn pair_relation(dist: f64, tol: f64) -> PairRelation {
-    if dist > 1.0 + tol {
-        PairRelation::Apart
-    } else if dist >= 1.0 - tol {
-        PairRelation::Touch
-    } else {
-        PairRelation::Overlap
-    }
-}
-
-/// How a sphere with centre height `z` relates to the base (touching at 1/2).
-#[inline]
-pub fn base_relation(z: f64, tol: f64) -> PairRelation {
-    pair_relation(2.0 * z, 2.0 * tol)
+pub fn on_base(z: f64) -> bool {
+    z <= 0.5 + CONTACT_TOL
 }
 
 #[cfg(test)]
@@ -131,12 +119,13 @@ mod tests {
     }
 
     #[test]
-    fn relations() {
-        assert_eq!(pair_relation(0.99, 1e-9), PairRelation::Overlap);
-        assert_eq!(pair_relation(1.0 - 1e-10, 1e-9), PairRelation::Touch);
-        assert_eq!(pair_relation(1.01, 1e-9), PairRelation::Apart);
-        assert_eq!(pair_relation(f64::NAN, 1e-9), PairRelation::Overlap);
-        assert_eq!(base_relation(0.5, 1e-9), PairRelation::Touch);
-        assert_eq!(base_relation(0.4, 1e-9), PairRelation::Overlap);
+    fn contact_predicates() {
+        assert!(in_contact(1.0));
+        assert!(in_contact(0.25));
+        assert!(in_contact((1.0 + 0.5 * CONTACT_TOL).powi(2)));
+        assert!(!in_contact((1.0 + 2.0 * CONTACT_TOL).powi(2)));
+        assert!(!in_contact(f64::NAN));
+        assert!(on_base(0.5) && on_base(0.4) && on_base(0.5 + 0.5 * CONTACT_TOL));
+        assert!(!on_base(0.5 + 2.0 * CONTACT_TOL));
     }
 }

@@ -24,7 +24,7 @@
 //! the sequence of inserts and removals. Every move of a sphere must go
 //! through [`CellGrid::update`] to keep the copy exact.
 
-use crate::geometry::{PeriodicBox, Vec3};
+use crate::geometry::{CONTACT_RANGE, PeriodicBox, Vec3, in_contact};
 
 #[derive(Debug, Clone, Copy, Default)]
 struct Entry {
@@ -481,6 +481,22 @@ impl CellGrid {
         self.find_in_box(c - d, c + d, |id, q| {
             id != skip && (q - c).norm_squared() < r2
         })
+    }
+
+    /// The contact finder: calls `f(id, centre, distance)` for every sphere
+    /// image other than `skip` in contact with a sphere at `c` (unwrapped;
+    /// [`in_contact`]), with the image's centre in the frame of `c`.
+    /// Every contact of the workspace is found here or decided by
+    /// `in_contact` on candidates the kernel already holds.
+    #[inline]
+    pub fn for_each_contact(&self, c: Vec3, skip: u32, mut f: impl FnMut(u32, Vec3, f64)) {
+        let d = Vec3::repeat(CONTACT_RANGE);
+        self.for_each_in_box(c - d, c + d, |id, q| {
+            let s2 = (q - c).norm_squared();
+            if in_contact(s2) && id != skip {
+                f(id, q, s2.sqrt());
+            }
+        });
     }
 
     /// Calls `f(id, centre, distance)` for every sphere image within distance

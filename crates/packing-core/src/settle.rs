@@ -34,7 +34,7 @@
 //! **Supports.** A sphere at rest on more than three spheres keeps the triple
 //! chosen by [`stability::support_triple`] (largest smallest reaction).
 
-use crate::geometry::Vec3;
+use crate::geometry::{CONTACT_RANGE, Vec3, in_contact, on_base};
 use crate::grid::CellGrid;
 use crate::packing::{Packing, SphereId, Support};
 use crate::stability::{self, Face};
@@ -491,7 +491,7 @@ impl Settler {
             } else {
                 self.contacts_from_candidates(&p);
             }
-            if p.z <= 0.5 + CONTACT_TOL {
+            if on_base(p.z) {
                 p.z = p.z.max(0.5);
                 break Support::Base;
             }
@@ -567,12 +567,11 @@ impl Settler {
     /// The contacts at the end of a segment, from the images it scanned.
     fn contacts_from_candidates(&mut self, p: &Vec3) {
         self.contacts.clear();
-        let r2 = (1.0 + CONTACT_TOL) * (1.0 + CONTACT_TOL);
         for &(id, c) in &self.cands {
             push_if(
                 &mut self.contacts,
                 Contact { id, c },
-                (c - p).norm_squared() <= r2,
+                in_contact((c - p).norm_squared()),
             );
         }
     }
@@ -581,10 +580,8 @@ impl Settler {
     fn gather_contacts(&mut self, grid: &CellGrid, i: usize, p: &Vec3) {
         self.contacts.clear();
         let contacts = &mut self.contacts;
-        grid.for_each_within(*p, 1.0 + CONTACT_TOL, |id, c, _| {
-            if id as usize != i {
-                contacts.push(Contact { id, c });
-            }
+        grid.for_each_contact(*p, i as u32, |id, c, _| {
+            contacts.push(Contact { id, c });
         });
     }
 
@@ -712,7 +709,7 @@ impl Settler {
                 let (xa, xb) = (c.x + h.x * s0, c.x + h.x);
                 let (ya, yb) = (c.y + h.y * s0, c.y + h.y);
                 let end = Vec3::new(xb, yb, c.z);
-                let reach = 1.0 + CONTACT_TOL;
+                let reach = CONTACT_RANGE;
                 collect(
                     (p + end) * 0.5,
                     0.5 * (end - p).norm() + 1.0,
@@ -809,7 +806,7 @@ impl Settler {
                     let end = m + (e1 * u1c + e2 * u1s) * rho;
                     let mid = (p + end) * 0.5;
                     let r = 0.5 * (end - p).norm() + 1.0;
-                    let reach = 1.0 + CONTACT_TOL;
+                    let reach = CONTACT_RANGE;
                     let half = |k: usize| rho * (e1[k] * e1[k] + e2[k] * e2[k]).sqrt() + reach;
                     let (hx, hy, hz) = (half(0), half(1), half(2));
                     collect(
