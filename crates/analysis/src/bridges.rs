@@ -7,6 +7,7 @@
 //! over the whole bed, not only the bulk: bridges are rare and a slab would
 //! cut them arbitrarily.
 
+use crate::union_find::UnionFind;
 use packing_core::Packing;
 
 /// The bridges of one frame.
@@ -23,41 +24,18 @@ pub struct BridgeFrame {
 /// The bridges of `packing`.
 pub fn bridges_of(cycle: u64, packing: &Packing) -> BridgeFrame {
     let n = packing.len();
-    let mut pairs = Vec::new();
-    for (j, s) in packing.support.iter().enumerate() {
-        for i in s.spheres() {
-            let i = i.index();
-            if i < j && packing.support[i].spheres().iter().any(|k| k.index() == j) {
-                pairs.push((i as u32, j as u32));
-            }
-        }
-    }
+    let mut pairs: Vec<(u32, u32)> = packing.mutual_supports().collect();
     pairs.sort_unstable();
-    // Connected components by union-find over the pairs.
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn root(p: &mut [usize], mut i: usize) -> usize {
-        while p[i] != i {
-            p[i] = p[p[i]];
-            i = p[i];
-        }
-        i
-    }
+    let mut sets = UnionFind::new(n);
     for &(a, b) in &pairs {
-        let (ra, rb) = (root(&mut parent, a as usize), root(&mut parent, b as usize));
-        if ra != rb {
-            parent[ra.max(rb)] = ra.min(rb);
-        }
+        sets.union(a, b);
     }
     let mut size = vec![0usize; n];
-    let mut members: Vec<usize> = pairs
-        .iter()
-        .flat_map(|&(a, b)| [a as usize, b as usize])
-        .collect();
+    let mut members: Vec<u32> = pairs.iter().flat_map(|&(a, b)| [a, b]).collect();
     members.sort_unstable();
     members.dedup();
     for &m in &members {
-        let r = root(&mut parent, m);
-        size[r] += 1;
+        size[sets.find(m) as usize] += 1;
     }
     let mut sizes: Vec<usize> = size.into_iter().filter(|&s| s > 0).collect();
     sizes.sort_unstable_by(|a, b| b.cmp(a));

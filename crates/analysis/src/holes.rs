@@ -12,6 +12,7 @@
 
 use crate::delaunay::{self, DelaunayError, NONE};
 use crate::slab::{Slab, SlabError};
+use crate::union_find::UnionFind;
 use packing_core::Packing;
 use packing_core::geometry::Vec3;
 use packing_core::tolerance::CIRCUMCENTRE_TOL;
@@ -146,25 +147,6 @@ fn with_images(p: &Packing, slab: Slab, band: f64) -> Vec<[f64; 3]> {
     pts
 }
 
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        let g = parent[parent[i as usize] as usize];
-        parent[i as usize] = g;
-        i = g;
-    }
-    i
-}
-
-fn union(parent: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra != rb {
-        // The smaller root wins, so the result does not depend on the order
-        // of the unions.
-        let (lo, hi) = (ra.min(rb), ra.max(rb));
-        parent[hi as usize] = lo;
-    }
-}
-
 /// The holes whose centres `keep` accepts, from the Delaunay triangulation
 /// of `pts`, cospherical tetrahedra merged; clusters not yet labelled.
 /// Also returns the number of tetrahedra and the largest circumradius kept.
@@ -189,7 +171,7 @@ pub fn holes_of_points(
         }
     }
     // Cospherical tetrahedra: one hole.
-    let mut parent: Vec<u32> = (0..spheres.len() as u32).collect();
+    let mut sets = UnionFind::new(spheres.len());
     for (k, &t) in ids.iter().enumerate() {
         for &n in &tr.neighbours[t as usize] {
             if n == NONE || index[n as usize] == NONE {
@@ -199,7 +181,7 @@ pub fn holes_of_points(
             let (c1, c2) = (spheres[k].0, spheres[m].0);
             let d2 = (0..3).map(|a| (c1[a] - c2[a]).powi(2)).sum::<f64>();
             if d2 <= merge_tol * merge_tol {
-                union(&mut parent, k as u32, m as u32);
+                sets.union(k as u32, m as u32);
             }
         }
     }
@@ -207,7 +189,7 @@ pub fn holes_of_points(
     let mut holes: Vec<Hole> = Vec::new();
     let mut sums: Vec<[f64; 4]> = Vec::new();
     for (k, &(c, r)) in spheres.iter().enumerate() {
-        let root = find(&mut parent, k as u32) as usize;
+        let root = sets.find(k as u32) as usize;
         if slot[root] == NONE {
             slot[root] = holes.len() as u32;
             holes.push(Hole {
@@ -288,7 +270,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
     };
     let cell = (2.0 * r_cut).max(0.05);
     let n = (l / cell).floor() as usize;
-    let mut parent: Vec<u32> = (0..holes.len() as u32).collect();
+    let mut sets = UnionFind::new(holes.len());
     let overlap = |a: &Hole, b: &Hole| {
         let d = packing.bbox.separation(&a.centre, &b.centre);
         d.norm() < a.radius + b.radius
@@ -298,7 +280,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
         for i in 0..holes.len() {
             for j in i + 1..holes.len() {
                 if overlap(&holes[i], &holes[j]) {
-                    union(&mut parent, i as u32, j as u32);
+                    sets.union(i as u32, j as u32);
                 }
             }
         }
@@ -374,7 +356,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
                     for (k, (i, p)) in here.iter().enumerate() {
                         for (j, q) in &here[k + 1..] {
                             if close(p, q, 0.0, 0.0) {
-                                union(&mut parent, *i, *j);
+                                sets.union(*i, *j);
                             }
                         }
                     }
@@ -389,7 +371,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
                         for (i, p) in here {
                             for (j, q) in there {
                                 if close(p, q, wx, wy) {
-                                    union(&mut parent, *i, *j);
+                                    sets.union(*i, *j);
                                 }
                             }
                         }
@@ -408,7 +390,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
             if 2 * k + 1 > n as i64 {
                 for (j, other) in holes.iter().enumerate() {
                     if j != i && overlap(h, other) {
-                        union(&mut parent, i as u32, j as u32);
+                        sets.union(i as u32, j as u32);
                     }
                 }
                 continue;
@@ -426,7 +408,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
                         let c = flat((jx, jy, z as usize));
                         for (j, q) in &sorted[start[c] as usize..start[c + 1] as usize] {
                             if *j as usize != i && close(&p, q, wx, wy) {
-                                union(&mut parent, i as u32, *j);
+                                sets.union(i as u32, *j);
                             }
                         }
                     }
@@ -437,7 +419,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
     let mut label = vec![NONE; holes.len()];
     let mut next = 0;
     for (i, h) in holes.iter_mut().enumerate() {
-        let root = find(&mut parent, i as u32) as usize;
+        let root = sets.find(i as u32) as usize;
         if label[root] == NONE {
             label[root] = next;
             next += 1;
@@ -803,12 +785,12 @@ mod tests {
         label_clusters(&p, &mut holes);
         // Brute force: union over all overlapping pairs, labelled the same
         // way (clusters numbered in the order of their first hole).
-        let mut parent: Vec<u32> = (0..holes.len() as u32).collect();
+        let mut sets = UnionFind::new(holes.len());
         for i in 0..holes.len() {
             for j in i + 1..holes.len() {
                 let d = p.bbox.separation(&holes[i].centre, &holes[j].centre).norm();
                 if d < holes[i].radius + holes[j].radius {
-                    union(&mut parent, i as u32, j as u32);
+                    sets.union(i as u32, j as u32);
                 }
             }
         }
@@ -816,7 +798,7 @@ mod tests {
         let mut next = 0;
         let mut expect = Vec::new();
         for i in 0..holes.len() {
-            let root = find(&mut parent, i as u32) as usize;
+            let root = sets.find(i as u32) as usize;
             if label[root] == NONE {
                 label[root] = next;
                 next += 1;

@@ -22,6 +22,7 @@ pub mod pairs;
 pub mod slab;
 pub mod steady;
 pub mod surface;
+mod union_find;
 pub mod volume;
 
 #[cfg(test)]

@@ -112,21 +112,24 @@ impl Packing {
         self.pos.iter().map(|p| p.z).fold(0.0, f64::max)
     }
 
-    /// Pairs of spheres each of which is among the other's supports: the
-    /// mutual supports that bridges are made of. A sequential deposit has none.
-    pub fn mutual_support_pairs(&self) -> usize {
-        let mut n = 0;
-        for (i, s) in self.support.iter().enumerate() {
-            for j in s.spheres() {
-                if j.index() > i
+    /// The pairs `(i, j)`, `i < j`, of spheres each of which is among the
+    /// other's supports: the mutual supports that bridges are made of, in
+    /// increasing order of `i` (then of `j`'s place in `i`'s triple). A
+    /// sequential deposit has none.
+    pub fn mutual_supports(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.support.iter().enumerate().flat_map(move |(i, s)| {
+            s.spheres().iter().filter_map(move |j| {
+                let mutual = j.index() > i
                     && self.support[j.index()]
                         .spheres()
-                        .contains(&SphereId(i as u32))
-                {
-                    n += 1;
-                }
-            }
-        }
-        n
+                        .contains(&SphereId(i as u32));
+                mutual.then_some((i as u32, j.0))
+            })
+        })
+    }
+
+    /// How many [`Packing::mutual_supports`] there are.
+    pub fn mutual_support_pairs(&self) -> usize {
+        self.mutual_supports().count()
     }
 }
