@@ -13,6 +13,7 @@
 //! the steady state the bed neither rises nor sinks on average, and the
 //! first cycles (where it does) belong to the transient.
 
+use crate::pairs::{PairBin, PairBins, for_each_bulk_pair};
 use crate::slab::{Slab, SlabError};
 use packing_core::Packing;
 
@@ -137,35 +138,23 @@ impl Displacements {
             .zip(&after.pos)
             .map(|(a, b)| b.z - a.z)
             .collect();
-        for (i, ri) in before.pos.iter().enumerate() {
-            if !slab.contains(ri.z) {
-                continue;
-            }
+        let bins = PairBins { bin, nr, nz };
+        let first = |i: usize| {
             self.square_sum += dz[i] * dz[i];
             self.squares += 1;
-            for (j, rj) in before.pos.iter().enumerate() {
-                if i == j {
-                    continue;
-                }
-                let d = before.bbox.separation(ri, rj);
-                let t = (d.x * d.x + d.y * d.y).sqrt();
-                let prod = dz[i] * dz[j];
-                if d.z.abs() < 0.5 {
-                    let k = (t / bin) as usize;
-                    if k < nr {
-                        self.h_sum[k] += prod;
-                        self.h_pairs[k] += 1;
-                    }
-                }
-                if t < 0.5 {
-                    let k = (d.z.abs() / bin) as usize;
-                    if k < nz {
-                        self.g_sum[k] += prod;
-                        self.g_pairs[k] += 1;
-                    }
-                }
+        };
+        let pair = |i: usize, j: usize, bin: PairBin| {
+            let prod = dz[i] * dz[j];
+            if let Some(k) = bin.slab {
+                self.h_sum[k] += prod;
+                self.h_pairs[k] += 1;
             }
-        }
+            if let Some(k) = bin.cylinder {
+                self.g_sum[k] += prod;
+                self.g_pairs[k] += 1;
+            }
+        };
+        for_each_bulk_pair(before, &slab, bins, first, pair);
         self.cycles += 1;
         Ok(())
     }

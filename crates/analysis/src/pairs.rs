@@ -15,6 +15,69 @@ use crate::slab::{Slab, SlabError};
 use packing_core::Packing;
 use std::f64::consts::PI;
 
+/// The bins of the pair loop: width `bin`, `nr` bins of horizontal
+/// separation (the slab) and `nz` of vertical separation (the cylinder).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PairBins {
+    pub(crate) bin: f64,
+    pub(crate) nr: usize,
+    pub(crate) nz: usize,
+}
+
+/// Where a pair falls: its bin of horizontal separation if it is in the
+/// horizontal slab (|z_ij| < 1/2), its bin of |z_ij| if it is in the
+/// vertical cylinder (horizontal separation below 1/2); `None` outside, or
+/// beyond the last bin.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PairBin {
+    pub(crate) slab: Option<usize>,
+    pub(crate) cylinder: Option<usize>,
+}
+
+/// The pair loop of h(r), g(z) (this pass) and H(r), G(z)
+/// ([`crate::displacement`]): for every bulk sphere i of `p`, in index order,
+/// `first(i)`, then `pair(i, j, bins)` for every other sphere j, in index
+/// order, with the bins of `r_ij` under the minimum image.
+pub(crate) fn for_each_bulk_pair(
+    p: &Packing,
+    slab: &Slab,
+    bins: PairBins,
+    mut first: impl FnMut(usize),
+    mut pair_of: impl FnMut(usize, usize, PairBin),
+) {
+    let none = PairBin {
+        slab: None,
+        cylinder: None,
+    };
+    for (i, ri) in p.pos.iter().enumerate() {
+        if !slab.contains(ri.z) {
+            continue;
+        }
+        first(i);
+        for (j, rj) in p.pos.iter().enumerate() {
+            if i == j {
+                continue;
+            }
+            let d = p.bbox.separation(ri, rj);
+            let t = (d.x * d.x + d.y * d.y).sqrt();
+            let mut pair = none;
+            if d.z.abs() < 0.5 {
+                let k = (t / bins.bin) as usize;
+                if k < bins.nr {
+                    pair.slab = Some(k);
+                }
+            }
+            if t < 0.5 {
+                let k = (d.z.abs() / bins.bin) as usize;
+                if k < bins.nz {
+                    pair.cylinder = Some(k);
+                }
+            }
+            pair_of(i, j, pair);
+        }
+    }
+}
+
 /// Parameters of the pair-distribution pass.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairParams {
@@ -107,29 +170,11 @@ impl Pairs {
         let count_between_upper = |lo: f64, hi: f64| -> f64 {
             (zs.partition_point(|&z| z <= hi) - zs.partition_point(|&z| z <= lo)) as f64
         };
-        for (i, ri) in p.pos.iter().enumerate() {
-            if !slab.contains(ri.z) {
-                continue;
-            }
-            for (j, rj) in p.pos.iter().enumerate() {
-                if i == j {
-                    continue;
-                }
-                let d = p.bbox.separation(ri, rj);
-                let t = (d.x * d.x + d.y * d.y).sqrt();
-                if d.z.abs() < 0.5 {
-                    let k = (t / bin) as usize;
-                    if k < nr {
-                        self.h_count[k] += 1.0;
-                    }
-                }
-                if t < 0.5 {
-                    let k = (d.z.abs() / bin) as usize;
-                    if k < nz {
-                        self.g_count[k] += 1.0;
-                    }
-                }
-            }
+        let bins = PairBins { bin, nr, nz };
+        // The expectations of sphere i before its pair counts (the two are
+        // separate sums, so the order does not change a bit).
+        let first = |i: usize| {
+            let ri = &p.pos[i];
             // Partners in i's height window, spread over the box's area.
             let window = count_between(ri.z - 0.5, ri.z + 0.5) - 1.0;
             for k in 0..nr {
@@ -144,7 +189,16 @@ impl Pairs {
                 let self_in = if k == 0 { 2.0 } else { 0.0 };
                 self.g_ideal[k] += (n - self_in) * cyl;
             }
-        }
+        };
+        let pair = |_, _, bin: PairBin| {
+            if let Some(k) = bin.slab {
+                self.h_count[k] += 1.0;
+            }
+            if let Some(k) = bin.cylinder {
+                self.g_count[k] += 1.0;
+            }
+        };
+        for_each_bulk_pair(p, &slab, bins, first, pair);
         self.frames += 1;
         Ok(())
     }
