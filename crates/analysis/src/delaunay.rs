@@ -455,7 +455,7 @@ pub fn circumsphere(a: [f64; 3], b: [f64; 3], c: [f64; 3], d: [f64; 3]) -> ([f64
 mod tests {
     use super::*;
 
-    use crate::test_util::lcg;
+    use packing_core::test_util::lcg;
 
     fn volume(p: &[[f64; 3]], t: [u32; 4]) -> f64 {
         let [a, b, c, d] = t.map(|i| p[i as usize]);

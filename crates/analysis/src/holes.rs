@@ -753,7 +753,7 @@ mod tests {
     #[test]
     fn cluster_grid_matches_all_pairs() {
         let p = packing_of(6.0, vec![]);
-        let mut r = crate::test_util::lcg(7);
+        let mut r = packing_core::test_util::lcg(7);
         let mut holes: Vec<Hole> = (0..400)
             .map(|_| Hole {
                 centre: Vec3::new(6.0 * r(), 6.0 * r(), 3.0 + 4.0 * r()),

@@ -25,9 +25,6 @@ pub mod surface;
 mod union_find;
 pub mod volume;
 
-#[cfg(test)]
-pub(crate) mod test_util;
-
 pub use bridges::{BridgeFrame, bridges_of};
 pub use contacts::{Autocorrelation, ContactAutocorrelation, ContactFrame, ContactParams};
 pub use coordination::{Coordination, CoordinationFrame};

@@ -261,7 +261,7 @@ mod tests {
     use packing_core::geometry::Vec3;
     use packing_core::{PeriodicBox, Support};
 
-    use crate::test_util::lcg;
+    use packing_core::test_util::lcg;
 
     /// Uncorrelated points: h and g are 1 within the noise, at every
     /// separation, across the periodic boundary.

@@ -3,23 +3,18 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use packing_core::geometry::Vec3;
+use packing_core::test_util::lcg;
 use packing_core::{CellGrid, Packing, PeriodicBox, Settler, Support};
 use std::hint::black_box;
 
-/// A sequential deposit made with the kernel and a local generator (this
+/// A sequential deposit made with the kernel and the test generator (this
 /// crate has no randomness of its own).
 fn bed(n: usize, l: f64) -> Packing {
     let bbox = PeriodicBox::new(l).unwrap();
     let mut p = Packing::new(bbox);
     let mut g = CellGrid::new(bbox, 1.0);
     let mut s = Settler::new();
-    let mut state = 99u64;
-    let mut rnd = move || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rnd = lcg(99);
     for _ in 0..n {
         let (x, y) = (l * rnd(), l * rnd());
         let z = g.top_near(x, y, 1.0).max(0.0) + 1.5;

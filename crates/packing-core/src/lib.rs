@@ -20,8 +20,8 @@ pub mod grid;
 pub mod packing;
 pub mod settle;
 pub mod stability;
-#[cfg(test)]
-mod test_util;
+#[cfg(any(test, feature = "test-support"))]
+pub mod test_util;
 pub mod tolerance;
 
 pub use geometry::{BoxError, PeriodicBox};

@@ -195,13 +195,7 @@ fn no_recapture_by_the_sphere_just_left() {
 #[test]
 fn long_chains_of_rolls_stay_exact() {
     let (mut p, mut g) = scene(3.0, &[]);
-    let mut state: u64 = 7;
-    let mut rnd = move || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rnd = packing_core::test_util::lcg(7);
     let mut s = Settler::new();
     let mut most = 0;
     for _ in 0..1500 {

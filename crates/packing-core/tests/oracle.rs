@@ -6,22 +6,12 @@ mod common;
 use common::*;
 use packing_core::Settler;
 use packing_core::geometry::Vec3;
+use packing_core::test_util::lcg;
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query::{
     NonlinearRigidMotion, ShapeCastOptions, cast_shapes, cast_shapes_nonlinear,
 };
 use parry3d_f64::shape::Ball;
-
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 fn v(p: Vec3) -> Vector {
     Vector::new(p.x, p.y, p.z)
@@ -29,16 +19,18 @@ fn v(p: Vec3) -> Vector {
 
 /// Random obstacles in a box around `c`, none overlapping `keep` (and each
 /// other), none touching the moving sphere's start `p`.
-fn obstacles(rng: &mut Lcg, c: Vec3, keep: &[Vec3], p: Vec3, count: usize) -> Vec<Vec3> {
+fn obstacles(
+    rng: &mut impl FnMut() -> f64,
+    c: Vec3,
+    keep: &[Vec3],
+    p: Vec3,
+    count: usize,
+) -> Vec<Vec3> {
     let mut out: Vec<Vec3> = Vec::new();
     let mut tries = 0;
     while out.len() < count && tries < 2000 {
         tries += 1;
-        let q = c + Vec3::new(
-            4.0 * rng.next() - 2.0,
-            4.0 * rng.next() - 2.0,
-            3.0 * rng.next() - 2.5,
-        );
+        let q = c + Vec3::new(4.0 * rng() - 2.0, 4.0 * rng() - 2.0, 3.0 * rng() - 2.5);
         if q.z < 0.5 || (q - p).norm() < 1.05 {
             continue;
         }
@@ -65,10 +57,10 @@ fn parry_first_hit(motion: &NonlinearRigidMotion, obstacles: &[Vec3], end: f64) 
 
 #[test]
 fn fall_events_match_parry_linear_cast() {
-    let mut rng = Lcg(11);
+    let mut rng = lcg(11);
     let mut compared = 0;
     for _ in 0..300 {
-        let p = Vec3::new(5.0, 5.0, 4.0 + 2.0 * rng.next());
+        let p = Vec3::new(5.0, 5.0, 4.0 + 2.0 * rng());
         let obs = obstacles(&mut rng, Vec3::new(5.0, 5.0, 2.5), &[], p, 12);
         let ball = Ball::new(0.5);
         let hit = obs
@@ -105,11 +97,11 @@ fn fall_events_match_parry_linear_cast() {
 
 #[test]
 fn one_sphere_roll_events_match_parry_nonlinear_cast() {
-    let mut rng = Lcg(23);
+    let mut rng = lcg(23);
     let mut compared = 0;
     for _ in 0..400 {
         let a = Vec3::new(5.0, 5.0, 3.0);
-        let (th, az) = (0.15 + 1.2 * rng.next(), std::f64::consts::TAU * rng.next());
+        let (th, az) = (0.15 + 1.2 * rng(), std::f64::consts::TAU * rng());
         let h = Vec3::new(az.cos(), az.sin(), 0.0);
         let p = a + h * th.sin() + Vec3::z() * th.cos();
         let obs = obstacles(&mut rng, a, &[a], p, 10);
@@ -149,21 +141,21 @@ fn one_sphere_roll_events_match_parry_nonlinear_cast() {
 
 #[test]
 fn two_sphere_roll_events_match_parry_nonlinear_cast() {
-    let mut rng = Lcg(37);
+    let mut rng = lcg(37);
     let mut compared = 0;
     for _ in 0..600 {
         // Two fixed spheres a, b; the moving sphere starts near the top of
         // their circle, where both reactions are positive.
         let a = Vec3::new(5.0, 5.0, 3.0);
-        let dl = 1.05 + 0.8 * rng.next();
-        let tilt = 0.3 * (rng.next() - 0.5);
+        let dl = 1.05 + 0.8 * rng();
+        let tilt = 0.3 * (rng() - 0.5);
         let b = a + Vec3::new(dl * tilt.cos(), 0.0, dl * tilt.sin());
         let m = (a + b) * 0.5;
         let ax = (b - a).normalize();
         let rho = (1.0 - dl * dl / 4.0).sqrt();
         let e1 = (Vec3::new(0.0, 0.0, -1.0) + ax * ax.z).normalize();
         let e2 = ax.cross(&e1);
-        let phi0 = std::f64::consts::PI - (0.1 + 0.6 * rng.next());
+        let phi0 = std::f64::consts::PI - (0.1 + 0.6 * rng());
         let p = m + (e1 * phi0.cos() + e2 * phi0.sin()) * rho;
         let obs = obstacles(&mut rng, m, &[a, b], p, 10);
         let mut fixed = vec![[a.x, a.y, a.z], [b.x, b.y, b.z]];
