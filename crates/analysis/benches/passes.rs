@@ -2,7 +2,8 @@
 //! (shake-sim is a dev-dependency for this only: the passes never depend on
 //! how a packing was made). `analysis::holes` and
 //! `analysis::delaunay::triangulate` are also measured at N = 100,000 in
-//! tetrahedra per second, the figure issue #4 sets (>= 500,000 on one core).
+//! tetrahedra per second, against the target of at least 500,000 per second
+//! on one core.
 
 use analysis::contacts::{ContactAutocorrelation, ContactFrame, ContactParams};
 use analysis::displacement::{DisplacementParams, Displacements};
