@@ -12,8 +12,10 @@
 
 use crate::delaunay::{self, DelaunayError, NONE};
 use crate::slab::{Slab, SlabError};
+use crate::union_find::UnionFind;
 use packing_core::Packing;
 use packing_core::geometry::Vec3;
+use packing_core::tolerance::CIRCUMCENTRE_TOL;
 
 /// The radius of the smallest possible hole, the one inside a regular
 /// tetrahedron of touching spheres: sqrt(6)/4 - 1/2 (diameter 0.2247).
@@ -41,13 +43,12 @@ pub struct HoleParams {
 impl Default for HoleParams {
     /// The usual bulk; a band of 1.5 diameters, twice the circumradius of the
     /// largest holes of loose random packings (about 0.75), so the retry is
-    /// rare; merging to 1e-9, the overlap tolerance of the packings, far
-    /// below any physical difference between two holes.
+    /// rare; merging to [`CIRCUMCENTRE_TOL`].
     fn default() -> Self {
         Self {
             margin: crate::BULK_MARGIN,
             image_band: 1.5,
-            merge_tol: 1e-9,
+            merge_tol: CIRCUMCENTRE_TOL,
         }
     }
 }
@@ -152,25 +153,6 @@ fn with_images(p: &Packing, slab: Slab, band: f64) -> Vec<[f64; 3]> {
     pts
 }
 
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        let g = parent[parent[i as usize] as usize];
-        parent[i as usize] = g;
-        i = g;
-    }
-    i
-}
-
-fn union(parent: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra != rb {
-        // The smaller root wins, so the result does not depend on the order
-        // of the unions.
-        let (lo, hi) = (ra.min(rb), ra.max(rb));
-        parent[hi as usize] = lo;
-    }
-}
-
 /// The holes whose centres `keep` accepts, from the Delaunay triangulation
 /// of `pts`, cospherical tetrahedra merged; clusters not yet labelled.
 /// Also returns the number of tetrahedra and the largest circumradius kept.
@@ -195,7 +177,7 @@ pub fn holes_of_points(
         }
     }
     // Cospherical tetrahedra: one hole.
-    let mut parent: Vec<u32> = (0..spheres.len() as u32).collect();
+    let mut sets = UnionFind::new(spheres.len());
     for (k, &t) in ids.iter().enumerate() {
         for &n in &tr.neighbours[t as usize] {
             if n == NONE || index[n as usize] == NONE {
@@ -205,7 +187,7 @@ pub fn holes_of_points(
             let (c1, c2) = (spheres[k].0, spheres[m].0);
             let d2 = (0..3).map(|a| (c1[a] - c2[a]).powi(2)).sum::<f64>();
             if d2 <= merge_tol * merge_tol {
-                union(&mut parent, k as u32, m as u32);
+                sets.union(k as u32, m as u32);
             }
         }
     }
@@ -213,7 +195,7 @@ pub fn holes_of_points(
     let mut holes: Vec<Hole> = Vec::new();
     let mut sums: Vec<[f64; 4]> = Vec::new();
     for (k, &(c, r)) in spheres.iter().enumerate() {
-        let root = find(&mut parent, k as u32) as usize;
+        let root = sets.find(k as u32) as usize;
         if slot[root] == NONE {
             slot[root] = holes.len() as u32;
             holes.push(Hole {
@@ -294,7 +276,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
     };
     let cell = (2.0 * r_cut).max(0.05);
     let n = (l / cell).floor() as usize;
-    let mut parent: Vec<u32> = (0..holes.len() as u32).collect();
+    let mut sets = UnionFind::new(holes.len());
     let overlap = |a: &Hole, b: &Hole| {
         let d = packing.bbox.separation(&a.centre, &b.centre);
         d.norm() < a.radius + b.radius
@@ -304,7 +286,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
         for i in 0..holes.len() {
             for j in i + 1..holes.len() {
                 if overlap(&holes[i], &holes[j]) {
-                    union(&mut parent, i as u32, j as u32);
+                    sets.union(i as u32, j as u32);
                 }
             }
         }
@@ -380,7 +362,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
                     for (k, (i, p)) in here.iter().enumerate() {
                         for (j, q) in &here[k + 1..] {
                             if close(p, q, 0.0, 0.0) {
-                                union(&mut parent, *i, *j);
+                                sets.union(*i, *j);
                             }
                         }
                     }
@@ -395,7 +377,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
                         for (i, p) in here {
                             for (j, q) in there {
                                 if close(p, q, wx, wy) {
-                                    union(&mut parent, *i, *j);
+                                    sets.union(*i, *j);
                                 }
                             }
                         }
@@ -414,7 +396,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
             if 2 * k + 1 > n as i64 {
                 for (j, other) in holes.iter().enumerate() {
                     if j != i && overlap(h, other) {
-                        union(&mut parent, i as u32, j as u32);
+                        sets.union(i as u32, j as u32);
                     }
                 }
                 continue;
@@ -432,7 +414,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
                         let c = flat((jx, jy, z as usize));
                         for (j, q) in &sorted[start[c] as usize..start[c + 1] as usize] {
                             if *j as usize != i && close(&p, q, wx, wy) {
-                                union(&mut parent, i as u32, *j);
+                                sets.union(i as u32, *j);
                             }
                         }
                     }
@@ -443,7 +425,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
     let mut label = vec![NONE; holes.len()];
     let mut next = 0;
     for (i, h) in holes.iter_mut().enumerate() {
-        let root = find(&mut parent, i as u32) as usize;
+        let root = sets.find(i as u32) as usize;
         if label[root] == NONE {
             label[root] = next;
             next += 1;
@@ -700,7 +682,7 @@ mod tests {
         let inside = |v: &Vec3| v.x >= x0 && v.x < x0 + 6.0 && v.y >= y0 && v.y < y0 + 3.0 * s3;
         let raw: Vec<[f64; 3]> = pts.iter().map(|v| [v.x, v.y, v.z]).collect();
         let keep = |c: &[f64; 3]| inside(&Vec3::new(c[0], c[1], c[2])) && slab.contains(c[2]);
-        let (central, _, _) = holes_of_points(&raw, keep, 1e-9).unwrap();
+        let (central, _, _) = holes_of_points(&raw, keep, CIRCUMCENTRE_TOL).unwrap();
         let spheres = pts
             .iter()
             .filter(|v| inside(v) && slab.contains(v.z))
@@ -777,7 +759,7 @@ mod tests {
     #[test]
     fn cluster_grid_matches_all_pairs() {
         let p = packing_of(6.0, vec![]);
-        let mut r = crate::test_util::lcg(7);
+        let mut r = packing_core::test_util::lcg(7);
         let mut holes: Vec<Hole> = (0..400)
             .map(|_| Hole {
                 centre: Vec3::new(6.0 * r(), 6.0 * r(), 3.0 + 4.0 * r()),
@@ -809,12 +791,12 @@ mod tests {
         label_clusters(&p, &mut holes);
         // Brute force: union over all overlapping pairs, labelled the same
         // way (clusters numbered in the order of their first hole).
-        let mut parent: Vec<u32> = (0..holes.len() as u32).collect();
+        let mut sets = UnionFind::new(holes.len());
         for i in 0..holes.len() {
             for j in i + 1..holes.len() {
                 let d = p.bbox.separation(&holes[i].centre, &holes[j].centre).norm();
                 if d < holes[i].radius + holes[j].radius {
-                    union(&mut parent, i as u32, j as u32);
+                    sets.union(i as u32, j as u32);
                 }
             }
         }
@@ -822,7 +804,7 @@ mod tests {
         let mut next = 0;
         let mut expect = Vec::new();
         for i in 0..holes.len() {
-            let root = find(&mut parent, i as u32) as usize;
+            let root = sets.find(i as u32) as usize;
             if label[root] == NONE {
                 label[root] = next;
                 next += 1;

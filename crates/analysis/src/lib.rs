@@ -23,10 +23,8 @@ pub mod pass;
 pub mod slab;
 pub mod steady;
 pub mod surface;
+mod union_find;
 pub mod volume;
-
-#[cfg(test)]
-pub(crate) mod test_util;
 
 pub use bridges::{BridgeFrame, bridges_of};
 pub use contacts::{Autocorrelation, ContactAutocorrelation, ContactFrame, ContactParams};
