@@ -3,6 +3,7 @@
 //! serialization and the terminal; the physics is in `packing-core`,
 //! `shake-sim` and `analysis`.
 
+pub mod cli;
 pub mod commands;
 pub mod progress;
 pub mod scene;

@@ -2,41 +2,10 @@
 //! measure them. Glue only: the physics is in `packing-core`, `shake-sim`
 //! and `analysis`.
 
-use clap::{Parser, Subcommand};
+use clap::Parser;
+use runner::cli::{Cli, Command};
 use runner::commands;
-use std::path::PathBuf;
 use std::process::ExitCode;
-
-/// Simulate vibrated powders (Barker and Mehta's shake cycles) and measure them.
-#[derive(Debug, Parser)]
-#[command(name = "powder", version, about)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Debug, Subcommand)]
-enum Command {
-    /// Deposit spheres one by one (a sequential random packing), write it as
-    /// Parquet, verify it and report its bulk volume fraction, coordination
-    /// and surface width.
-    Deposit(commands::deposit::Args),
-    /// Re-check a stored configuration from its positions alone: no overlap,
-    /// every sphere stable. Exits non-zero on any violation.
-    Verify {
-        /// A frame file written by powder.
-        file: PathBuf,
-    },
-    /// Export a stored configuration for viewers.
-    Export(commands::export::Args),
-    /// Run a scene: deposit (or load) a bed and shake it cycle after cycle,
-    /// storing every configuration; resumes a run that was interrupted.
-    Run(commands::run::Args),
-    /// Measure a finished run from its stored frames (model.md section 7):
-    /// one or more Parquet tables per pass in RUN_DIR/analysis/. Only passes
-    /// whose version, parameters or input changed are recomputed.
-    Analyze(commands::analyze::Args),
-}
 
 fn main() -> ExitCode {
     // A reader that closes early (`powder analyze RUN | head`) makes printing
@@ -72,9 +41,7 @@ fn main() -> ExitCode {
                 let _ = e.print();
                 return ExitCode::from(2);
             }
-            // One line: clap's first line names the argument and the problem.
-            let text = e.render().to_string();
-            eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
+            eprintln!("{}", runner::cli::error_line(&e));
             return ExitCode::from(2);
         }
     };
@@ -90,7 +57,8 @@ fn main() -> ExitCode {
         Err(e) => {
             // One line, with the context chain (file, field) and no backtrace.
             let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
-            eprintln!("error: {}", chain.join(": "));
+            // Text from a file can hold a line break: it stays one line.
+            eprintln!("error: {}", chain.join(": ").replace(['\n', '\r'], " "));
             ExitCode::FAILURE
         }
     }
