@@ -135,6 +135,55 @@ impl Scene {
         self.stages.iter().map(|s| s.cycles).sum()
     }
 
+    /// Re-checks what [`parse`] guarantees, for a scene read back from
+    /// elsewhere (a run's manifest): the error names the field and its
+    /// allowed range.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        if self.n < 1 || self.n > u32::MAX as usize {
+            return Err(format!("n = {}: must be from 1 to {}", self.n, u32::MAX));
+        }
+        if !(self.box_length.is_finite() && self.box_length >= 3.0) {
+            return Err(format!("box_length = {}: must be >= 3", self.box_length));
+        }
+        if self.stages.is_empty() {
+            return Err("stages: a scene needs at least one stage".into());
+        }
+        for (k, st) in self.stages.iter().enumerate() {
+            let bad = |field: &str, v: &dyn std::fmt::Display, range: &str| {
+                Err(format!("stages[{k}].{field} = {v}: must be {range}"))
+            };
+            if !(st.eps.is_finite() && st.eps > 0.0 && st.eps <= 100.0) {
+                return bad("eps", &st.eps, "in (0, 100]");
+            }
+            if st.cycles < 1 {
+                return bad("cycles", &st.cycles, ">= 1");
+            }
+            if !(st.d > 0.0 && st.d <= 1.0) {
+                return bad("d", &st.d, "in (0, 1]");
+            }
+            if !(st.e > 0.0 && st.e < 1.0) {
+                return bad("e", &st.e, "in (0, 1)");
+            }
+            if st.batch < 1 {
+                return bad("batch", &st.batch, ">= 1");
+            }
+        }
+        if self.checked_total_cycles().is_none() {
+            return Err("stages: the cycles add up past 2^64".into());
+        }
+        if self.store_every < 1 {
+            return Err(format!("store_every = {}: must be >= 1", self.store_every));
+        }
+        Ok(())
+    }
+
+    /// Total cycles over all stages, or None past `u64::MAX`.
+    fn checked_total_cycles(&self) -> Option<u64> {
+        self.stages
+            .iter()
+            .try_fold(0u64, |t, s| t.checked_add(s.cycles))
+    }
+
     /// The stage (index) that global cycle `c` (from 1) belongs to.
     pub fn stage_of(&self, c: u64) -> usize {
         let mut end = 0;
@@ -258,6 +307,13 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
             lateral: r.lateral.unwrap_or(true),
             monte_carlo: r.monte_carlo.unwrap_or(true),
         });
+    }
+    if stages
+        .iter()
+        .try_fold(0u64, |t, s| t.checked_add(s.cycles))
+        .is_none()
+    {
+        bail!("{f}: stage[].cycles: the stages' cycles add up past 2^64");
     }
     let store_every = raw.output.and_then(|o| o.store_every).unwrap_or(1);
     if store_every < 1 {

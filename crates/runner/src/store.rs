@@ -28,6 +28,37 @@ use std::sync::Arc;
 /// change of columns or of their meaning.
 pub const SCHEMA_VERSION: u32 = 1;
 
+/// The largest box a stored file may claim. Checks and passes lay a cell
+/// grid over the box (about half a kilobyte per unit column even when it is
+/// empty: 0.5 GB at L = 1000), so a footer that claims more is refused
+/// rather than trusted. The largest beds of the project are far below it
+/// (N = 100,000 at L = 70).
+pub const MAX_BOX_LENGTH: f64 = 1000.0;
+
+/// The most rows a table may declare in its footer. A frame row takes about
+/// 110 bytes once read (arrow's columns and the packing), so this bounds a
+/// read at about 2 GB; the project's largest files hold 1.5e7 rows
+/// (N = 100,000, 150 frames).
+pub const MAX_ROWS: i64 = 1 << 24;
+
+/// The most memory the cell grid of a stored frame may need (see
+/// [`grid_bytes`]): a frame beyond it is refused before a check or a pass
+/// builds the grid.
+pub const MAX_GRID_BYTES: f64 = (1u64 << 30) as f64;
+
+/// The largest image counter a stored sphere may have. A sphere drifts a
+/// few periods over thousands of cycles; the Monte Carlo keeps the periods
+/// between two neighbours' unwrapped positions in an `i16`
+/// (`shake_sim::consolidate`), so counters of at most 2^14 - 1 in magnitude
+/// keep every difference inside it.
+pub const MAX_IMAGE: i32 = (1 << 14) - 1;
+
+/// The most sphere centres one unit cube can hold when no two spheres
+/// overlap (four can, at alternate corners; eight leaves room for the
+/// tolerance). More is not a packing, and would make every neighbour search
+/// of a check quadratic.
+const MAX_PER_UNIT_CUBE: usize = 8;
+
 /// Metadata keys.
 pub mod keys {
     /// Schema version; its presence marks the file as ours.
@@ -189,6 +220,75 @@ pub struct StoredFrames {
     pub frames: Vec<(String, u64, Packing)>,
 }
 
+/// Text from a file or a library error on one line: errors are one line.
+fn one_line(s: impl std::fmt::Display) -> String {
+    s.to_string().replace(['\n', '\r'], " ")
+}
+
+/// Opens a Parquet file of ours: readable footer, our metadata, a row count
+/// within [`MAX_ROWS`].
+fn open(
+    path: &Path,
+) -> Result<(
+    ParquetRecordBatchReaderBuilder<File>,
+    BTreeMap<String, String>,
+)> {
+    let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+    let len = file
+        .metadata()
+        .with_context(|| format!("{}: cannot read", path.display()))?
+        .len();
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| {
+        anyhow!(
+            "{}: not a readable Parquet file ({})",
+            path.display(),
+            one_line(e)
+        )
+    })?;
+    let md = metadata_of(
+        path,
+        builder.metadata().file_metadata().key_value_metadata(),
+    )?;
+    let declared = builder.metadata().file_metadata().num_rows();
+    let groups: Option<i64> = builder
+        .metadata()
+        .row_groups()
+        .iter()
+        .try_fold(0i64, |acc, g| {
+            (g.num_rows() >= 0).then_some(())?;
+            acc.checked_add(g.num_rows())
+        });
+    match groups {
+        Some(rows) if rows == declared && (0..=MAX_ROWS).contains(&rows) => {}
+        _ => bail!(
+            "{}: footer field num_rows = {declared} (row groups: {}): must be the row groups' sum, from 0 to {MAX_ROWS}",
+            path.display(),
+            groups.map_or("out of range".to_string(), |g| g.to_string())
+        ),
+    }
+    // The parquet crate trusts the footer's byte ranges (and panics on a
+    // negative one): every column chunk must lie inside the file.
+    for (g, group) in builder.metadata().row_groups().iter().enumerate() {
+        for c in group.columns() {
+            let start = c.dictionary_page_offset().unwrap_or(c.data_page_offset());
+            let end = start.checked_add(c.compressed_size());
+            let inside = start >= 0
+                && c.data_page_offset() >= 0
+                && c.compressed_size() >= 0
+                && end.is_some_and(|e| e as u64 <= len);
+            if !inside {
+                bail!(
+                    "{}: footer: column chunk `{}` of row group {g} claims bytes {start}..{} of a {len}-byte file",
+                    path.display(),
+                    c.column_path(),
+                    end.map_or("overflow".to_string(), |e| e.to_string())
+                );
+            }
+        }
+    }
+    Ok((builder, md))
+}
+
 fn metadata_of(path: &Path, kv: Option<&Vec<KeyValue>>) -> Result<BTreeMap<String, String>> {
     let md: BTreeMap<String, String> = kv
         .into_iter()
@@ -203,8 +303,9 @@ fn metadata_of(path: &Path, kv: Option<&Vec<KeyValue>>) -> Result<BTreeMap<Strin
         ),
         Some(v) if v.parse::<u32>().ok() != Some(SCHEMA_VERSION) => {
             bail!(
-                "{}: schema version {v} is not the supported version {SCHEMA_VERSION}",
-                path.display()
+                "{}: metadata field {} = {v:?} is not the supported version {SCHEMA_VERSION}",
+                path.display(),
+                keys::SCHEMA_VERSION
             )
         }
         Some(_) => Ok(md),
@@ -216,47 +317,58 @@ fn column<'a, T: 'static>(path: &Path, b: &'a RecordBatch, name: &str) -> Result
         .ok_or_else(|| anyhow!("{}: column `{name}` is missing", path.display()))?
         .as_any()
         .downcast_ref::<T>()
-        .ok_or_else(|| anyhow!("{}: column `{name}` has the wrong type", path.display()))
+        .ok_or_else(|| {
+            let found = b.column_by_name(name).map(|c| c.data_type().to_string());
+            anyhow!(
+                "{}: column `{name}` has the wrong type ({})",
+                path.display(),
+                found.unwrap_or_default()
+            )
+        })
 }
 
 /// Reads a frame file: every frame, as packings. Checks that the file is
-/// ours, of kind `frames`, with the expected columns and sane values (finite
-/// positions, ids 0..n in order within each frame, supports among the ids).
+/// ours, of kind `frames`, with the expected columns and sane values: a box
+/// length from 3 to [`MAX_BOX_LENGTH`]; one run; frames in increasing cycle
+/// order, each with the same number of spheres; ids 0..n in order within
+/// each frame; finite positions with x and y in [0, L) and z >= 0 (no
+/// centre below the base); supports that are three other spheres of the
+/// frame, distinct; image counters within [`MAX_IMAGE`]; no more centres in a unit cube than non-overlapping
+/// spheres allow; a cell grid within [`MAX_GRID_BYTES`]. Overlaps and
+/// stability are the checks' business (`packing_core::check`), not the
+/// reader's.
 pub fn read_frames(path: &Path) -> Result<StoredFrames> {
-    let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
-        .map_err(|e| anyhow!("{}: not a readable Parquet file ({e})", path.display()))?;
-    let metadata = metadata_of(
-        path,
-        builder.metadata().file_metadata().key_value_metadata(),
-    )?;
+    let f = path.display();
+    let (builder, metadata) = open(path)?;
     let kind = metadata.get(keys::KIND).map(String::as_str).unwrap_or("");
     if kind != "frames" {
-        bail!("{}: holds a `{kind}` table, not frames", path.display());
+        bail!(
+            "{f}: metadata field {} = {kind:?}: not a frame table",
+            keys::KIND
+        );
     }
-    let l: f64 = metadata
-        .get(keys::BOX_LENGTH)
-        .and_then(|s| s.parse().ok())
-        .ok_or_else(|| {
-            anyhow!(
-                "{}: metadata field {} is missing or not a number",
-                path.display(),
-                keys::BOX_LENGTH
-            )
-        })?;
-    let bbox = PeriodicBox::new(l).map_err(|e| {
+    let raw = metadata.get(keys::BOX_LENGTH).map(String::as_str);
+    let l: f64 = raw.and_then(|s| s.parse().ok()).ok_or_else(|| {
         anyhow!(
-            "{}: metadata field {}: {e}",
-            path.display(),
-            keys::BOX_LENGTH
+            "{f}: metadata field {} = {:?}: missing or not a number",
+            keys::BOX_LENGTH,
+            raw.unwrap_or("")
         )
     })?;
+    if !(l <= MAX_BOX_LENGTH) {
+        bail!(
+            "{f}: metadata field {} = {l}: must be at most {MAX_BOX_LENGTH}",
+            keys::BOX_LENGTH
+        );
+    }
+    let bbox = PeriodicBox::new(l)
+        .map_err(|e| anyhow!("{f}: metadata field {}: {e}", keys::BOX_LENGTH))?;
     let reader = builder
         .build()
-        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        .map_err(|e| anyhow!("{f}: {}", one_line(e)))?;
     let mut frames: Vec<(String, u64, Packing)> = Vec::new();
     for batch in reader {
-        let b = batch.map_err(|e| anyhow!("{}: corrupt data ({e})", path.display()))?;
+        let b = batch.map_err(|e| anyhow!("{f}: corrupt data ({})", one_line(e)))?;
         let run = column::<StringArray>(path, &b, "run_id")?;
         let cycle = column::<UInt64Array>(path, &b, "cycle")?;
         let id = column::<UInt32Array>(path, &b, "id")?;
@@ -275,101 +387,188 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
             column::<UInt32Array>(path, &b, "support_b")?,
             column::<UInt32Array>(path, &b, "support_c")?,
         ];
+        // Only the support columns may hold nulls.
+        let required: [(&str, &dyn Array); 9] = [
+            ("run_id", run),
+            ("cycle", cycle),
+            ("id", id),
+            ("x", x),
+            ("y", y),
+            ("z", z),
+            ("image_x", ix),
+            ("image_y", iy),
+            ("on_base", on_base),
+        ];
+        if let Some((name, a)) = required.iter().find(|(_, a)| a.null_count() > 0) {
+            let r = (0..a.len()).find(|&r| a.is_null(r)).unwrap_or(0);
+            bail!("{f}: row {r}: column `{name}` is null");
+        }
         for r in 0..b.num_rows() {
             let (rid, cyc) = (run.value(r), cycle.value(r));
             let start_new = frames
                 .last()
                 .is_none_or(|(fr, fc, _)| *fc != cyc || fr != rid);
             if start_new {
+                if let Some((fr, fc, _)) = frames.last() {
+                    if fr != rid {
+                        bail!(
+                            "{f}: row {r}: column `run_id` = {rid:?} after {fr:?}: a frame file holds one run"
+                        );
+                    }
+                    if cyc <= *fc {
+                        bail!(
+                            "{f}: row {r}: column `cycle` = {cyc} after {fc}: frames must be in increasing cycle order"
+                        );
+                    }
+                }
                 frames.push((rid.to_string(), cyc, Packing::new(bbox)));
             }
             let p = &mut frames.last_mut().expect("a frame was just pushed").2;
-            if id.value(r) as usize != p.len() {
+            let i = id.value(r);
+            if i as usize != p.len() {
                 bail!(
-                    "{}: row {r}: sphere id {} out of order in cycle {cyc} (expected {})",
-                    path.display(),
-                    id.value(r),
+                    "{f}: row {r}: column `id` = {i} out of order in cycle {cyc} (expected {})",
                     p.len()
                 );
             }
             let pos = Vec3::new(x.value(r), y.value(r), z.value(r));
-            if !(pos.x.is_finite() && pos.y.is_finite() && pos.z.is_finite()) {
+            for (name, v) in [("x", pos.x), ("y", pos.y), ("z", pos.z)] {
+                if !v.is_finite() {
+                    bail!("{f}: row {r}: sphere {i}: column `{name}` = {v} is not finite");
+                }
+            }
+            for (name, v) in [("x", pos.x), ("y", pos.y)] {
+                if !(0.0..l).contains(&v) {
+                    bail!(
+                        "{f}: row {r}: sphere {i}: column `{name}` = {v} is outside [0, L = {l})"
+                    );
+                }
+            }
+            if pos.z < 0.0 {
                 bail!(
-                    "{}: row {r}: sphere {} has a non-finite position",
-                    path.display(),
-                    id.value(r)
+                    "{f}: row {r}: sphere {i}: column `z` = {} is below the base",
+                    pos.z
                 );
             }
-            if !(0.0..l).contains(&pos.x) || !(0.0..l).contains(&pos.y) {
-                bail!(
-                    "{}: row {r}: sphere {} has x or y outside [0, L)",
-                    path.display(),
-                    id.value(r)
-                );
+            let image = [ix.value(r), iy.value(r)];
+            for (name, m) in [("image_x", image[0]), ("image_y", image[1])] {
+                if m.unsigned_abs() > MAX_IMAGE as u32 {
+                    bail!(
+                        "{f}: row {r}: sphere {i}: column `{name}` = {m}: must be within +/-{MAX_IMAGE}"
+                    );
+                }
             }
             let support = if on_base.value(r) {
                 Support::Base
             } else if sups.iter().all(|s| s.is_valid(r)) {
-                let mut t = [0u32; 3];
-                for k in 0..3 {
-                    t[k] = sups[k].value(r);
+                let t = [0, 1, 2].map(|k| sups[k].value(r));
+                if !(t[0] < t[1] && t[1] < t[2]) || t.contains(&i) {
+                    bail!(
+                        "{f}: row {r}: sphere {i}: supports {t:?} must be three other spheres in increasing id"
+                    );
                 }
                 Support::Spheres(t.map(SphereId))
             } else {
                 Support::None
             };
             p.pos.push(pos);
-            p.image.push([ix.value(r), iy.value(r)]);
+            p.image.push(image);
             p.support.push(support);
         }
     }
+    let Some(first) = frames.first() else {
+        bail!("{f}: holds no frames");
+    };
+    let n = first.2.len();
     for (_, cyc, p) in &frames {
-        let n = p.len() as u32;
+        if p.len() != n {
+            bail!(
+                "{f}: cycle {cyc} has {} spheres, cycle {} has {n}: every frame holds the same spheres",
+                p.len(),
+                first.1
+            );
+        }
         if let Some(bad) = p
             .support
             .iter()
             .flat_map(|s| s.spheres())
-            .find(|s| s.0 >= n)
+            .find(|s| s.index() >= n)
         {
             bail!(
-                "{}: cycle {cyc}: support id {} is not a sphere of the frame",
-                path.display(),
+                "{f}: cycle {cyc}: support id {} is not a sphere of the frame",
                 bad.0
             );
         }
-    }
-    if frames.is_empty() {
-        bail!("{}: holds no frames", path.display());
+        check_density(path, *cyc, p)?;
     }
     Ok(StoredFrames { metadata, frames })
 }
 
+/// An estimate of the bytes of `packing_core`'s cell grid (unit cells: a
+/// layer table per column, and room for twice as many centres per column as
+/// layers, doubled while the most crowded column does not fit).
+pub fn grid_bytes(p: &Packing) -> f64 {
+    let nx = p.bbox.length().floor().max(1.0);
+    let top = p.pos.iter().map(|r| r.z).fold(0.0, f64::max);
+    let layers = (top.floor() + 1.0).max(8.0);
+    let mut per_column: std::collections::HashMap<(i64, i64), usize> = Default::default();
+    for r in &p.pos {
+        *per_column
+            .entry((r.x.floor() as i64, r.y.floor() as i64))
+            .or_default() += 1;
+    }
+    let crowded = per_column.values().copied().max().unwrap_or(0) as f64;
+    let mut cap = 2.0 * layers;
+    while cap < crowded {
+        cap *= 2.0;
+    }
+    nx * nx * ((layers + 1.0) * 4.0 + cap * 32.0)
+}
+
+/// Refuses a frame that no packing can be: more centres in a unit cube
+/// than non-overlapping spheres allow, or a cell grid too large to build.
+fn check_density(path: &Path, cycle: u64, p: &Packing) -> Result<()> {
+    let mut cubes: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
+    for (i, r) in p.pos.iter().enumerate() {
+        let key = [r.x, r.y, r.z].map(|c| c.floor() as i64);
+        let cube = cubes.entry(key).or_default();
+        cube.push(i);
+        if cube.len() > MAX_PER_UNIT_CUBE {
+            bail!(
+                "{}: cycle {cycle}: spheres {:?} have their centres in one unit cube: they overlap (not a packing)",
+                path.display(),
+                cube
+            );
+        }
+    }
+    let bytes = grid_bytes(p);
+    if bytes > MAX_GRID_BYTES {
+        bail!(
+            "{}: cycle {cycle}: its cell grid would need {:.1} GB (box {}, centres up to z = {}), more than the {:.1} GB powder allows",
+            path.display(),
+            bytes / 1e9,
+            p.bbox.length(),
+            p.max_height(),
+            MAX_GRID_BYTES / 1e9
+        );
+    }
+    Ok(())
+}
+
 /// Reads only the key-value metadata of a Parquet file of ours (the footer).
 pub fn read_metadata(path: &Path) -> Result<BTreeMap<String, String>> {
-    let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
-        .map_err(|e| anyhow!("{}: not a readable Parquet file ({e})", path.display()))?;
-    metadata_of(
-        path,
-        builder.metadata().file_metadata().key_value_metadata(),
-    )
+    Ok(open(path)?.1)
 }
 
 /// Reads every record batch of a Parquet file of ours, with its metadata.
 pub fn read_table(path: &Path) -> Result<(BTreeMap<String, String>, Vec<RecordBatch>)> {
-    let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
-        .map_err(|e| anyhow!("{}: not a readable Parquet file ({e})", path.display()))?;
-    let md = metadata_of(
-        path,
-        builder.metadata().file_metadata().key_value_metadata(),
-    )?;
+    let (builder, md) = open(path)?;
     let reader = builder
         .build()
-        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        .map_err(|e| anyhow!("{}: {}", path.display(), one_line(e)))?;
     let batches = reader
         .collect::<std::result::Result<Vec<_>, _>>()
-        .map_err(|e| anyhow!("{}: corrupt data ({e})", path.display()))?;
+        .map_err(|e| anyhow!("{}: corrupt data ({})", path.display(), one_line(e)))?;
     Ok((md, batches))
 }
 

@@ -13,7 +13,7 @@
 //! over frames sum per-frame partial results in frame order, so the tables
 //! have the same bits for any number of threads.
 
-use crate::commands::run::read_manifest;
+use crate::commands::run::{Manifest, read_manifest};
 use crate::progress::Progress;
 use crate::store::{self, batch_of, keys};
 use analysis::contacts::{ContactAutocorrelation, ContactFrame, ContactParams};
@@ -245,9 +245,16 @@ pub fn run(a: &Args) -> Result<ExitCode> {
                 }
                 let t = Instant::now();
                 if pass != PassName::Steady && ctx.frames.is_none() {
-                    ctx.frames = Some(load_frames(&frames_path)?);
+                    ctx.frames = Some(load_frames(&frames_path, &manifest)?);
                 }
-                let summary = compute(pass, &ctx, &key)?;
+                // A pass that fails on the frames says which file it read.
+                let summary = if pass == PassName::Steady {
+                    compute(pass, &ctx, &key)?
+                } else {
+                    compute(pass, &ctx, &key).with_context(|| {
+                        format!("{}: pass {}", frames_path.display(), pass.name())
+                    })?
+                };
                 ran += 1;
                 println!(
                     "{:<13} {why}: recomputed in {:.2} s{}",
@@ -292,8 +299,20 @@ fn fingerprint(path: &Path) -> Result<String> {
     Ok(format!("{:016x}", h.finish()))
 }
 
-fn load_frames(path: &Path) -> Result<Vec<(u64, Packing)>> {
+/// The run's frames, which must be the system its manifest describes.
+fn load_frames(path: &Path, m: &Manifest) -> Result<Vec<(u64, Packing)>> {
     let stored = store::read_frames(path)?;
+    let (_, c, p) = &stored.frames[0];
+    if p.len() != m.scene.n || p.bbox.length() != m.scene.box_length {
+        bail!(
+            "{}: cycle {c} has {} spheres in L = {}, but the run's manifest says n = {} and box = {}",
+            path.display(),
+            p.len(),
+            p.bbox.length(),
+            m.scene.n,
+            m.scene.box_length
+        );
+    }
     Ok(stored.frames.into_iter().map(|(_, c, p)| (c, p)).collect())
 }
 

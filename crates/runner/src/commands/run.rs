@@ -133,7 +133,41 @@ pub fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
         .with_context(|| format!("{}: cannot read", path.display()))?;
     let m: Manifest = serde_json::from_str(&text)
         .map_err(|e| anyhow!("{}: not a powder manifest ({e})", path.display()))?;
+    check_manifest(&m).map_err(|e| anyhow!("{}: field {e}", path.display()))?;
     Ok(Some(m))
+}
+
+/// What a manifest must hold for a run or an analysis to trust it: the
+/// fields `powder run` writes, in their ranges.
+fn check_manifest(m: &Manifest) -> std::result::Result<(), String> {
+    if m.schema_version != store::SCHEMA_VERSION {
+        return Err(format!(
+            "schema_version = {}: this powder reads version {}",
+            m.schema_version,
+            store::SCHEMA_VERSION
+        ));
+    }
+    if m.status != "running" && m.status != "complete" {
+        return Err(format!(
+            "status = {:?}: must be \"running\" or \"complete\"",
+            m.status
+        ));
+    }
+    m.scene.check().map_err(|e| format!("scene.{e}"))?;
+    if m.total_cycles != m.scene.total_cycles() {
+        return Err(format!(
+            "total_cycles = {}: the scene's stages hold {}",
+            m.total_cycles,
+            m.scene.total_cycles()
+        ));
+    }
+    if m.cycles_done > m.total_cycles {
+        return Err(format!(
+            "cycles_done = {}: more than total_cycles = {}",
+            m.cycles_done, m.total_cycles
+        ));
+    }
+    Ok(())
 }
 
 fn part(dir: &Path, table: &str, cycle: u64) -> PathBuf {
@@ -244,17 +278,49 @@ fn initial_packing(scene: &Scene) -> Result<Packing> {
                     scene.box_length
                 );
             }
-            let rep = packing_core::check::check_overlaps(&p);
-            if !rep.is_ok() {
-                bail!(
-                    "{}: cycle {c} has {} overlaps; it cannot start a run",
-                    path.display(),
-                    rep.overlaps.len()
-                );
-            }
+            refuse_unless_settled(path, c, &p, "it cannot start a run")?;
             Ok(p)
         }
     }
+}
+
+/// Refuses a configuration read as input that overlaps or is not stable,
+/// naming the first spheres at fault. A run never stabilizes an input
+/// itself: the shake cycle assumes a settled bed, and a scene has no key
+/// that asks for it (docs/data-format.md).
+fn refuse_unless_settled(path: &Path, cycle: u64, p: &Packing, why: &str) -> Result<()> {
+    let rep = check_packing(p);
+    if rep.is_ok() {
+        return Ok(());
+    }
+    let mut faults: Vec<String> = rep
+        .overlaps
+        .iter()
+        .take(3)
+        .map(|o| match o.j {
+            Some(j) => format!("spheres {} and {j} overlap by {:.2e}", o.i, o.depth),
+            None => format!("sphere {} overlaps the base by {:.2e}", o.i, o.depth),
+        })
+        .collect();
+    faults.extend(
+        rep.unstable
+            .iter()
+            .take(3)
+            .map(|(i, k)| format!("sphere {i} is not stable ({k} contacts)")),
+    );
+    faults.extend(
+        rep.non_finite
+            .iter()
+            .take(3)
+            .map(|i| format!("sphere {i} has a non-finite position")),
+    );
+    bail!(
+        "{}: cycle {cycle}: {} overlaps, {} unstable spheres ({}); {why}",
+        path.display(),
+        rep.overlaps.len(),
+        rep.unstable.len(),
+        faults.join(", ")
+    )
 }
 
 /// Bulk and surface measures of a configuration (parallel where it helps;
@@ -488,7 +554,7 @@ pub fn execute(
     if let Some(m) = read_manifest(dir)? {
         if m.scene != *scene {
             bail!(
-                "{}: holds run `{}` of a different scene; give another --out, or remove the folder",
+                "{}: holds run {:?} of a different scene; give another --out, or remove the folder",
                 dir.display(),
                 m.run_id
             );
@@ -499,7 +565,21 @@ pub fn execute(
                 dir.display(),
                 m.cycles_done
             );
-            return read_cycle_rows(&dir.join("cycles.parquet"));
+            let path = dir.join("cycles.parquet");
+            let rows = read_cycle_rows(&path)?;
+            if let Some(r) = rows
+                .iter()
+                .find(|r| r.stage as usize >= scene.stages.len() || r.cycle > total)
+            {
+                bail!(
+                    "{}: row of cycle {} (stage {}): the scene has {} stages and {total} cycles",
+                    path.display(),
+                    r.cycle,
+                    r.stage,
+                    scene.stages.len()
+                );
+            }
+            return Ok(rows);
         }
     }
     std::fs::create_dir_all(dir.join("parts"))
@@ -532,7 +612,23 @@ pub fn execute(
             .frames
             .into_iter()
             .last()
-            .expect("a checkpoint holds a frame");
+            .expect("read_frames never returns no frames");
+        let ck = checkpoint.display();
+        if c > total {
+            bail!("{ck}: holds cycle {c}, but the scene has {total} cycles");
+        }
+        if p.len() != scene.n || p.bbox.length() != scene.box_length {
+            bail!(
+                "{ck}: {} spheres in L = {}, but the scene has n = {} and box = {}",
+                p.len(),
+                p.bbox.length(),
+                scene.n,
+                scene.box_length
+            );
+        }
+        // The run checked it when it wrote it: a checkpoint that fails now
+        // was not written by this run.
+        refuse_unless_settled(&checkpoint, c, &p, "it cannot resume the run")?;
         eprintln!("{}: resuming after cycle {c} of {total}", dir.display());
         (c, p)
     } else {
