@@ -25,6 +25,12 @@ test:
 validate:
     cargo test --release -p shake-sim --test validate_steady_state -- --ignored
 
+# The long fuzzing campaign over everything powder reads (tests/fuzz.rs):
+# 100,000 inputs per target (the default suite runs a few dozen). Another
+# seed: `POWDER_PROPTEST_SEED=7 just fuzz`; fewer cases: `just fuzz 10000`.
+fuzz CASES="100000":
+    PROPTEST_CASES={{CASES}} cargo test -p runner --test fuzz -- --test-threads 1
+
 # Criterion benchmarks of the hot loops.
 bench:
     cargo bench --workspace
