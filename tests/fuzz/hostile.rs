@@ -15,7 +15,8 @@ use packing_core::{SphereId, Support};
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::file::metadata::{
-    FileMetaData, KeyValue, ParquetMetaData, ParquetMetaDataReader, ParquetMetaDataWriter,
+    ColumnChunkMetaDataBuilder, FileMetaData, KeyValue, ParquetMetaData, ParquetMetaDataReader,
+    ParquetMetaDataWriter, RowGroupMetaData,
 };
 use parquet::file::properties::WriterProperties;
 use proptest::prelude::*;
@@ -572,6 +573,79 @@ fn rewrite_table(bytes: &[u8], edits: &[TableEdit]) -> Res<Vec<u8>> {
 }
 
 fn rewrite_footer(bytes: &[u8], edits: &[FooterEdit]) -> Res<Vec<u8>> {
+    reencode_footer(bytes, |groups, kv| {
+        for e in edits {
+            if let FooterEdit::Meta(m) = e {
+                apply_meta(kv, m);
+                continue;
+            }
+            let Some(g) = groups.first_mut() else {
+                continue;
+            };
+            let nc = g.columns().len();
+            let col = |c: &Index| c.index(nc.max(1));
+            match e {
+                FooterEdit::NumRows(v) => *g = g.clone().into_builder().set_num_rows(*v).build()?,
+                FooterEdit::ByteSize(v) => {
+                    *g = g.clone().into_builder().set_total_byte_size(*v).build()?
+                }
+                FooterEdit::NumValues(c, v) if nc > 0 => {
+                    edit_chunk(g, col(c), |b| b.set_num_values(*v))?
+                }
+                FooterEdit::DataOffset(c, v) if nc > 0 => {
+                    edit_chunk(g, col(c), |b| b.set_data_page_offset(*v))?
+                }
+                FooterEdit::Compressed(c, v) if nc > 0 => {
+                    edit_chunk(g, col(c), |b| b.set_total_compressed_size(*v))?
+                }
+                FooterEdit::Uncompressed(c, v) if nc > 0 => {
+                    edit_chunk(g, col(c), |b| b.set_total_uncompressed_size(*v))?
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Edits column chunk `k` of a row group.
+fn edit_chunk(
+    g: &mut RowGroupMetaData,
+    k: usize,
+    f: impl FnOnce(ColumnChunkMetaDataBuilder) -> ColumnChunkMetaDataBuilder,
+) -> Res<()> {
+    let mut cols = g.columns().to_vec();
+    cols[k] = f(cols[k].clone().into_builder()).build()?;
+    *g = g.clone().into_builder().set_column_metadata(cols).build()?;
+    Ok(())
+}
+
+/// Sets the compressed size of the first column chunk in the footer: a
+/// regression input (a negative size panicked in the parquet crate).
+#[allow(dead_code)] // tests/issue_hostile_files.rs
+pub fn with_chunk_size(bytes: &[u8], size: i64) -> Vec<u8> {
+    reencode_footer(bytes, |groups, _| {
+        edit_chunk(&mut groups[0], 0, |b| b.set_total_compressed_size(size))
+    })
+    .expect("a footer to edit")
+}
+
+/// Sets one key of the footer's metadata.
+#[allow(dead_code)] // tests/issue_hostile_files.rs
+pub fn with_metadata(bytes: &[u8], key: &str, value: &str) -> Vec<u8> {
+    reencode_footer(bytes, |_, kv| {
+        apply_meta(kv, &MetaEdit::Set(key.into(), value.into()));
+        Ok(())
+    })
+    .expect("a footer to edit")
+}
+
+/// Decodes the footer, lets `edit` change the row groups and the metadata,
+/// and writes the footer back behind the untouched data pages.
+fn reencode_footer(
+    bytes: &[u8],
+    edit: impl FnOnce(&mut Vec<RowGroupMetaData>, &mut Vec<(String, String)>) -> Res<()>,
+) -> Res<Vec<u8>> {
     let n = bytes.len();
     if n < 12 {
         return Err("too short".into());
@@ -586,53 +660,8 @@ fn rewrite_footer(bytes: &[u8], edits: &[FooterEdit]) -> Res<Vec<u8>> {
         .flatten()
         .filter_map(|k| k.value.clone().map(|v| (k.key.clone(), v)))
         .collect();
-    let mut groups: Vec<_> = md.row_groups().to_vec();
-    for e in edits {
-        if let FooterEdit::Meta(m) = e {
-            apply_meta(&mut kv, m);
-            continue;
-        }
-        let Some(g) = groups.first_mut() else {
-            continue;
-        };
-        let mut cols = g.columns().to_vec();
-        let nc = cols.len();
-        let mut b = g.clone().into_builder();
-        match e {
-            FooterEdit::NumRows(v) => b = b.set_num_rows(*v),
-            FooterEdit::ByteSize(v) => b = b.set_total_byte_size(*v),
-            FooterEdit::NumValues(c, v) if nc > 0 => {
-                let k = c.index(nc);
-                cols[k] = cols[k].clone().into_builder().set_num_values(*v).build()?;
-            }
-            FooterEdit::DataOffset(c, v) if nc > 0 => {
-                let k = c.index(nc);
-                cols[k] = cols[k]
-                    .clone()
-                    .into_builder()
-                    .set_data_page_offset(*v)
-                    .build()?;
-            }
-            FooterEdit::Compressed(c, v) if nc > 0 => {
-                let k = c.index(nc);
-                cols[k] = cols[k]
-                    .clone()
-                    .into_builder()
-                    .set_total_compressed_size(*v)
-                    .build()?;
-            }
-            FooterEdit::Uncompressed(c, v) if nc > 0 => {
-                let k = c.index(nc);
-                cols[k] = cols[k]
-                    .clone()
-                    .into_builder()
-                    .set_total_uncompressed_size(*v)
-                    .build()?;
-            }
-            _ => {}
-        }
-        *g = b.set_column_metadata(cols).build()?;
-    }
+    let mut groups: Vec<RowGroupMetaData> = md.row_groups().to_vec();
+    edit(&mut groups, &mut kv)?;
     let fm = FileMetaData::new(
         fm.version(),
         fm.num_rows(),
@@ -708,8 +737,17 @@ fn rewrite_config(base: &Path, edits: &[ConfigEdit]) -> Res<Vec<u8>> {
             ConfigEdit::Nudge(_, _, (dx, dy, dz)) => {
                 // Wrapped as the simulation wraps, so the file stays readable
                 // and the physics checks are what is tested.
+                // (Only a sphere still inside the box: a wrap of 1e300
+                // would overflow the image counter.)
                 let r = p.pos[i] + Vec3::new(*dx, *dy, *dz);
-                p.set_position(i, r);
+                let l = p.bbox.length();
+                let inside = |c: f64| c.abs() < 2.0 * l;
+                let room = p.image[i]
+                    .iter()
+                    .all(|m| m.unsigned_abs() < i32::MAX as u32 - 2);
+                if inside(r.x) && inside(r.y) && r.z.is_finite() && room {
+                    p.set_position(i, r);
+                }
             }
             ConfigEdit::Place(_, _, (x, y, z)) => p.pos[i] = Vec3::new(*x, *y, *z),
             ConfigEdit::Copy(_, _, to) => {

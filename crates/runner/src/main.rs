@@ -22,6 +22,11 @@ fn main() -> ExitCode {
         if msg.contains("Broken pipe") {
             std::process::exit(141);
         }
+        // A panic of the parquet crate on a corrupt file becomes an error
+        // naming the file (runner::store): let it unwind quietly.
+        if runner::store::decoding_parquet() {
+            return;
+        }
         let at = info
             .location()
             .map(|l| format!(" at {}:{}", l.file(), l.line()))

@@ -218,7 +218,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
             .span()
             .map(|s| format!(" (line {})", line_of(text, s.start)))
             .unwrap_or_default();
-        anyhow!("{f}: {}{at}", e.message().trim().replace('\n', " "))
+        anyhow!("{f}: {}{at}", crate::store::one_line(e.message().trim()))
     })?;
     let name = path
         .file_stem()

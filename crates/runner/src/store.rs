@@ -221,8 +221,41 @@ pub struct StoredFrames {
 }
 
 /// Text from a file or a library error on one line: errors are one line.
-fn one_line(s: impl std::fmt::Display) -> String {
+pub fn one_line(s: impl std::fmt::Display) -> String {
     s.to_string().replace(['\n', '\r'], " ")
+}
+
+thread_local! {
+    static DECODING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether this thread is inside the parquet crate under [`decode`]. The
+/// binary's panic hook stays quiet then: the panic becomes an error.
+pub fn decoding_parquet() -> bool {
+    DECODING.with(|d| d.get())
+}
+
+/// Runs a call into the parquet crate, turning its panics into an error
+/// naming the file. The crate panics on some corrupt pages (a dictionary
+/// encoding with no dictionary page: "Decoder for dict should have been
+/// set") instead of returning an error; only the crate's own calls are
+/// guarded, so a panic of ours still surfaces as the bug it is.
+fn decode<T>(path: &Path, f: impl FnOnce() -> T) -> Result<T> {
+    let was = DECODING.with(|d| d.replace(true));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    DECODING.with(|d| d.set(was));
+    r.map_err(|payload| {
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("a panic");
+        anyhow!(
+            "{}: corrupt data (the Parquet decoder failed: {})",
+            path.display(),
+            one_line(msg)
+        )
+    })
 }
 
 /// Opens a Parquet file of ours: readable footer, our metadata, a row count
@@ -238,13 +271,14 @@ fn open(
         .metadata()
         .with_context(|| format!("{}: cannot read", path.display()))?
         .len();
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| {
-        anyhow!(
-            "{}: not a readable Parquet file ({})",
-            path.display(),
-            one_line(e)
-        )
-    })?;
+    let builder =
+        decode(path, || ParquetRecordBatchReaderBuilder::try_new(file))?.map_err(|e| {
+            anyhow!(
+                "{}: not a readable Parquet file ({})",
+                path.display(),
+                one_line(e)
+            )
+        })?;
     let md = metadata_of(
         path,
         builder.metadata().file_metadata().key_value_metadata(),
@@ -280,7 +314,7 @@ fn open(
                 bail!(
                     "{}: footer: column chunk `{}` of row group {g} claims bytes {start}..{} of a {len}-byte file",
                     path.display(),
-                    c.column_path(),
+                    c.column_path().string(),
                     end.map_or("overflow".to_string(), |e| e.to_string())
                 );
             }
@@ -347,27 +381,23 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
             keys::KIND
         );
     }
-    let raw = metadata.get(keys::BOX_LENGTH).map(String::as_str);
-    let l: f64 = raw.and_then(|s| s.parse().ok()).ok_or_else(|| {
-        anyhow!(
-            "{f}: metadata field {} = {:?}: missing or not a number",
-            keys::BOX_LENGTH,
-            raw.unwrap_or("")
-        )
-    })?;
-    if !(l <= MAX_BOX_LENGTH) {
-        bail!(
-            "{f}: metadata field {} = {l}: must be at most {MAX_BOX_LENGTH}",
-            keys::BOX_LENGTH
-        );
-    }
-    let bbox = PeriodicBox::new(l)
-        .map_err(|e| anyhow!("{f}: metadata field {}: {e}", keys::BOX_LENGTH))?;
-    let reader = builder
-        .build()
-        .map_err(|e| anyhow!("{f}: {}", one_line(e)))?;
+    let raw = metadata.get(keys::BOX_LENGTH).map_or("", String::as_str);
+    let bbox = raw
+        .parse::<f64>()
+        .ok()
+        .filter(|l| *l <= MAX_BOX_LENGTH)
+        .and_then(|l| PeriodicBox::new(l).ok())
+        .ok_or_else(|| {
+            anyhow!(
+                "{f}: metadata field {} = {raw:?}: must be a number from 3 to {MAX_BOX_LENGTH}",
+                keys::BOX_LENGTH
+            )
+        })?;
+    let l = bbox.length();
+    let mut reader =
+        decode(path, || builder.build())?.map_err(|e| anyhow!("{f}: {}", one_line(e)))?;
     let mut frames: Vec<(String, u64, Packing)> = Vec::new();
-    for batch in reader {
+    while let Some(batch) = decode(path, || reader.next())? {
         let b = batch.map_err(|e| anyhow!("{f}: corrupt data ({})", one_line(e)))?;
         let run = column::<StringArray>(path, &b, "run_id")?;
         let cycle = column::<UInt64Array>(path, &b, "cycle")?;
@@ -563,11 +593,9 @@ pub fn read_metadata(path: &Path) -> Result<BTreeMap<String, String>> {
 /// Reads every record batch of a Parquet file of ours, with its metadata.
 pub fn read_table(path: &Path) -> Result<(BTreeMap<String, String>, Vec<RecordBatch>)> {
     let (builder, md) = open(path)?;
-    let reader = builder
-        .build()
+    let reader = decode(path, || builder.build())?
         .map_err(|e| anyhow!("{}: {}", path.display(), one_line(e)))?;
-    let batches = reader
-        .collect::<std::result::Result<Vec<_>, _>>()
+    let batches = decode(path, || reader.collect::<std::result::Result<Vec<_>, _>>())?
         .map_err(|e| anyhow!("{}: corrupt data ({})", path.display(), one_line(e)))?;
     Ok((md, batches))
 }

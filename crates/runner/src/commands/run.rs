@@ -131,8 +131,13 @@ pub fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
     }
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("{}: cannot read", path.display()))?;
-    let m: Manifest = serde_json::from_str(&text)
-        .map_err(|e| anyhow!("{}: not a powder manifest ({e})", path.display()))?;
+    let m: Manifest = serde_json::from_str(&text).map_err(|e| {
+        anyhow!(
+            "{}: not a powder manifest ({})",
+            path.display(),
+            store::one_line(e)
+        )
+    })?;
     check_manifest(&m).map_err(|e| anyhow!("{}: field {e}", path.display()))?;
     Ok(Some(m))
 }
