@@ -26,8 +26,9 @@ validate:
     cargo test --release -p shake-sim --test validate_steady_state -- --ignored
 
 # The long fuzzing campaign over everything powder reads (tests/fuzz.rs):
-# 100,000 inputs per target (the default suite runs a few dozen). Another
-# seed: `POWDER_PROPTEST_SEED=7 just fuzz`; fewer cases: `just fuzz 10000`.
+# 100,000 inputs per target (the default suite runs a few dozen; the target
+# that runs the binary in a subprocess gets a fiftieth). Another seed:
+# `POWDER_PROPTEST_SEED=7 just fuzz`; fewer cases: `just fuzz 10000`.
 fuzz CASES="100000":
     PROPTEST_CASES={{CASES}} cargo test -p runner --test fuzz -- --test-threads 1
 
