@@ -1,7 +1,7 @@
 //! A fuzzing campaign over everything powder reads (issue 9, part 3): scene
-//! files, every Parquet table (frames, checkpoint, cycles, analysis tables,
-//! the initial configuration of a scene), `manifest.json` and the command
-//! line.
+//! files, every Parquet table (frames, checkpoint, a run's per-cycle parts,
+//! cycles, analysis tables, the initial configuration of a scene),
+//! `manifest.json` and the command line.
 //!
 //! Each target starts from real files written by the code (a deposit and a
 //! small run with its analysis, made once per test process) and spoils
@@ -357,11 +357,20 @@ fn initial_file() {
                     threads: None,
                 })
             })?;
-            if let Err(e) = r {
-                one_line_naming(&e, &[&file])?;
-                names_spheres(&e)?;
-                let left = files_under(&out);
-                prop_assert!(left.is_empty(), "files left after a refusal: {left:?}");
+            match r {
+                // A run started: from a configuration with no overlap and
+                // every sphere stable (never one stabilized silently).
+                Ok(_) => {
+                    let st = store::read_frames(&out.join("frames.parquet")).unwrap();
+                    let rep = packing_core::check::check_packing(&st.frames[0].2);
+                    prop_assert!(rep.is_ok(), "a run started from {rep:?}");
+                }
+                Err(e) => {
+                    one_line_naming(&e, &[&file])?;
+                    names_spheres(&e)?;
+                    let left = files_under(&out);
+                    prop_assert!(left.is_empty(), "files left after a refusal: {left:?}");
+                }
             }
             no_temp_files(dir.path())
         },
@@ -392,6 +401,41 @@ fn checkpoint() {
         }
         no_temp_files(dir.path())
     });
+}
+
+/// The parts of an interrupted run, one spoilt: `powder run` resumes,
+/// reads the cycle rows back and joins every part into the tables.
+#[test]
+fn run_part() {
+    fixtures();
+    let mut parts: Vec<String> = std::fs::read_dir(fixtures().running.join("parts"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    parts.sort();
+    campaign(
+        96,
+        (prop::sample::select(parts), hostile_parquet(false)),
+        |(part, h)| {
+            let dir = scratch();
+            let rundir = dir.path().join("running");
+            copy_dir(&fixtures().running, &rundir);
+            let file = rundir.join("parts").join(&part);
+            spoil(&fixtures().running.join("parts").join(&part), &h, &file);
+            let o = rundir.clone();
+            let r = guarded(move || {
+                run::run(&run::Args {
+                    scene: fixtures().scene.clone(),
+                    out: Some(o),
+                    threads: None,
+                })
+            })?;
+            if let Err(e) = r {
+                one_line_naming(&e, &[&file])?;
+            }
+            no_temp_files(dir.path())
+        },
+    );
 }
 
 /// A complete run whose `cycles.parquet` is spoilt: `powder run` reads it

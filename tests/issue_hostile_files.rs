@@ -327,3 +327,65 @@ fn corrupt_page_panicked_in_the_parquet_decoder() {
     }
     eprintln!("{decoder_failures} offsets made the parquet decoder panic");
 }
+
+/// Every x set to a subnormal number (3.15e-309, found by the campaign at
+/// 20,000 cases) defeated the exact predicates of the holes pass's
+/// Delaunay triangulation, which then panicked on an internal invariant
+/// ("adjacency is symmetric") instead of returning an error.
+#[test]
+fn subnormal_x_everywhere_panicked_in_the_delaunay_triangulation() {
+    let d = scratch();
+    let dir = run_copy(&d);
+    let file = dir.join("frames.parquet");
+    for x in [3.15122436084218e-309, 0.0] {
+        edit_frames(&fixtures().run.join("frames.parquet"), &file, |f| {
+            for (_, _, p) in f.iter_mut() {
+                p.pos.iter_mut().for_each(|r| r.x = x);
+            }
+        });
+        let r = std::panic::catch_unwind(|| analyze_all(&dir));
+        let r = r.unwrap_or_else(|_| panic!("x = {x:e}: analyze panicked"));
+        if let Err(e) = r {
+            let e = format!("{e:#}");
+            assert!(
+                e.contains(&file.display().to_string()) && !e.contains('\n'),
+                "{e}"
+            );
+            eprintln!("x = {x:e}: {e}");
+        }
+    }
+}
+
+/// A per-cycle part with a column of another type made the consolidation
+/// fail inside arrow ("It is not possible to concatenate arrays of
+/// different data types"), an error that named no file.
+#[test]
+fn mistyped_part_failed_consolidation_naming_no_file() {
+    let d = scratch();
+    let dir = d.path().join("running");
+    copy_dir(&fixtures().running, &dir);
+    let path = dir.join("parts/timings-000001.parquet");
+    let md = powder_md(&path);
+    let (_, batches) = store::read_table(&path).unwrap();
+    let b = &batches[0];
+    let k = b.schema().index_of("seconds_total").unwrap();
+    let mut fields: Vec<arrow::datatypes::Field> = b
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| f.as_ref().clone())
+        .collect();
+    fields[k] =
+        arrow::datatypes::Field::new("seconds_total", arrow::datatypes::DataType::UInt32, true);
+    let mut cols: Vec<ArrayRef> = b.columns().to_vec();
+    cols[k] = Arc::new(UInt32Array::from(vec![7]));
+    let schema = Arc::new(arrow::datatypes::Schema::new(fields));
+    let b = RecordBatch::try_new(schema.clone(), cols).unwrap();
+    store::write_table_atomic(&path, schema, &[b], &md).unwrap();
+    let e = err_of(run_scene(&fixtures().scene, &dir));
+    assert!(
+        e.contains("timings-000001.parquet") && e.contains("seconds_total"),
+        "{e}"
+    );
+    assert!(!dir.join("timings.parquet").exists());
+}

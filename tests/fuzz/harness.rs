@@ -59,8 +59,8 @@ pub struct Fixtures {
     pub scene: PathBuf,
     /// A complete run folder with every analysis table.
     pub run: PathBuf,
-    /// A run folder interrupted after cycle 2 of 3: manifest (running) and
-    /// checkpoint.
+    /// A run folder interrupted after cycle 2 of 3: manifest (running),
+    /// checkpoint and the per-cycle parts.
     pub running: PathBuf,
 }
 
@@ -147,6 +147,36 @@ fn make_fixtures() -> Fixtures {
         &md,
     )
     .unwrap();
+    // Its per-cycle parts up to cycle 2, as the run left them.
+    let kind = |k: &str| -> Vec<(String, String)> {
+        md.iter()
+            .map(|(key, v)| match key.as_str() {
+                "powder.kind" => (key.clone(), k.to_string()),
+                _ => (key.clone(), v.clone()),
+            })
+            .collect()
+    };
+    for (rid, c, p) in frames.frames.iter().filter(|f| f.1 <= 2) {
+        let path = running.join(format!("parts/frames-{c:06}.parquet"));
+        let b = store::frame_batch(rid, *c, p);
+        store::write_table(&path, b.schema(), &[b], &kind("frames"), false).unwrap();
+    }
+    for table in ["cycles", "timings"] {
+        let (_, batches) = store::read_table(&run.join(format!("{table}.parquet"))).unwrap();
+        let all = arrow::compute::concat_batches(&batches[0].schema(), &batches).unwrap();
+        let cycles = all
+            .column_by_name("cycle")
+            .unwrap()
+            .as_any()
+            .downcast_ref::<arrow::array::UInt64Array>()
+            .unwrap()
+            .clone();
+        for (row, c) in cycles.values().iter().enumerate().filter(|r| *r.1 <= 2) {
+            let path = running.join(format!("parts/{table}-{c:06}.parquet"));
+            let b = all.slice(row, 1);
+            store::write_table(&path, b.schema(), &[b], &kind(table), false).unwrap();
+        }
+    }
     Fixtures {
         deposit,
         scene,

@@ -51,6 +51,16 @@ pub enum DelaunayError {
     /// Fewer than four points, or all of them coplanar.
     #[error("no tetrahedron: fewer than four points, or all coplanar")]
     Flat,
+    /// The cavity of a point lost its consistency: the exact predicates are
+    /// exact only when their products do not underflow, which subnormal
+    /// coordinates (below 2.2e-308) make them do.
+    #[error(
+        "the triangulation became inconsistent at point {index} (coordinates too small for the exact predicates, such as subnormal numbers)"
+    )]
+    Inconsistent {
+        /// Index of the point being inserted.
+        index: usize,
+    },
 }
 
 /// A Delaunay triangulation.
@@ -247,7 +257,10 @@ impl Builder {
                     0
                 } else {
                     let n = self.tets[nb as usize].n;
-                    (0..4).find(|&f| n[f] == c).expect("adjacency is symmetric")
+                    // Symmetric adjacency, unless underflow fooled a predicate.
+                    (0..4)
+                        .find(|&f| n[f] == c)
+                        .ok_or(DelaunayError::Inconsistent { index: q - 4 })?
                 };
                 let mut v = tet.v;
                 v[k] = q as u32;

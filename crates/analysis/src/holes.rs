@@ -103,9 +103,11 @@ pub enum HoleError {
     /// No bulk slab.
     #[error(transparent)]
     Slab(#[from] SlabError),
-    /// The centres cannot be triangulated (duplicates, NaN).
+    /// The centres cannot be triangulated (duplicates, NaN). The message
+    /// holds the cause, so it is not also a `source` (an error chain would
+    /// print it twice).
     #[error("Delaunay triangulation failed: {0}")]
-    Delaunay(#[from] DelaunayError),
+    Delaunay(DelaunayError),
     /// A bulk hole stays larger than the image band after widening it.
     #[error("a bulk hole of circumradius {radius:.3} exceeds the image band {band:.3}")]
     BandTooNarrow {
@@ -114,6 +116,12 @@ pub enum HoleError {
         /// The widest band tried.
         band: f64,
     },
+}
+
+impl From<DelaunayError> for HoleError {
+    fn from(e: DelaunayError) -> Self {
+        HoleError::Delaunay(e)
+    }
 }
 
 /// The centres and their periodic images within `band` of the box in x and

@@ -731,8 +731,27 @@ pub fn execute(
 fn consolidate(dir: &Path, md: &dyn Fn(&str) -> Vec<(String, String)>) -> Result<()> {
     for table in ["frames", "cycles", "timings"] {
         let mut batches: Vec<RecordBatch> = Vec::new();
+        let mut first_part: Option<PathBuf> = None;
         for c in part_cycles(dir, table)? {
-            batches.extend(store::read_table(&part(dir, table, c))?.1);
+            let path = part(dir, table, c);
+            if table == "frames" {
+                // A part becomes frames.parquet: it gets a frame file's checks.
+                store::read_frames(&path)?;
+            }
+            let (_, b) = store::read_table(&path)?;
+            // Parts of one table are joined: their columns must agree.
+            if let (Some(f), Some(fp)) = (batches.first(), &first_part)
+                && let Some(x) = b.iter().find(|x| x.schema() != f.schema())
+            {
+                bail!(
+                    "{}: columns {} differ from those of {}",
+                    path.display(),
+                    first_difference(&x.schema(), &f.schema()),
+                    fp.display()
+                );
+            }
+            first_part.get_or_insert(path);
+            batches.extend(b);
         }
         let Some(first) = batches.first() else {
             continue;
@@ -749,6 +768,23 @@ fn consolidate(dir: &Path, md: &dyn Fn(&str) -> Vec<(String, String)>) -> Result
         )?;
     }
     Ok(())
+}
+
+/// The first column where two schemas differ, for errors.
+fn first_difference(a: &arrow::datatypes::Schema, b: &arrow::datatypes::Schema) -> String {
+    let show = |f: Option<&Arc<arrow::datatypes::Field>>| {
+        f.map_or("none".to_string(), |f| {
+            format!("`{}` {}", f.name(), f.data_type())
+        })
+    };
+    let k = (0..a.fields().len().max(b.fields().len()))
+        .find(|&k| a.fields().get(k) != b.fields().get(k))
+        .unwrap_or(0);
+    format!(
+        "(column {k}: {} where the other has {})",
+        show(a.fields().get(k)),
+        show(b.fields().get(k))
+    )
 }
 
 /// The short table the run prints: volume fraction and coordination against
