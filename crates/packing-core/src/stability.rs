@@ -283,8 +283,8 @@ const SHORTCUT_MIN_REACTION: f64 = 1e-6;
 /// [`support_triple`] is `[0, 1, 2]`: a shortcut for the common case of a
 /// sphere coming to rest on three, with the same answer.
 ///
-/// Conditions: `|det N| >= 0.01` ([`SHORTCUT_MIN_DET`]; N has the normals as
-/// rows) and every reaction `lambda_k >= 1e-6` ([`SHORTCUT_MIN_REACTION`]) in
+/// Conditions: `|det N| >= 0.01` (`SHORTCUT_MIN_DET`; N has the normals as
+/// rows) and every reaction `lambda_k >= 1e-6` (`SHORTCUT_MIN_REACTION`) in
 /// `e_z = sum lambda_k n_k`. Proof that the
 /// general tests agree: each `|lambda_k| <= 1 / |det N| <= 100` (a cofactor
 /// of unit rows is at most 1), so `Lambda = sum lambda_k <= 300`.

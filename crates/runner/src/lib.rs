@@ -7,6 +7,7 @@
 // `<N>` is the usual placeholder notation, not an HTML tag.
 #![allow(rustdoc::invalid_html_tags)]
 
+pub mod cli;
 pub mod commands;
 pub mod crash;
 pub mod limits;

@@ -26,6 +26,12 @@ pub fn available_memory() -> Option<f64> {
     }
 }
 
+/// The memory a bed, and a read of stored frames, may use: 80 % of what the
+/// machine has available, or 8 GiB where that cannot be read.
+pub fn memory_budget() -> f64 {
+    0.8 * available_memory().unwrap_or(10.0 * 1024.0 * 1024.0 * 1024.0)
+}
+
 /// Bytes in a human unit.
 fn human(bytes: f64) -> String {
     const UNITS: [&str; 6] = ["B", "KiB", "MiB", "GiB", "TiB", "PiB"];
