@@ -1,0 +1,463 @@
+//! The event solvers: where each kind of segment ([`super::path`]) first
+//! meets a sphere it does not keep, or ends by itself.
+//!
+//! Each solver collects the sphere images the segment could meet from the
+//! grid (a ball around the arc travelled, or a vertical cylinder for a fall)
+//! and leaves them in the scan's candidates, which therefore also hold every
+//! contact at the position returned. Along an arc, the roots of a contact
+//! equation `A cos + B sin = C` are found and compared as sines and cosines;
+//! angles are used only on the rare arcs longer than [`SINES_ARC`].
+
+use super::Contact;
+use super::path::{Circle, Fall, Meridian};
+use crate::geometry::{CONTACT_RANGE, Vec3};
+use crate::grid::CellGrid;
+use crate::tolerance::{ANGLE_WINDOW, CONTACT_TOL, SINES_ARC};
+use std::f64::consts::{PI, TAU};
+
+/// What a segment's event search reads and fills: the grid, the sphere
+/// being moved (`skip`), its contacts at the segment's start, the centres of
+/// the contacts the segment keeps, and the candidates it collects.
+pub(super) struct Scan<'a> {
+    pub(super) grid: &'a CellGrid,
+    pub(super) skip: u32,
+    pub(super) contacts: &'a [Contact],
+    pub(super) kept: &'a [Vec3],
+    pub(super) cands: &'a mut Vec<(u32, Vec3)>,
+}
+
+impl Scan<'_> {
+    /// Appends every sphere image other than the moving one whose cell meets
+    /// the box `[lo, hi]` and whose centre is within `r` (plus the contact
+    /// tolerance) of `c`, horizontally if `column`: the candidates a segment
+    /// can meet or end touching. The others cannot be met and cannot touch
+    /// the segment's end.
+    #[inline(always)]
+    fn collect(&mut self, c: Vec3, r: f64, column: bool, lo: Vec3, hi: Vec3) {
+        let (cands, skip) = (&mut *self.cands, self.skip);
+        let r2 = (r + CONTACT_TOL) * (r + CONTACT_TOL);
+        // The filter keeps spheres out to r + CONTACT_TOL; so must the box, or
+        // a sphere touching the path's end from just across a cell boundary
+        // (lattice beds put centres exactly on them) would be missed and the
+        // next segment start inside it.
+        let tol = Vec3::repeat(CONTACT_TOL);
+        let (lo, hi) = (lo - tol, hi + tol);
+        // Two loops, not one with a test per entry: this is the innermost
+        // loop of a deposit.
+        if column {
+            self.grid.for_each_in_box(lo, hi, move |id, q| {
+                let w = q - c;
+                push_if(cands, (id, q), w.x * w.x + w.y * w.y <= r2 && id != skip);
+            });
+        } else {
+            self.grid.for_each_in_box(lo, hi, move |id, q| {
+                push_if(cands, (id, q), (q - c).norm_squared() <= r2 && id != skip);
+            });
+        }
+    }
+
+    /// Whether the image of sphere `id` at `q` touched the moving sphere at
+    /// the segment's start.
+    #[inline(always)]
+    fn is_contact(&self, id: u32, q: &Vec3) -> bool {
+        self.contacts
+            .iter()
+            .any(|c| c.id == id && same_image(&c.centre, q))
+    }
+
+    /// Whether the image at `q` is a contact the segment keeps.
+    #[inline(always)]
+    fn is_kept(&self, q: &Vec3) -> bool {
+        self.kept.iter().any(|c| same_image(q, c))
+    }
+}
+
+/// Appends `x` to `v` if `keep`, without a branch on `keep`: the kernel's
+/// filters pass about half their entries in no predictable pattern, so a
+/// branch would be mispredicted about once per entry.
+#[inline(always)]
+pub(super) fn push_if<T: Copy>(v: &mut Vec<T>, x: T, keep: bool) {
+    v.push(x);
+    let n = v.len() - usize::from(!keep);
+    v.truncate(n);
+}
+
+/// The squared distance below which two centres are one image of a sphere:
+/// the same stored centre reached by two grid queries, whose periodic shifts
+/// may be summed differently (round-off of 1e-15). Not a tolerance of the
+/// physics: images of one sphere are L >= 3 apart and two spheres cannot be
+/// closer than 1 without overlapping, so any threshold between round-off
+/// and 1 gives the same answer.
+const SAME_IMAGE_SQ: f64 = 1e-12;
+
+/// Whether `a` and `b` are the centre of one sphere image (see
+/// [`SAME_IMAGE_SQ`]).
+#[inline]
+fn same_image(a: &Vec3, b: &Vec3) -> bool {
+    (a - b).norm_squared() < SAME_IMAGE_SQ
+}
+
+/// `x.rem_euclid(TAU)`, to the bit, without the library's `fmod` for the
+/// usual `|x| < TAU` (where `x % TAU` is `x` itself).
+#[inline]
+pub(super) fn rem_tau(x: f64) -> f64 {
+    if x.abs() < TAU {
+        if x < 0.0 { x + TAU } else { x }
+    } else {
+        x.rem_euclid(TAU)
+    }
+}
+
+/// The first angle `x >= x0` congruent to `x_root` modulo 2 pi. For a contact
+/// touching at the start, roots within [`ANGLE_WINDOW`] of `x0` are its own
+/// (it is being left) and are skipped; for any other sphere a root that
+/// round-off put just before `x0` counts as `x0`.
+#[inline]
+fn first_root(x_root: f64, x0: f64, in_contact: bool) -> f64 {
+    let d = rem_tau(x_root - x0);
+    if in_contact {
+        if !(ANGLE_WINDOW..=TAU - ANGLE_WINDOW).contains(&d) {
+            f64::INFINITY
+        } else {
+            x0 + d
+        }
+    } else if d > TAU - ANGLE_WINDOW {
+        x0
+    } else {
+        x0 + d
+    }
+}
+
+impl Fall {
+    /// The position at the fall's first event: the first sphere below whose
+    /// unit ball the vertical line enters, or the base. A separating contact
+    /// can never be met again along a line.
+    #[inline(always)]
+    pub(super) fn first_event(&self, scan: &mut Scan) -> Vec3 {
+        let p = self.start;
+        let grid = scan.grid;
+        let mut drop = self.natural_end();
+        // Search downward in slabs, from the highest centre that can be met
+        // (none above the start, none above the local column tops); stop once
+        // nothing lower can be met first.
+        let mut top = p.z.min(grid.top_near(p.x, p.y, 1.0));
+        let mut scanned = 0;
+        let layer = grid.layer_height();
+        loop {
+            // Whole layers of cells, from the one holding top - 2 up; the
+            // box's ends lie inside layers, so the next slab starts at the
+            // layer below and no layer is read twice (its spheres would be
+            // candidates, and contacts, twice).
+            let floor = grid.layer_floor(top - 2.0);
+            scan.collect(
+                p,
+                1.0,
+                true,
+                Vec3::new(p.x - 1.0, p.y - 1.0, floor + 0.5 * layer),
+                Vec3::new(p.x + 1.0, p.y + 1.0, top),
+            );
+            for (id, q) in &scan.cands[scanned..] {
+                let from_other = p - q;
+                let horizontal2 = from_other.x * from_other.x + from_other.y * from_other.y;
+                if horizontal2 >= 1.0 || from_other.z < 0.0 || scan.is_contact(*id, q) {
+                    continue;
+                }
+                let drop_to_contact = (from_other.z - (1.0 - horizontal2).sqrt()).max(0.0);
+                drop = drop.min(drop_to_contact);
+            }
+            scanned = scan.cands.len();
+            // Done once nothing lower can be met first, or the lowest layer
+            // (which holds everything below it) has been read.
+            if floor < p.z - drop - 1.0 || floor <= 0.0 {
+                break;
+            }
+            top = floor - 0.5 * layer;
+        }
+        self.at(drop)
+    }
+}
+
+impl Meridian {
+    /// The position at the meridian's first event, starting from `p`: the
+    /// first sphere the arc meets, or the equator, where the contact is lost.
+    #[inline(always)]
+    pub(super) fn first_event(&self, scan: &mut Scan, p: &Vec3) -> Vec3 {
+        let Meridian {
+            centre: c,
+            out: h,
+            sin0,
+            cos0,
+        } = *self;
+        // The arc c + sin(t) h + cos(t) e_z, t from theta0 to pi/2, lies in
+        // the box spanned by its ends' coordinates (sin t runs over [sin0, 1],
+        // cos t over [0, cos0]), and, being at most a half turn, within half
+        // its chord of the chord's midpoint. A sphere it can meet lies within
+        // 1 of both.
+        let (x_start, x_end) = (c.x + h.x * sin0, c.x + h.x);
+        let (y_start, y_end) = (c.y + h.y * sin0, c.y + h.y);
+        let end = Vec3::new(x_end, y_end, c.z);
+        let reach = CONTACT_RANGE;
+        scan.collect(
+            (p + end) * 0.5,
+            0.5 * (end - p).norm() + 1.0,
+            false,
+            Vec3::new(
+                x_start.min(x_end) - reach,
+                y_start.min(y_end) - reach,
+                c.z - reach,
+            ),
+            Vec3::new(
+                x_start.max(x_end) + reach,
+                y_start.max(y_end) + reach,
+                c.z + cos0 + reach,
+            ),
+        );
+        // The first event, as the sine and cosine of its angle t on the
+        // meridian: the equator, where the contact is lost, unless a root
+        // comes first. Roots are found and compared as sines and cosines (the
+        // arc is less than a quarter turn, so two signs of sines place a root
+        // inside it): no trigonometry.
+        let (mut sin_event, mut cos_event) = (1.0, 0.0);
+        for &(id, q) in scan.cands.iter() {
+            let to_other = q - c;
+            let dist2 = to_other.norm_squared();
+            if dist2 >= 4.0 || scan.is_kept(&q) {
+                continue;
+            }
+            // Contact where u . D = |D|^2 / 2, u = sin(t) h + cos(t) e_z,
+            // i.e. where A sin t + B cos t = k.
+            let (a, b) = (h.dot(&to_other), to_other.z);
+            let k = 0.5 * dist2;
+            // Cheap rejection: the largest value of A sin t + B cos t on the
+            // arc still searched is at an end unless the peak t = atan2(A, B)
+            // lies inside, after the start and before the end.
+            let peak_inside = a * cos0 - b * sin0 >= 0.0 && b * sin_event - a * cos_event >= 0.0;
+            if !peak_inside && a * sin0 + b * cos0 < k && a * sin_event + b * cos_event < k {
+                continue;
+            }
+            let amplitude2 = a * a + b * b;
+            if k * k > amplitude2 {
+                continue;
+            }
+            // f = |D|^2 - 2 R cos(t - alpha) decreases through the root
+            // t = alpha - beta, alpha = atan2(A, B), cos(beta) = k / R.
+            let amplitude = amplitude2.sqrt();
+            let (sin_alpha, cos_alpha) = (a / amplitude, b / amplitude);
+            let cos_beta = (k / amplitude).min(1.0);
+            let sin_beta = ((1.0 - cos_beta) * (1.0 + cos_beta)).max(0.0).sqrt();
+            let (sin_root, cos_root) = (
+                sin_alpha * cos_beta - cos_alpha * sin_beta,
+                cos_alpha * cos_beta + sin_alpha * sin_beta,
+            );
+            // The root's angle after the start, delta = t - theta0.
+            let sin_delta = sin_root * cos0 - cos_root * sin0;
+            let cos_delta = cos_root * cos0 + sin_root * sin0;
+            if cos_delta > 0.0 && sin_delta.abs() < ANGLE_WINDOW {
+                if scan.is_contact(id, &q) {
+                    // A contact touching at the start: this root is its own,
+                    // and it is being left.
+                    continue;
+                }
+                if sin_delta <= 0.0 {
+                    // Round-off put the root just before the start: the
+                    // sphere is met at once.
+                    (sin_event, cos_event) = (sin0, cos0);
+                    continue;
+                }
+            }
+            // After the start and before the event so far.
+            if sin_delta > 0.0 && sin_event * cos_root - cos_event * sin_root > 0.0 {
+                (sin_event, cos_event) = (sin_root, cos_root);
+            }
+        }
+        self.point(sin_event, cos_event)
+    }
+}
+
+impl Circle {
+    /// The position at the circle's first event, starting from `p`: the first
+    /// sphere the arc meets, or its natural end (see
+    /// [`Circle::natural_end`]).
+    #[inline(always)]
+    pub(super) fn first_event(&self, scan: &mut Scan, p: &Vec3) -> Vec3 {
+        let Circle {
+            centre: m,
+            radius: rho,
+            to_lowest: e1,
+            across: e2,
+            phi0,
+            start: (cos_start, sin_start),
+            sense: sigma,
+            tilt,
+            ..
+        } = *self;
+        let reach_of_circle = rho + 1.0;
+        let mut psi_event = self.natural_end() / rho;
+        // The arc's ends in the (e1, e2) plane: for a cheap rejection of
+        // candidates, and the far end for the query.
+        let (mut sin_event, mut cos_event) = (phi0 + sigma * psi_event).sin_cos();
+        let mut short_arc = psi_event <= PI;
+        // Whether roots are compared by sines (below), and whether a sphere
+        // is met before the natural end.
+        let mut by_sines = psi_event <= SINES_ARC;
+        let mut met = false;
+        if short_arc {
+            // The arc travelled, at most a half turn in practice, lies within
+            // half its chord of the chord's midpoint, and the whole circle
+            // within rho sqrt(e1_k^2 + e2_k^2) of m along each axis; only
+            // spheres within 1 of both can be met.
+            let end = self.point(cos_event, sin_event);
+            let mid = (p + end) * 0.5;
+            let r = 0.5 * (end - p).norm() + 1.0;
+            let reach = CONTACT_RANGE;
+            let half = |k: usize| rho * (e1[k] * e1[k] + e2[k] * e2[k]).sqrt() + reach;
+            let (hx, hy, hz) = (half(0), half(1), half(2));
+            scan.collect(
+                mid,
+                r,
+                false,
+                Vec3::new(
+                    (mid.x - r).max(m.x - hx),
+                    (mid.y - r).max(m.y - hy),
+                    (mid.z - r).max(m.z - hz),
+                ),
+                Vec3::new(
+                    (mid.x + r).min(m.x + hx),
+                    (mid.y + r).min(m.y + hy),
+                    (mid.z + r).min(m.z + hz),
+                ),
+            );
+        } else {
+            let (lo, hi) = (
+                Vec3::new(
+                    m.x - reach_of_circle,
+                    m.y - reach_of_circle,
+                    m.z - rho * tilt - 1.0,
+                ),
+                Vec3::new(m.x + reach_of_circle, m.y + reach_of_circle, p.z + 1.0),
+            );
+            scan.collect(m, reach_of_circle, false, lo, hi);
+        }
+        for &(id, q) in scan.cands.iter() {
+            if scan.is_kept(&q) {
+                continue;
+            }
+            let to_other = q - m;
+            let dist2 = to_other.norm_squared();
+            if dist2 >= reach_of_circle * reach_of_circle {
+                continue;
+            }
+            // Contact where A cos(phi) + B sin(phi) = k.
+            let (a, b) = (e1.dot(&to_other), e2.dot(&to_other));
+            let amplitude2 = a * a + b * b;
+            let k = (dist2 + rho * rho - 1.0) / (2.0 * rho);
+            if (k > 0.0 && k * k > amplitude2) || amplitude2 <= 0.0 {
+                continue;
+            }
+            // Cheap rejection: on an arc shorter than a half turn the largest
+            // value of A cos + B sin is at an end unless the peak direction
+            // (A, B) lies between the ends. The far end moves back to each
+            // earlier root found, so spheres that cannot be reached before the
+            // best event so far are skipped without trigonometry.
+            if short_arc {
+                let peak_inside = sigma * (cos_start * b - sin_start * a) >= 0.0
+                    && sigma * (a * sin_event - b * cos_event) >= 0.0;
+                if !peak_inside
+                    && a * cos_start + b * sin_start < k
+                    && a * cos_event + b * sin_event < k
+                {
+                    continue;
+                }
+            }
+            // f decreases (in psi) through phi_root = beta - sigma gamma,
+            // beta = atan2(B, A), cos(gamma) = k / R; its cosine and sine come
+            // from those ratios.
+            let amplitude = amplitude2.sqrt();
+            let (cos_beta, sin_beta) = (a / amplitude, b / amplitude);
+            let cos_gamma = (k / amplitude).clamp(-1.0, 1.0);
+            let sin_gamma = sigma * ((1.0 - cos_gamma) * (1.0 + cos_gamma)).max(0.0).sqrt();
+            let (cos_root, sin_root) = (
+                cos_beta * cos_gamma + sin_beta * sin_gamma,
+                sin_beta * cos_gamma - cos_beta * sin_gamma,
+            );
+            if by_sines {
+                // The root's angle after the start, psi = sigma (phi_root -
+                // phi0), as a sine and a cosine; on an arc of less than a half
+                // turn two signs of sines place it inside.
+                let cos_psi = cos_root * cos_start + sin_root * sin_start;
+                let sin_psi = sigma * (sin_root * cos_start - cos_root * sin_start);
+                if cos_psi > 0.0 && sin_psi.abs() < ANGLE_WINDOW {
+                    if scan.is_contact(id, &q) {
+                        // Its own root: a contact being left.
+                        continue;
+                    }
+                    if sin_psi <= 0.0 {
+                        // Round-off put the root just before the start: the
+                        // sphere is met at once.
+                        (cos_event, sin_event, met) = (cos_start, sin_start, true);
+                        continue;
+                    }
+                }
+                if sin_psi > 0.0 && sigma * (sin_event * cos_root - cos_event * sin_root) > 0.0 {
+                    (cos_event, sin_event, met) = (cos_root, sin_root, true);
+                }
+            } else {
+                // A longer arc (rare): compare angles.
+                let phi_root = sin_root.atan2(cos_root);
+                let psi = first_root(sigma * phi_root, sigma * phi0, scan.is_contact(id, &q))
+                    - sigma * phi0;
+                if psi < psi_event {
+                    psi_event = psi;
+                    (cos_event, sin_event) = if psi == 0.0 {
+                        (cos_start, sin_start)
+                    } else {
+                        (cos_root, sin_root)
+                    };
+                    met = true;
+                    short_arc = psi_event <= PI;
+                    by_sines = psi_event <= SINES_ARC;
+                }
+            }
+        }
+        if met {
+            self.point(cos_event, sin_event)
+        } else {
+            self.at(psi_event * rho)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shortcut gives the library's answer to the bit, on the edges
+    /// (signed zeros, +-TAU and their neighbours, tiny negatives) and on a
+    /// sweep over several turns.
+    #[test]
+    fn rem_tau_is_rem_euclid() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            TAU,
+            -TAU,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            -1e-300,
+            1e300,
+            -1e300,
+        ];
+        for k in [-2.0, -1.0, 1.0, 2.0] {
+            let x: f64 = k * TAU;
+            xs.extend([x.next_up(), x.next_down()]);
+        }
+        xs.extend((-40_000..40_000).map(|i| i as f64 * 7.3e-4 + 1e-9));
+        for x in xs {
+            assert_eq!(
+                rem_tau(x).to_bits(),
+                x.rem_euclid(TAU).to_bits(),
+                "x = {x:e}"
+            );
+        }
+    }
+}

@@ -1,0 +1,461 @@
+//! The settle kernel: move one sphere downhill, everything else held fixed,
+//! until it is stable (model.md section 3).
+//!
+//! The motion is a chain of exact segments, each chosen by
+//! [`stability::steepest_descent`] from the contacts at its start:
+//!
+//! - **free fall** along a vertical line;
+//! - **rolling on one sphere** `j`: a meridian of the unit sphere around
+//!   `c_j`, down to its equator, where the contact is lost;
+//! - **rolling on two spheres** `j, k`: the circle of points at distance 1
+//!   from both, towards its lowest point, until one reaction vanishes.
+//!
+//! A segment ends at its first event: a new contact (a quadratic along a
+//! line, a trigonometric equation `A cos + B sin = C` along an arc), the base,
+//! or the loss of a contact. Contacts are then found afresh, and the next path
+//! is built on the contacts it keeps, so it starts at distance exactly 1 from
+//! them and round-off does not accumulate over long chains of rolls; a sphere
+//! at rest is put at distance exactly 1 from its three supports.
+//!
+//! **Degenerate equilibria.** On an apex, on the symmetric saddle of two
+//! spheres, on an edge of the support triangle, or on supports whose
+//! horizontal projections are collinear, gravity is balanced to first order
+//! but a horizontal direction is free ([`stability::horizontal_escapes`]).
+//! The sphere rolls off along it. Where several are free, the caller's
+//! [`TieBreak`] picks one: a uniformly random angle on an apex, one of the
+//! equivalent directions otherwise (the k-th of the list, k drawn uniformly).
+//!
+//! **Contacts just left.** A sphere that starts a segment touching a contact
+//! it does not keep moves away from it (the descent is allowed); roots of the
+//! contact equation within [`crate::tolerance::ANGLE_WINDOW`] of the start belong to that
+//! contact and are not events. Along a line a separating contact can never be
+//! met again.
+//!
+//! **Supports.** A sphere at rest on more than three spheres keeps the triple
+//! chosen by [`stability::support_triple`] (largest smallest reaction).
+//!
+//! **Layout.** This module holds the settle loop (contacts, descent,
+//! escapes, rest); `path` the three kinds of segment (`Fall`, `Meridian`,
+//! `Circle`), and `events` the event solver of each.
+
+use crate::geometry::{Vec3, in_contact, on_base};
+use crate::grid::CellGrid;
+use crate::packing::{Packing, SphereId, Support};
+use crate::stability::{self, Face};
+use crate::tolerance::{
+    CONTACT_TOL, DEGENERATE_PAIR, ESCAPE_TANGENT_TOL, GRAZE_TOL, MAX_SETTLE_EVENTS,
+};
+use events::{Scan, push_if};
+use path::Path;
+use std::f64::consts::TAU;
+
+mod events;
+mod path;
+
+/// Newton's stop in [`project_onto`]: residuals of the distance equations at
+/// the round-off of a unit distance (a few ulps of 1), which further steps
+/// cannot reduce. A stopping rule of the iteration, not a tolerance of the
+/// physics: whether the projection is taken is decided by [`CONTACT_TOL`].
+const NEWTON_RESIDUAL: f64 = 1e-15;
+
+/// Puts a resting centre at distance exactly 1 from its three supports
+/// (Newton steps on the three distance equations; the corrections are at
+/// round-off level, so two or three steps reach the fixed point). Rolling
+/// segments need no such step: each path is built on its kept contacts, so
+/// it starts at distance exactly 1 from them. Only the supports are used,
+/// never a contact that is being left, which could pull the centre off them.
+///
+/// When the supports are nearly coplanar the step amplifies their residuals
+/// (contacts are found within [`CONTACT_TOL`]): 4e-11 once became a move of
+/// 3e-8, into a fourth contact. A step longer than `CONTACT_TOL` is
+/// therefore not taken; the centre stays where the kernel found it, within
+/// the tolerance of its supports, and a move that short cannot push it into
+/// anything by more than that.
+fn project_onto(p: &mut Vec3, c: [Vec3; 3]) {
+    let start = *p;
+    let mut q = *p;
+    for _ in 0..4 {
+        let w = c.map(|ck| q - ck);
+        let d = w.map(|wk| wk.norm());
+        let r = nalgebra::Vector3::new(d[0] - 1.0, d[1] - 1.0, d[2] - 1.0);
+        if r.amax() < NEWTON_RESIDUAL {
+            break;
+        }
+        let j = nalgebra::Matrix3::from_rows(&[
+            (w[0] / d[0]).transpose(),
+            (w[1] / d[1]).transpose(),
+            (w[2] / d[2]).transpose(),
+        ]);
+        match j.try_inverse() {
+            Some(inv) => q -= inv * r,
+            None => break,
+        }
+    }
+    if (q - start).norm() <= CONTACT_TOL {
+        *p = q;
+    }
+}
+
+/// The source of tie-breaking numbers: uniform in `[0, 1)`. The kernel asks
+/// only at degenerate equilibria, so it costs nothing in ordinary segments.
+pub trait TieBreak {
+    /// A number uniform in `[0, 1)`.
+    fn uniform(&mut self) -> f64;
+}
+
+impl<F: FnMut() -> f64> TieBreak for F {
+    fn uniform(&mut self) -> f64 {
+        self()
+    }
+}
+
+/// Why a settle call failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SettleError {
+    /// No rest within [`MAX_SETTLE_EVENTS`] segments.
+    #[error(
+        "sphere {sphere} did not come to rest within {events} kernel events; last position {position:?}, contacts {contacts:?}"
+    )]
+    NoRest {
+        /// The sphere being settled.
+        sphere: u32,
+        /// How many events were taken.
+        events: usize,
+        /// Its last (unwrapped) position.
+        position: [f64; 3],
+        /// Its contact set at that moment.
+        contacts: Vec<u32>,
+    },
+    /// A non-finite position (corrupt input).
+    #[error("sphere {sphere} has a non-finite position {position:?}")]
+    NonFinite {
+        /// The sphere being settled.
+        sphere: u32,
+        /// Its position.
+        position: [f64; 3],
+    },
+}
+
+/// What a settle call did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SettleOutcome {
+    /// Kernel segments taken (0 when the sphere was already stable).
+    pub segments: usize,
+    /// Height lost, start minus end.
+    pub drop: f64,
+    /// Straight-line distance from start to end (unwrapped).
+    pub displacement: f64,
+    /// What it rests on now.
+    pub support: Support,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Contact {
+    id: u32,
+    /// Centre of the touching image, in the frame of the moving sphere.
+    centre: Vec3,
+}
+
+/// The kernel with its scratch buffers; reuse one across calls to avoid
+/// allocation in hot loops.
+#[derive(Debug, Clone)]
+pub struct Settler {
+    max_events: usize,
+    /// Positions at the end of each segment of the last call, when tracing.
+    trace: Option<Vec<Vec3>>,
+    contacts: Vec<Contact>,
+    normals: Vec<Vec3>,
+    /// Sphere images the last segment could meet (id, centre in its frame).
+    cands: Vec<(u32, Vec3)>,
+    escapes: Vec<Vec3>,
+}
+
+/// The length of the probe along each way out of a degenerate equilibrium
+/// in [`Settler::escape_face`]. A probe length, not a tolerance: it only
+/// ranks the ways out by their second-order drops (of order its square,
+/// 1e-8, far above round-off); the segment then taken finds its events
+/// exactly.
+const ESCAPE_PROBE: f64 = 1e-4;
+
+impl Default for Settler {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Settler {
+    /// A kernel with empty scratch buffers and the event bound
+    /// [`MAX_SETTLE_EVENTS`].
+    pub fn new() -> Self {
+        Self {
+            max_events: MAX_SETTLE_EVENTS,
+            trace: None,
+            contacts: Vec::new(),
+            normals: Vec::new(),
+            cands: Vec::new(),
+            escapes: Vec::new(),
+        }
+    }
+
+    /// The same kernel with another bound on events per call.
+    pub fn with_max_events(mut self, max_events: usize) -> Self {
+        self.max_events = max_events;
+        self
+    }
+
+    /// The same kernel, recording the position after every segment.
+    pub fn with_trace(mut self) -> Self {
+        self.trace = Some(Vec::new());
+        self
+    }
+
+    /// Positions (in the frame of the start, unwrapped) at the end of each
+    /// segment of the last call; empty unless built [`Settler::with_trace`].
+    pub fn trace(&self) -> &[Vec3] {
+        self.trace.as_deref().unwrap_or(&[])
+    }
+
+    /// Settles sphere `i` of `packing` against all the others where they are,
+    /// updating its position, image counters, support and its grid entry.
+    /// The grid must hold every other sphere of the packing at its current
+    /// place; sphere `i` itself may be absent (it is put at its final place).
+    pub fn settle(
+        &mut self,
+        packing: &mut Packing,
+        grid: &mut CellGrid,
+        i: usize,
+        tie: &mut impl TieBreak,
+    ) -> Result<SettleOutcome, SettleError> {
+        let start = packing.pos[i];
+        if !(start.x.is_finite() && start.y.is_finite() && start.z.is_finite()) {
+            return Err(SettleError::NonFinite {
+                sphere: i as u32,
+                position: start.into(),
+            });
+        }
+        let mut p = start;
+        let mut segments = 0;
+        if let Some(t) = &mut self.trace {
+            t.clear();
+        }
+        let support = loop {
+            if segments == 0 {
+                // A sphere above every column near it (a new drop) has no
+                // contacts; the column tops say so without a grid scan.
+                if p.z > grid.top_near(p.x, p.y, 1.0) + 1.0 + CONTACT_TOL {
+                    self.contacts.clear();
+                } else {
+                    self.gather_contacts(grid, i, &p);
+                }
+            } else {
+                self.contacts_from_candidates(&p);
+            }
+            if on_base(p.z) {
+                p.z = p.z.max(0.5);
+                break Support::Base;
+            }
+            self.normals.clear();
+            self.normals
+                .extend(self.contacts.iter().map(|c| (p - c.centre).normalize()));
+            if stability::clearly_stable_triple(&self.normals) {
+                // What the general test below concludes for these three
+                // normals, without its search (see the function's proof).
+                let mut ids = [0, 1, 2].map(|k| SphereId(self.contacts[k].id));
+                ids.sort();
+                project_onto(&mut p, [0, 1, 2].map(|k| self.contacts[k].centre));
+                break Support::Spheres(ids);
+            }
+            let (face, dir) = match stability::steepest_descent(&self.normals) {
+                Some(d) => (d.face, d.dir),
+                None => {
+                    stability::horizontal_escapes_into(&self.normals, &mut self.escapes);
+                    let escapes = &self.escapes;
+                    if escapes.is_empty() {
+                        let t = stability::support_triple(&self.normals)
+                            .expect("a strictly stable sphere has a support triple");
+                        let mut ids = t.map(|k| SphereId(self.contacts[k].id));
+                        ids.sort();
+                        project_onto(&mut p, t.map(|k| self.contacts[k].centre));
+                        break Support::Spheres(ids);
+                    }
+                    let e = if escapes.len() == 1 && escapes[0] == Vec3::zeros() {
+                        let a = TAU * tie.uniform();
+                        Vec3::new(a.cos(), a.sin(), 0.0)
+                    } else if escapes.len() == 1 {
+                        escapes[0]
+                    } else {
+                        let k = ((tie.uniform() * escapes.len() as f64) as usize)
+                            .min(escapes.len() - 1);
+                        escapes[k]
+                    };
+                    (self.escape_face(&p, &e), e)
+                }
+            };
+            segments += 1;
+            if segments > self.max_events {
+                let l = packing.bbox.length();
+                let q = p + Vec3::new(
+                    l * packing.image[i][0] as f64,
+                    l * packing.image[i][1] as f64,
+                    0.0,
+                );
+                return Err(SettleError::NoRest {
+                    sphere: i as u32,
+                    events: segments - 1,
+                    position: q.into(),
+                    contacts: self.contacts.iter().map(|c| c.id).collect(),
+                });
+            }
+            p = self.segment(grid, i, &p, face, &dir);
+            if let Some(t) = &mut self.trace {
+                t.push(p);
+            }
+        };
+        let moved = p - start;
+        packing.set_position(i, p);
+        packing.support[i] = support;
+        grid.update(i as u32, &packing.pos[i]);
+        Ok(SettleOutcome {
+            segments,
+            drop: start.z - p.z,
+            displacement: moved.norm(),
+            support,
+        })
+    }
+
+    /// The contacts at the end of a segment, from the images it scanned.
+    fn contacts_from_candidates(&mut self, p: &Vec3) {
+        self.contacts.clear();
+        for &(id, centre) in &self.cands {
+            push_if(
+                &mut self.contacts,
+                Contact { id, centre },
+                in_contact((centre - p).norm_squared()),
+            );
+        }
+    }
+
+    /// All spheres (images) within contact tolerance of `p`, except `i`.
+    fn gather_contacts(&mut self, grid: &CellGrid, i: usize, p: &Vec3) {
+        self.contacts.clear();
+        let contacts = &mut self.contacts;
+        grid.for_each_contact(*p, i as u32, |id, centre, _| {
+            contacts.push(Contact { id, centre });
+        });
+    }
+
+    /// The face along which a degenerate equilibrium is left in the
+    /// horizontal direction `e`. Candidates keep contacts tangent to `e`: one
+    /// contact directly below (an apex) or a pair. Each is followed for a
+    /// short probe length; the one that drops furthest without entering any
+    /// other contact is taken (the second-order steepest descent). This
+    /// decides, for example, that a sphere on three supports in one vertical
+    /// plane rolls over the middle one and leaves the outer two.
+    fn escape_face(&self, p: &Vec3, e: &Vec3) -> Face {
+        let tangent: Vec<usize> = (0..self.normals.len())
+            .filter(|&k| self.normals[k].dot(e).abs() <= ESCAPE_TANGENT_TOL)
+            .collect();
+        let mut faces: Vec<Face> = Vec::new();
+        for (x, &a) in tangent.iter().enumerate() {
+            if self.normals[a].xy().norm() <= ESCAPE_TANGENT_TOL {
+                faces.push(Face::One(a));
+            }
+            for &b in &tangent[x + 1..] {
+                if self.normals[a].cross(&self.normals[b]).norm() > DEGENERATE_PAIR {
+                    faces.push(Face::Two(a, b));
+                }
+            }
+        }
+        let mut best: Option<(Face, f64)> = None;
+        for &face in &faces {
+            let (centre_a, centre_b) = self.face_centres(face);
+            let q = Path::new(p, face, centre_a, centre_b, e).at(ESCAPE_PROBE);
+            let clear = self
+                .contacts
+                .iter()
+                .all(|c| (q - c.centre).norm() >= 1.0 - GRAZE_TOL);
+            let drop = p.z - q.z;
+            if clear && best.is_none_or(|(_, d)| drop > d) {
+                best = Some((face, drop));
+            }
+        }
+        best.map(|(f, _)| f)
+            .or(faces.first().copied())
+            .unwrap_or(Face::Free)
+    }
+
+    /// The centres of the contacts a face keeps.
+    fn face_centres(&self, face: Face) -> (Vec3, Vec3) {
+        match face {
+            Face::Free => (Vec3::zeros(), Vec3::zeros()),
+            Face::One(a) => (self.contacts[a].centre, self.contacts[a].centre),
+            Face::Two(a, b) => (self.contacts[a].centre, self.contacts[b].centre),
+        }
+    }
+
+    /// Runs one segment from `p` along `face` in direction `dir` and returns
+    /// the position at its first event. Every sphere image the segment could
+    /// meet is left in `self.cands`, which therefore also holds every contact
+    /// at the returned position.
+    fn segment(&mut self, grid: &CellGrid, i: usize, p: &Vec3, face: Face, dir: &Vec3) -> Vec3 {
+        self.cands.clear();
+        let (centre_a, centre_b) = self.face_centres(face);
+        let kept_centres = [centre_a, centre_b];
+        let kept = match face {
+            Face::Free => &kept_centres[..0],
+            Face::One(_) => &kept_centres[..1],
+            Face::Two(..) => &kept_centres[..],
+        };
+        let mut scan = Scan {
+            grid,
+            skip: i as u32,
+            contacts: &self.contacts,
+            kept,
+            cands: &mut self.cands,
+        };
+        match Path::new(p, face, centre_a, centre_b, dir) {
+            Path::Fall(fall) => fall.first_event(&mut scan),
+            Path::Meridian(meridian) => meridian.first_event(&mut scan, p),
+            Path::Circle(circle) => circle.first_event(&mut scan, p),
+        }
+    }
+}
+
+#[cfg(test)]
+mod projection_tests {
+    use super::*;
+
+    /// A well-conditioned tripod: the centre is put at distance 1 from all
+    /// three to round-off. A nearly flat one (normals coplanar to 1e-4) with
+    /// residuals of 4e-11: the Newton step would be some 1e-7 long and is not
+    /// taken, so the centre moves by no more than the contact tolerance.
+    #[test]
+    fn projection_is_exact_on_a_tripod_and_bounded_on_a_flat_one() {
+        let s = (8.0f64 / 9.0).sqrt();
+        let tri = [
+            Vec3::new(s, 0.0, 1.0 / 3.0),
+            Vec3::new(-s / 2.0, s * 3f64.sqrt() / 2.0, 1.0 / 3.0),
+            Vec3::new(-s / 2.0, -s * 3f64.sqrt() / 2.0, 1.0 / 3.0),
+        ];
+        let mut p = Vec3::new(3e-11, -2e-11, 1e-11);
+        let c = tri.map(|n| Vec3::zeros() - n);
+        project_onto(&mut p, c);
+        for ck in c {
+            assert!(((p - ck).norm() - 1.0).abs() < 1e-15);
+        }
+        // Normals in the plane z = 0.99 x to within 1e-4, residuals 4e-11.
+        let flat = [
+            Vec3::new(0.5, 0.0, 0.495).normalize(),
+            Vec3::new(-0.5, 0.5, -0.495 + 1e-4).normalize(),
+            Vec3::new(-0.5, -0.5, -0.495).normalize(),
+        ];
+        let c = [
+            Vec3::zeros() - flat[0] * (1.0 + 4e-11),
+            Vec3::zeros() - flat[1],
+            Vec3::zeros() - flat[2] * (1.0 - 4e-11),
+        ];
+        let mut p = Vec3::zeros();
+        project_onto(&mut p, c);
+        assert!(p.norm() <= CONTACT_TOL, "moved by {}", p.norm());
+    }
+}

@@ -1,0 +1,224 @@
+//! The three kinds of segment a settle is made of, each parametrized by its
+//! path length `s >= 0` from the segment's start: where it is after `s`, and
+//! at which length it ends by itself (contact lost, lowest point, base)
+//! unless a new contact comes first. Their event solvers are in
+//! [`super::events`].
+
+use super::events::rem_tau;
+use crate::geometry::Vec3;
+use crate::stability::Face;
+use std::f64::consts::FRAC_PI_2;
+
+/// A vertical fall from `start`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Fall {
+    pub(super) start: Vec3,
+}
+
+/// A roll on one sphere: the meridian of the unit sphere around the kept
+/// contact's centre `centre`, `centre + sin(theta) out + cos(theta) e_z`,
+/// from the start's angle `theta0` (given by its sine and cosine) down to
+/// the equator, `theta = pi/2`, where the contact is lost. `out` is the
+/// horizontal unit vector of the roll's direction.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Meridian {
+    pub(super) centre: Vec3,
+    pub(super) out: Vec3,
+    pub(super) sin0: f64,
+    pub(super) cos0: f64,
+}
+
+/// A roll on two spheres: the circle of points at distance 1 from both kept
+/// centres, `centre + radius (cos(phi) to_lowest + sin(phi) across)`, with
+/// `phi = phi0 + sense psi` for the angle `psi >= 0` travelled (path length
+/// `radius psi`). `to_lowest` points from the circle's centre to its lowest
+/// point; `across = axis x to_lowest`; `start` is `(cos(phi0), sin(phi0))`;
+/// `tilt` is the horizontal part of the unit axis (the sine of its angle to
+/// the vertical); the reaction of the higher contact vanishes where
+/// `cos(phi) = -kappa`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Circle {
+    pub(super) centre: Vec3,
+    pub(super) radius: f64,
+    pub(super) to_lowest: Vec3,
+    pub(super) across: Vec3,
+    pub(super) phi0: f64,
+    pub(super) start: (f64, f64),
+    pub(super) sense: f64,
+    pub(super) tilt: f64,
+    pub(super) kappa: f64,
+}
+
+/// A segment's path.
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Path {
+    Fall(Fall),
+    Meridian(Meridian),
+    Circle(Circle),
+}
+
+impl Path {
+    /// The path from `p` that keeps the contacts of `face` (centres
+    /// `centre_a` and, on two, `centre_b`), starting along `dir`.
+    pub(super) fn new(p: &Vec3, face: Face, centre_a: Vec3, centre_b: Vec3, dir: &Vec3) -> Path {
+        match face {
+            Face::Free => Path::Fall(Fall { start: *p }),
+            Face::One(_) => Path::Meridian(Meridian::new(p, centre_a, dir)),
+            Face::Two(..) => Path::Circle(Circle::new(p, centre_a, centre_b, dir)),
+        }
+    }
+
+    /// The position after a path length `s`.
+    pub(super) fn at(&self, s: f64) -> Vec3 {
+        match self {
+            Path::Fall(fall) => fall.at(s),
+            Path::Meridian(meridian) => meridian.at(s),
+            Path::Circle(circle) => circle.at(s),
+        }
+    }
+}
+
+impl Fall {
+    /// The length at which the fall meets the base.
+    pub(super) fn natural_end(&self) -> f64 {
+        self.start.z - 0.5
+    }
+
+    pub(super) fn at(&self, s: f64) -> Vec3 {
+        let p0 = self.start;
+        Vec3::new(p0.x, p0.y, p0.z - s)
+    }
+}
+
+impl Meridian {
+    fn new(p: &Vec3, centre: Vec3, dir: &Vec3) -> Meridian {
+        let normal = (p - centre).normalize();
+        let dir_h = Vec3::new(dir.x, dir.y, 0.0);
+        let dir_h_len = dir_h.norm();
+        let out = if dir_h_len > 0.0 {
+            dir_h / dir_h_len
+        } else {
+            Vec3::x()
+        };
+        // The start's angle from the top, in [0, pi/2], as its sine and
+        // cosine: the kernel never needs the angle itself.
+        let along = normal.dot(&out).max(0.0);
+        let (sin0, cos0) = if normal.z > 0.0 {
+            // Both are at most 1: no need for hypot's guards.
+            let r = (along * along + normal.z * normal.z).sqrt();
+            (along / r, normal.z / r)
+        } else {
+            (1.0, 0.0)
+        };
+        Meridian {
+            centre,
+            out,
+            sin0,
+            cos0,
+        }
+    }
+
+    pub(super) fn at(&self, s: f64) -> Vec3 {
+        let Meridian {
+            centre: c,
+            out: h,
+            sin0,
+            cos0,
+        } = *self;
+        let (sin_s, cos_s) = s.sin_cos();
+        let (sin_t, cos_t) = (sin0 * cos_s + cos0 * sin_s, cos0 * cos_s - sin0 * sin_s);
+        if cos_t <= 0.0 || s >= FRAC_PI_2 {
+            // The equator exactly, so the contact just left is level.
+            Vec3::new(c.x + h.x, c.y + h.y, c.z)
+        } else {
+            c + h * sin_t + Vec3::z() * cos_t
+        }
+    }
+
+    /// The point at the angle whose sine and cosine are given.
+    pub(super) fn point(&self, sin_t: f64, cos_t: f64) -> Vec3 {
+        self.centre + self.out * sin_t + Vec3::z() * cos_t
+    }
+}
+
+impl Circle {
+    fn new(p: &Vec3, centre_a: Vec3, centre_b: Vec3, dir: &Vec3) -> Circle {
+        let between = centre_b - centre_a;
+        let dist = between.norm();
+        let axis = between / dist;
+        let centre = (centre_a + centre_b) * 0.5;
+        let radius = (1.0 - 0.25 * dist * dist).max(0.0).sqrt();
+        let tilt = (1.0 - axis.z * axis.z).max(0.0).sqrt();
+        let to_lowest = (Vec3::new(0.0, 0.0, -1.0) + axis * axis.z) / tilt;
+        let across = axis.cross(&to_lowest);
+        let w0 = p - centre;
+        let (wc, ws) = (w0.dot(&to_lowest), w0.dot(&across));
+        let phi0 = ws.atan2(wc);
+        let wr = (wc * wc + ws * ws).sqrt();
+        let start = if wr > 0.0 {
+            (wc / wr, ws / wr)
+        } else {
+            (1.0, 0.0)
+        };
+        // The tangent of increasing phi, up to the factor radius > 0, which
+        // the sign below does not need.
+        let tangent = across * wc - to_lowest * ws;
+        let sense = if dir.dot(&tangent) >= 0.0 { 1.0 } else { -1.0 };
+        // One reaction vanishes where cos(phi) = -kappa (see `natural_end`).
+        let kappa = 2.0 * axis.z.abs() * radius / (dist * tilt);
+        Circle {
+            centre,
+            radius,
+            to_lowest,
+            across,
+            phi0,
+            start,
+            sense,
+            tilt,
+            kappa,
+        }
+    }
+
+    /// The length at which the roll ends without meeting a new sphere: its
+    /// lowest point, the loss of the higher contact's reaction, or the base.
+    pub(super) fn natural_end(&self) -> f64 {
+        let Circle {
+            centre: m,
+            radius: rho,
+            phi0,
+            sense: sigma,
+            tilt,
+            kappa,
+            ..
+        } = *self;
+        // Angle travelled to the lowest point (phi = 0).
+        let psi_low = rem_tau(-sigma * phi0);
+        let mut best = psi_low;
+        // The reaction of the higher contact vanishes at cos(phi) = -kappa,
+        // kappa = 2 |a_z| rho / (|D| tilt), where the sphere starts to roll on
+        // the lower one alone.
+        if kappa < 1.0 {
+            best = best.min((psi_low - (-kappa).acos()).max(0.0));
+        }
+        // The base: m_z - rho tilt cos(phi) = 1/2.
+        let cos_base = (m.z - 0.5) / (rho * tilt);
+        if cos_base <= 1.0 {
+            let hit = psi_low - cos_base.max(-1.0).acos();
+            if hit >= 0.0 {
+                best = best.min(hit);
+            }
+        }
+        best * rho
+    }
+
+    pub(super) fn at(&self, s: f64) -> Vec3 {
+        let phi = self.phi0 + self.sense * s / self.radius;
+        let (sin_phi, cos_phi) = phi.sin_cos();
+        self.point(cos_phi, sin_phi)
+    }
+
+    /// The point at the angle phi whose cosine and sine are given.
+    pub(super) fn point(&self, cos_phi: f64, sin_phi: f64) -> Vec3 {
+        self.centre + (self.to_lowest * cos_phi + self.across * sin_phi) * self.radius
+    }
+}
