@@ -13,7 +13,7 @@
 //! over frames sum per-frame partial results in frame order, so the tables
 //! have the same bits for any number of threads.
 
-use crate::commands::run::{Manifest, read_manifest};
+use crate::commands::run::{Manifest, RunStatus, read_manifest};
 use crate::progress::Progress;
 use crate::store::{self, batch_of, keys};
 use analysis::contacts::{ContactAutocorrelation, ContactFrame};
@@ -161,7 +161,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     let manifest = read_manifest(dir)?
         .ok_or_else(|| anyhow!("{}: not a run folder (no manifest.json)", dir.display()))?;
     let frames_path = dir.join("frames.parquet");
-    if manifest.status != "complete" || !frames_path.exists() {
+    if manifest.status != RunStatus::Complete || !frames_path.exists() {
         bail!(
             "{}: the run is not complete ({} of {} cycles; `powder run` resumes it)",
             dir.display(),

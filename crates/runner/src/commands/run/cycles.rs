@@ -1,0 +1,298 @@
+//! The per-cycle tables: one row of `cycles.parquet` per cycle (the bulk
+//! and surface measures and what each phase did), its writing and its
+//! reading back on resume, and the row of `timings.parquet`. The columns of
+//! `cycles.parquet` are written and read here and nowhere else.
+
+use super::*;
+
+/// One row of `cycles.parquet`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CycleRow {
+    /// Cycle number (0 = the initial configuration).
+    pub cycle: u64,
+    /// Stage index (0 for the initial configuration too).
+    pub stage: u32,
+    /// Intensity of the stage (NaN for cycle 0).
+    pub eps: f64,
+    /// Bulk volume fraction after the cycle.
+    pub phi_bulk: Option<f64>,
+    /// Bulk mean coordination after the cycle.
+    pub coordination_bulk: Option<f64>,
+    /// Bulk slab bounds.
+    pub slab: Option<(f64, f64)>,
+    /// Pairs of spheres that support each other (0 for a deposit).
+    pub mutual_supports: u64,
+    /// Bed height z0.
+    pub z0: f64,
+    /// Surface width.
+    pub sigma2: f64,
+    /// The cycle's own diagnostics (None for cycle 0).
+    pub report: Option<CycleReport>,
+}
+
+/// Bulk and surface measures of a configuration (parallel where it helps;
+/// the values do not depend on the number of threads).
+pub(super) fn measure(
+    cycle: u64,
+    stage: u32,
+    eps: f64,
+    p: &Packing,
+    report: Option<CycleReport>,
+) -> CycleRow {
+    let surf = surface_of(p);
+    let (v, c) = rayon::join(
+        || {
+            let mut v = VolumeFraction::new(BULK_MARGIN);
+            v.accumulate(cycle, p).ok().map(|_| v.finish()[0])
+        },
+        || {
+            let mut c = Coordination::new(BULK_MARGIN);
+            c.accumulate(cycle, p).ok().map(|_| c.finish().remove(0))
+        },
+    );
+    CycleRow {
+        cycle,
+        stage,
+        eps,
+        phi_bulk: v.map(|v| v.phi),
+        coordination_bulk: c.map(|c| c.mean),
+        slab: v.map(|v| (v.slab.lo, v.slab.hi)),
+        mutual_supports: p.mutual_support_pairs() as u64,
+        z0: surf.z0,
+        sigma2: surf.sigma2,
+        report,
+    }
+}
+
+pub(super) fn opt(v: f64) -> Option<f64> {
+    (!v.is_nan()).then_some(v)
+}
+
+/// N_MC of a cycle: 0 for a cycle without Monte Carlo, as the table has
+/// always said (its other Monte Carlo columns are null there).
+pub(super) fn mc_trials(c: &CycleReport) -> u64 {
+    c.consolidation.map_or(0, |m| m.trials)
+}
+
+/// `cycles.parquet` rows as a record batch.
+pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
+    let f = |g: &dyn Fn(&CycleRow) -> Option<f64>| -> ArrayRef {
+        Arc::new(rows.iter().map(g).collect::<Float64Array>())
+    };
+    let u = |g: &dyn Fn(&CycleReport) -> u64| -> ArrayRef {
+        Arc::new(
+            rows.iter()
+                .map(|r| r.report.as_ref().map(g))
+                .collect::<UInt64Array>(),
+        )
+    };
+    let cols: Vec<(&str, ArrayRef)> = vec![
+        (
+            "run_id",
+            Arc::new(StringArray::from(vec![run_id; rows.len()])),
+        ),
+        (
+            "cycle",
+            Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.cycle))),
+        ),
+        (
+            "stage",
+            Arc::new(UInt32Array::from_iter_values(rows.iter().map(|r| r.stage))),
+        ),
+        ("eps", f(&|r| opt(r.eps))),
+        ("phi_bulk", f(&|r| r.phi_bulk)),
+        ("coordination_bulk", f(&|r| r.coordination_bulk)),
+        ("slab_lo", f(&|r| r.slab.map(|s| s.0))),
+        ("slab_hi", f(&|r| r.slab.map(|s| s.1))),
+        ("z0", f(&|r| opt(r.z0))),
+        ("sigma2", f(&|r| opt(r.sigma2))),
+        (
+            "phi_bed_dilated",
+            f(&|r| {
+                r.report
+                    .as_ref()
+                    .and_then(|c| c.dilation)
+                    .map(|d| d.phi_bed)
+            }),
+        ),
+        (
+            "phi_bed_consolidated",
+            f(&|r| {
+                r.report
+                    .as_ref()
+                    .and_then(|c| c.consolidation)
+                    .map(|m| m.phi_bed)
+            }),
+        ),
+        (
+            "lateral_kept",
+            u(&|c| c.dilation.map_or(0, |d| d.lateral_kept)),
+        ),
+        ("mc_trials", u(&mc_trials)),
+        (
+            "mc_trials_per_sphere",
+            f(&|r| r.report.as_ref().map(|c| mc_trials(c) as f64 / n as f64)),
+        ),
+        (
+            "mc_accepted",
+            u(&|c| c.consolidation.map_or(0, |m| m.accepted)),
+        ),
+        (
+            "mc_last_acceptance",
+            f(&|r| {
+                r.report
+                    .as_ref()
+                    .and_then(|c| c.consolidation)
+                    .map(|m| m.last_acceptance)
+            }),
+        ),
+        ("settles", u(&|c| c.stabilization.map_or(0, |s| s.settles))),
+        (
+            "resettles",
+            u(&|c| c.stabilization.map_or(0, |s| s.resettles)),
+        ),
+        (
+            "mutual_supports",
+            Arc::new(UInt64Array::from_iter_values(
+                rows.iter().map(|r| r.mutual_supports),
+            )),
+        ),
+    ];
+    let nullable = [
+        "eps",
+        "phi_bulk",
+        "coordination_bulk",
+        "slab_lo",
+        "slab_hi",
+        "z0",
+        "sigma2",
+        "phi_bed_dilated",
+        "phi_bed_consolidated",
+        "lateral_kept",
+        "mc_trials",
+        "mc_trials_per_sphere",
+        "mc_accepted",
+        "mc_last_acceptance",
+        "settles",
+        "resettles",
+    ];
+    batch_of(cols, &nullable)
+}
+
+pub(super) fn timings_batch(run_id: &str, cycle: u64, r: &CycleReport) -> RecordBatch {
+    let total: f64 = r.seconds.iter().map(|(_, s)| s).sum();
+    let col = |v: Option<f64>| -> ArrayRef { Arc::new(Float64Array::from(vec![v])) };
+    batch_of(
+        vec![
+            ("run_id", Arc::new(StringArray::from(vec![run_id]))),
+            ("cycle", Arc::new(UInt64Array::from(vec![cycle]))),
+            ("seconds_dilation", col(r.seconds_of(PhaseKind::Dilation))),
+            (
+                "seconds_consolidation",
+                col(r.seconds_of(PhaseKind::Consolidation)),
+            ),
+            (
+                "seconds_stabilization",
+                col(r.seconds_of(PhaseKind::Stabilization)),
+            ),
+            ("seconds_total", col(Some(total))),
+        ],
+        &[
+            "seconds_dilation",
+            "seconds_consolidation",
+            "seconds_stabilization",
+        ],
+    )
+}
+
+/// Reads the cycle rows back from `cycles` parts or the consolidated table.
+pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
+    let (_, batches) = store::read_table(path)?;
+    let mut rows = Vec::new();
+    for b in &batches {
+        let get = |name: &str| -> Result<&Float64Array> {
+            b.column_by_name(name)
+                .and_then(|c| c.as_any().downcast_ref::<Float64Array>())
+                .ok_or_else(|| {
+                    anyhow!("{}: column `{name}` is missing or mistyped", path.display())
+                })
+        };
+        let getu = |name: &str| -> Result<&UInt64Array> {
+            b.column_by_name(name)
+                .and_then(|c| c.as_any().downcast_ref::<UInt64Array>())
+                .ok_or_else(|| {
+                    anyhow!("{}: column `{name}` is missing or mistyped", path.display())
+                })
+        };
+        let stage = b
+            .column_by_name("stage")
+            .and_then(|c| c.as_any().downcast_ref::<UInt32Array>())
+            .ok_or_else(|| anyhow!("{}: column `stage` is missing or mistyped", path.display()))?;
+        let val = |a: &Float64Array, r: usize| {
+            if a.is_valid(r) {
+                Some(a.value(r))
+            } else {
+                None
+            }
+        };
+        use arrow::array::Array;
+        let (cycle, eps, phi, co, lo, hi, z0, s2) = (
+            getu("cycle")?,
+            get("eps")?,
+            get("phi_bulk")?,
+            get("coordination_bulk")?,
+            get("slab_lo")?,
+            get("slab_hi")?,
+            get("z0")?,
+            get("sigma2")?,
+        );
+        let (pd, pc, acc) = (
+            get("phi_bed_dilated")?,
+            get("phi_bed_consolidated")?,
+            get("mc_last_acceptance")?,
+        );
+        let (lat, tr, ta, se, rs, ms) = (
+            getu("lateral_kept")?,
+            getu("mc_trials")?,
+            getu("mc_accepted")?,
+            getu("settles")?,
+            getu("resettles")?,
+            getu("mutual_supports")?,
+        );
+        for r in 0..b.num_rows() {
+            // A shaken cycle's row; the Monte Carlo's columns are null when
+            // the cycle had none.
+            let report = lat.is_valid(r).then(|| CycleReport {
+                dilation: val(pd, r).map(|phi_bed| DilationReport {
+                    phi_bed,
+                    lateral_kept: lat.value(r),
+                }),
+                consolidation: val(pc, r).map(|phi_bed| ConsolidationReport {
+                    trials: tr.value(r),
+                    accepted: ta.value(r),
+                    last_acceptance: val(acc, r).unwrap_or(f64::NAN),
+                    phi_bed,
+                }),
+                stabilization: Some(StabilizationReport {
+                    settles: se.value(r),
+                    resettles: rs.value(r),
+                }),
+                mutual_supports: ms.value(r),
+                seconds: Vec::new(),
+            });
+            rows.push(CycleRow {
+                cycle: cycle.value(r),
+                stage: stage.value(r),
+                eps: val(eps, r).unwrap_or(f64::NAN),
+                phi_bulk: val(phi, r),
+                coordination_bulk: val(co, r),
+                slab: val(lo, r).zip(val(hi, r)),
+                mutual_supports: ms.value(r),
+                z0: val(z0, r).unwrap_or(f64::NAN),
+                sigma2: val(s2, r).unwrap_or(f64::NAN),
+                report,
+            });
+        }
+    }
+    Ok(rows)
+}
