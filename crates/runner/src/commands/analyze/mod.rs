@@ -1,0 +1,450 @@
+//! `powder analyze RUN_DIR`: the measurement passes of model.md section 7
+//! over a run's stored frames, one or more Parquet tables per pass in
+//! `RUN_DIR/analysis/` (docs/data-format.md).
+//!
+//! Never re-simulates. A pass is recomputed only when its tables are
+//! missing, or were made by another version of the pass, with other
+//! parameters or from other input (the frames' content hash; for `steady`,
+//! the keys of the tables it summarizes); `--force` recomputes anyway. Each
+//! table records its pass, version, parameters, input and run in its
+//! metadata, which is what the next call compares.
+//!
+//! Per-frame passes run in parallel over frames (rayon); passes that sum
+//! over frames sum per-frame partial results in frame order, so the tables
+//! have the same bits for any number of threads.
+
+use crate::commands::run::{Manifest, RunStatus, read_manifest};
+use crate::progress::Progress;
+use crate::store::{self, batch_of, keys};
+use analysis::contacts::{ContactAutocorrelation, ContactFrame};
+use analysis::displacement::Displacements;
+use analysis::holes::slice;
+use analysis::pairs::Pairs;
+use analysis::{
+    PassKind, PassParams, Slab, block_average, bridges_of, surface::surface_of,
+    volume::volume_fraction_in, volume_profile,
+};
+use anyhow::{Context, Result, anyhow, bail};
+use arrow::array::{
+    ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
+use packing_core::Packing;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::hash::Hasher;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+mod passes;
+mod steady;
+mod windowed;
+use passes::*;
+use steady::*;
+use windowed::*;
+
+/// Arguments of `powder analyze`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A run folder written by `powder run` (with its frames.parquet).
+    pub run_dir: PathBuf,
+    /// Passes to run (default: all). Repeat the flag for several.
+    #[arg(long = "pass", value_enum)]
+    pub passes: Vec<PassName>,
+    /// Recompute even the passes that are up to date.
+    #[arg(long)]
+    pub force: bool,
+    /// First cycle of the steady state for the passes that average over
+    /// cycles (contacts, pairs, displacement, steady). Default: the start of
+    /// the last stage plus a third of its cycles (`analysis::transient_cut`).
+    #[arg(long)]
+    pub from_cycle: Option<u64>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub threads: Option<u32>,
+}
+
+/// The passes, in the order they run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
+pub enum PassName {
+    /// Bulk volume fraction per frame, and its height profile.
+    Volume,
+    /// Bulk coordination: mean c and P(n) per frame.
+    Coordination,
+    /// Contact autocorrelation z(t).
+    Contacts,
+    /// Pair distributions h(r) and g(z).
+    Pairs,
+    /// Displacement correlations H(r) and G(z) over one cycle.
+    Displacement,
+    /// Delaunay holes, their clusters, and a slice for pictures.
+    Holes,
+    /// Surface width sigma^2 and bed height z0 per frame.
+    Surface,
+    /// Bridges (spheres that support each other) per frame.
+    Bridges,
+    /// Steady-state means with block-averaging error bars.
+    Steady,
+}
+
+impl PassName {
+    /// The pass in the analysis crate, which owns its identity.
+    pub fn kind(self) -> PassKind {
+        match self {
+            PassName::Volume => PassKind::Volume,
+            PassName::Coordination => PassKind::Coordination,
+            PassName::Contacts => PassKind::Contacts,
+            PassName::Pairs => PassKind::Pairs,
+            PassName::Displacement => PassKind::Displacement,
+            PassName::Holes => PassKind::Holes,
+            PassName::Surface => PassKind::Surface,
+            PassName::Bridges => PassKind::Bridges,
+            PassName::Steady => PassKind::Steady,
+        }
+    }
+
+    /// The command-line name of an analysis pass.
+    pub fn of(kind: PassKind) -> Self {
+        match kind {
+            PassKind::Volume => PassName::Volume,
+            PassKind::Coordination => PassName::Coordination,
+            PassKind::Contacts => PassName::Contacts,
+            PassKind::Pairs => PassName::Pairs,
+            PassKind::Displacement => PassName::Displacement,
+            PassKind::Holes => PassName::Holes,
+            PassKind::Surface => PassName::Surface,
+            PassKind::Bridges => PassName::Bridges,
+            PassKind::Steady => PassName::Steady,
+        }
+    }
+
+    /// Every pass, in running order.
+    pub fn all() -> [PassName; 9] {
+        PassKind::ALL.map(PassName::of)
+    }
+
+    /// The name used in file names and metadata.
+    pub fn name(self) -> &'static str {
+        self.kind().name()
+    }
+
+    /// The pass's version: bumped whenever what it computes changes, which
+    /// makes every table it wrote stale.
+    pub fn version(self) -> u32 {
+        self.kind().version()
+    }
+
+    /// The tables the pass writes.
+    pub fn tables(self) -> &'static [&'static str] {
+        self.kind().tables()
+    }
+}
+
+/// The passes whose per-frame tables `steady` summarizes.
+fn summarized() -> [PassName; 5] {
+    PassKind::SUMMARIZED.map(PassName::of)
+}
+
+/// Everything a pass needs: the run, its frames (read once, when a pass
+/// needs them) and the steady-state window.
+struct RunInputs {
+    dir: PathBuf,
+    run_id: String,
+    fingerprint: String,
+    from_cycle: u64,
+    box_length: f64,
+    frames: Option<Vec<(u64, Packing)>>,
+    /// Every pass's parameters: what the passes compute with and what
+    /// their tables are keyed on.
+    params: PassParams,
+}
+
+/// Runs the analyze command.
+pub fn run(a: &Args) -> Result<ExitCode> {
+    super::set_threads(a.threads);
+    let dir = &a.run_dir;
+    let manifest = read_manifest(dir)?
+        .ok_or_else(|| anyhow!("{}: not a run folder (no manifest.json)", dir.display()))?;
+    let frames_path = dir.join("frames.parquet");
+    if manifest.status != RunStatus::Complete || !frames_path.exists() {
+        bail!(
+            "{}: the run is not complete ({} of {} cycles; `powder run` resumes it)",
+            dir.display(),
+            manifest.cycles_done,
+            manifest.total_cycles
+        );
+    }
+    // An analysis that was killed leaves temporary files: litter, never
+    // under a final name.
+    store::remove_stale_temps(&dir.join("analysis"))?;
+    let stage_cycles: Vec<u64> = manifest.scene.stages.iter().map(|s| s.cycles).collect();
+    let default_from = analysis::default_window(&stage_cycles);
+    let from_cycle = a.from_cycle.unwrap_or(default_from);
+    if from_cycle > manifest.total_cycles {
+        bail!(
+            "--from-cycle {from_cycle}: the run has {} cycles",
+            manifest.total_cycles
+        );
+    }
+    let started = Instant::now();
+    let mut ctx = RunInputs {
+        dir: dir.clone(),
+        run_id: manifest.run_id.clone(),
+        fingerprint: fingerprint(&frames_path)?,
+        from_cycle,
+        box_length: manifest.scene.box_length,
+        frames: None,
+        params: PassParams::default(),
+    };
+    let mut chosen: Vec<PassName> = if a.passes.is_empty() {
+        PassName::all().to_vec()
+    } else {
+        a.passes.clone()
+    };
+    if chosen.contains(&PassName::Steady) {
+        // steady summarizes these tables: bring them up to date first.
+        chosen.extend(summarized());
+    }
+    chosen.sort();
+    chosen.dedup();
+    let every_cycle = manifest.scene.store_every == 1;
+    let mut ran = 0;
+    for pass in chosen {
+        let params = params_of(pass, &ctx)?;
+        let key = Key {
+            version: pass.version(),
+            params: params.clone(),
+            input: input_of(pass, &ctx)?,
+        };
+        match stale_reason(&ctx.dir, pass, &key) {
+            None if !a.force => {
+                println!("{:<13} up to date", pass.name());
+                continue;
+            }
+            reason => {
+                let why = if a.force {
+                    "forced".to_string()
+                } else {
+                    reason.unwrap_or_default()
+                };
+                if matches!(pass, PassName::Contacts | PassName::Displacement) && !every_cycle {
+                    println!(
+                        "{:<13} skipped: needs every cycle stored (the scene stores every {})",
+                        pass.name(),
+                        manifest.scene.store_every
+                    );
+                    continue;
+                }
+                let t = Instant::now();
+                if pass != PassName::Steady && ctx.frames.is_none() {
+                    ctx.frames = Some(load_frames(&frames_path, &manifest)?);
+                }
+                // A pass that fails on the frames says which file it read.
+                let summary = if pass == PassName::Steady {
+                    compute(pass, &ctx, &key)?
+                } else {
+                    compute(pass, &ctx, &key).with_context(|| {
+                        format!("{}: pass {}", frames_path.display(), pass.name())
+                    })?
+                };
+                ran += 1;
+                println!(
+                    "{:<13} {why}: recomputed in {:.2} s{}",
+                    pass.name(),
+                    t.elapsed().as_secs_f64(),
+                    if summary.is_empty() {
+                        String::new()
+                    } else {
+                        format!("; {summary}")
+                    }
+                );
+            }
+        }
+    }
+    if ran == 0 {
+        println!("nothing to do: every table is up to date (--force recomputes)");
+    } else {
+        println!(
+            "{ran} pass(es) in {:.2} s; tables in {}",
+            started.elapsed().as_secs_f64(),
+            ctx.dir.join("analysis").display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The content hash of a file (xxHash64, streamed), as 16 hex digits.
+fn fingerprint(path: &Path) -> Result<String> {
+    let mut f =
+        std::fs::File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+    let mut h = twox_hash::XxHash64::with_seed(0);
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f
+            .read(&mut buf)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        if n == 0 {
+            break;
+        }
+        h.write(&buf[..n]);
+    }
+    Ok(format!("{:016x}", h.finish()))
+}
+
+/// The run's frames, which must be the system its manifest describes.
+fn load_frames(path: &Path, m: &Manifest) -> Result<Vec<(u64, Packing)>> {
+    let stored = store::read_frames(path)?;
+    let (_, c, p) = &stored.frames[0];
+    if p.len() != m.scene.n || p.bbox.length() != m.scene.box_length {
+        bail!(
+            "{}: cycle {c} has {} spheres in L = {}, but the run's manifest says n = {} and box = {}",
+            path.display(),
+            p.len(),
+            p.bbox.length(),
+            m.scene.n,
+            m.scene.box_length
+        );
+    }
+    Ok(stored.frames.into_iter().map(|(_, c, p)| (c, p)).collect())
+}
+
+/// What a table must match to be up to date.
+#[derive(Debug, Clone, PartialEq)]
+struct Key {
+    version: u32,
+    params: String,
+    input: String,
+}
+
+fn table_path(dir: &Path, table: &str) -> PathBuf {
+    dir.join("analysis").join(format!("{table}.parquet"))
+}
+
+/// The parameters of a pass as canonical JSON: the pass's parameter struct
+/// serialized field by field (so a field added to it changes the key), and
+/// what the runner adds (the steady window, the slice's place).
+fn params_of(pass: PassName, ctx: &RunInputs) -> Result<String> {
+    let p = &ctx.params;
+    let from_cycle = serde_json::json!({ "from_cycle": ctx.from_cycle });
+    let v = match pass {
+        PassName::Volume => key_json(&p.volume, None)?,
+        PassName::Coordination | PassName::Surface | PassName::Bridges => key_json(&p.bulk, None)?,
+        PassName::Contacts => key_json(&p.contacts, Some(from_cycle))?,
+        PassName::Pairs => key_json(&p.pairs, Some(from_cycle))?,
+        PassName::Displacement => key_json(&p.displacement, Some(from_cycle))?,
+        PassName::Holes => key_json(
+            &p.holes,
+            Some(serde_json::json!({ "slice_y": "L/2 of the last frame" })),
+        )?,
+        PassName::Steady => serde_json::json!({
+            "from_cycle": ctx.from_cycle,
+            "error": "block averaging, blocks doubled while at least 8 remain",
+        }),
+    };
+    Ok(serde_json::to_string(&v)?)
+}
+
+/// A parameter struct as a JSON object, with the fields of `extra` added.
+fn key_json<T: serde::Serialize>(
+    params: &T,
+    extra: Option<serde_json::Value>,
+) -> Result<serde_json::Value> {
+    let mut v = serde_json::to_value(params)?;
+    if let (Some(obj), Some(serde_json::Value::Object(more))) = (v.as_object_mut(), extra) {
+        obj.extend(more);
+    }
+    Ok(v)
+}
+
+/// The input a pass's tables must have been made from.
+fn input_of(pass: PassName, ctx: &RunInputs) -> Result<String> {
+    if pass != PassName::Steady {
+        return Ok(format!("frames:{}", ctx.fingerprint));
+    }
+    // The keys of the tables it summarizes: fresh ones are computed first.
+    let mut parts = Vec::new();
+    for p in summarized() {
+        let md = store::read_metadata(&table_path(&ctx.dir, p.tables()[0])).ok();
+        let get = |k: &str| {
+            md.as_ref()
+                .and_then(|m| m.get(k).cloned())
+                .unwrap_or_default()
+        };
+        parts.push(format!(
+            "{}:{}:{}:{}",
+            p.name(),
+            get(keys::PASS_VERSION),
+            get(keys::PARAMS),
+            get(keys::INPUT)
+        ));
+    }
+    Ok(parts.join(";"))
+}
+
+/// Why a pass must run, or None if all its tables match `key`.
+fn stale_reason(dir: &Path, pass: PassName, key: &Key) -> Option<String> {
+    for table in pass.tables() {
+        let path = table_path(dir, table);
+        if !path.exists() {
+            return Some(format!("no {table} table yet"));
+        }
+        let md = match store::read_metadata(&path) {
+            Ok(m) => m,
+            Err(_) => return Some(format!("{table} table unreadable")),
+        };
+        let get = |k: &str| md.get(k).map(String::as_str).unwrap_or("");
+        if get(keys::PASS_VERSION) != key.version.to_string() {
+            return Some(format!(
+                "pass version {} -> {}",
+                get(keys::PASS_VERSION),
+                key.version
+            ));
+        }
+        if get(keys::PARAMS) != key.params {
+            return Some("parameters changed".into());
+        }
+        if get(keys::INPUT) != key.input {
+            return Some("input changed".into());
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use analysis::PairParams;
+
+    /// The key of a pass's tables is its parameter struct serialized field
+    /// by field: a field added to the struct changes the key by itself.
+    #[test]
+    fn a_field_added_to_a_pass_parameters_changes_its_key() {
+        #[derive(serde::Serialize)]
+        struct PairParamsWithMore {
+            bin: f64,
+            z_max: f64,
+            margin: f64,
+            smoothing: f64,
+        }
+        let p = PairParams::default();
+        let now = key_json(&p, None).unwrap();
+        let keys: Vec<&String> = now.as_object().unwrap().keys().collect();
+        assert_eq!(keys, ["bin", "margin", "z_max"]);
+        let more = key_json(
+            &PairParamsWithMore {
+                bin: p.bin,
+                z_max: p.z_max,
+                margin: p.margin,
+                smoothing: 0.0,
+            },
+            None,
+        )
+        .unwrap();
+        assert_ne!(now.to_string(), more.to_string());
+        // A changed value changes it too.
+        let wider = key_json(&PairParams { bin: 0.05, ..p }, None).unwrap();
+        assert_ne!(now.to_string(), wider.to_string());
+    }
+}

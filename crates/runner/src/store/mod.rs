@@ -1,0 +1,305 @@
+//! Configurations in Parquet: the frame table (docs/data-format.md).
+//!
+//! One row per sphere per stored cycle. The file's key-value metadata says
+//! that the file is ours (`powder.schema_version`), which kind of table it
+//! holds, the box, the run's parameters and the program version. Files are
+//! written to a temporary name beside the target, synced, then renamed, so an
+//! interrupted write never leaves a file that looks complete.
+
+use crate::crash;
+use anyhow::{Context, Result, anyhow, bail};
+use arrow::array::{
+    Array, ArrayRef, BooleanArray, Float64Array, Int32Array, RecordBatch, StringArray, UInt32Array,
+    UInt64Array,
+};
+use arrow::datatypes::{DataType, Field, Schema, SchemaRef};
+use packing_core::geometry::Vec3;
+use packing_core::{Packing, PeriodicBox, SphereId, Support};
+use parquet::arrow::ArrowWriter;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+mod read;
+pub use read::*;
+
+/// Version of the table schemas written by this program. Bumped on any
+/// change of columns or of their meaning.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// The largest box a stored file may claim: the largest a run accepts on
+/// this machine (see [`crate::limits`]), whose two cell grids cover the box's
+/// L x L columns even when they are empty (1.1 kB a column). A footer that
+/// claims more is refused rather than trusted; on a machine of 24 GB this is
+/// about L = 4000.
+pub fn max_box_length() -> f64 {
+    let per_column = packing_core::GridSize::of(1.0, 1.0, 0.0).bytes;
+    (crate::limits::memory_budget() / (2.0 * per_column)).sqrt()
+}
+
+/// The most rows a table may declare in its footer: a frame row takes about
+/// 110 bytes once read (arrow's columns and the packing), so a read stays
+/// within the memory a run may use ([`crate::limits::memory_budget`]); on a
+/// machine of 24 GB, 1.7e8 rows (N = 10^6 over 170 stored frames).
+pub fn max_rows() -> i64 {
+    (crate::limits::memory_budget() / 110.0) as i64
+}
+
+/// The largest image counter a stored sphere may have. A sphere drifts a
+/// few periods over thousands of cycles; the Monte Carlo keeps the periods
+/// between two neighbours' unwrapped positions in an `i16`
+/// (`shake_sim::consolidate`), so counters of at most 2^14 - 1 in magnitude
+/// keep every difference inside it.
+pub const MAX_IMAGE: i32 = (1 << 14) - 1;
+
+/// The most sphere centres one unit cube can hold when no two spheres
+/// overlap (four can, at alternate corners; eight leaves room for the
+/// tolerance). More is not a packing, and would make every neighbour search
+/// of a check quadratic.
+const MAX_PER_UNIT_CUBE: usize = 8;
+
+/// Metadata keys.
+pub mod keys {
+    /// Schema version; its presence marks the file as ours.
+    pub const SCHEMA_VERSION: &str = "powder.schema_version";
+    /// Table kind: `frames`, `cycles`, or an analysis pass name.
+    pub const KIND: &str = "powder.kind";
+    /// `powder <version>`.
+    pub const PROGRAM: &str = "powder.program";
+    /// Box repeat length L.
+    pub const BOX_LENGTH: &str = "powder.box_length";
+    /// The run's parameters, JSON.
+    pub const PARAMS: &str = "powder.params";
+    /// The run id.
+    pub const RUN_ID: &str = "powder.run_id";
+    /// Analysis tables: the pass that wrote the table.
+    pub const PASS: &str = "powder.pass";
+    /// Analysis tables: the version of that pass.
+    pub const PASS_VERSION: &str = "powder.pass_version";
+    /// Analysis tables: what the table was computed from (content hash of
+    /// the frames, or the keys of the tables summarized).
+    pub const INPUT: &str = "powder.input";
+}
+
+/// The program string stored in every file.
+pub fn program() -> String {
+    format!("powder {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// The frame table's schema.
+pub fn frame_schema() -> SchemaRef {
+    Arc::new(Schema::new(vec![
+        Field::new("run_id", DataType::Utf8, false),
+        Field::new("cycle", DataType::UInt64, false),
+        Field::new("id", DataType::UInt32, false),
+        Field::new("x", DataType::Float64, false),
+        Field::new("y", DataType::Float64, false),
+        Field::new("z", DataType::Float64, false),
+        Field::new("image_x", DataType::Int32, false),
+        Field::new("image_y", DataType::Int32, false),
+        Field::new("on_base", DataType::Boolean, false),
+        Field::new("support_a", DataType::UInt32, true),
+        Field::new("support_b", DataType::UInt32, true),
+        Field::new("support_c", DataType::UInt32, true),
+    ]))
+}
+
+/// One frame as a record batch of the frame schema.
+pub fn frame_batch(run_id: &str, cycle: u64, p: &Packing) -> RecordBatch {
+    let n = p.len();
+    let sup = |k: usize| -> UInt32Array {
+        p.support
+            .iter()
+            .map(|s| s.spheres().get(k).map(|id| id.0))
+            .collect()
+    };
+    let cols: Vec<ArrayRef> = vec![
+        Arc::new(StringArray::from(vec![run_id; n])),
+        Arc::new(UInt64Array::from(vec![cycle; n])),
+        Arc::new(UInt32Array::from_iter_values(0..n as u32)),
+        Arc::new(Float64Array::from_iter_values(p.pos.iter().map(|r| r.x))),
+        Arc::new(Float64Array::from_iter_values(p.pos.iter().map(|r| r.y))),
+        Arc::new(Float64Array::from_iter_values(p.pos.iter().map(|r| r.z))),
+        Arc::new(Int32Array::from_iter_values(p.image.iter().map(|m| m[0]))),
+        Arc::new(Int32Array::from_iter_values(p.image.iter().map(|m| m[1]))),
+        Arc::new(BooleanArray::from_iter(
+            p.support.iter().map(|s| Some(*s == Support::Base)),
+        )),
+        Arc::new(sup(0)),
+        Arc::new(sup(1)),
+        Arc::new(sup(2)),
+    ];
+    RecordBatch::try_new(frame_schema(), cols).expect("frame columns match the frame schema")
+}
+
+/// The metadata every frame file carries.
+pub fn frame_metadata(run_id: &str, box_length: f64, params_json: &str) -> Vec<(String, String)> {
+    vec![
+        (keys::SCHEMA_VERSION.into(), SCHEMA_VERSION.to_string()),
+        (keys::KIND.into(), "frames".into()),
+        (keys::PROGRAM.into(), program()),
+        (keys::BOX_LENGTH.into(), format!("{box_length:?}")),
+        (keys::PARAMS.into(), params_json.into()),
+        (keys::RUN_ID.into(), run_id.into()),
+    ]
+}
+
+/// A temporary path beside `path`, unique to this process.
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+/// Whether `name` is one of our temporary names (`.<name>.tmp-<pid>`).
+fn is_temp_name(name: &str) -> bool {
+    name.starts_with('.') && name.contains(".tmp-")
+}
+
+/// Removes the temporary files that a killed process left in `dir` (they
+/// are never under a final name, so they are only litter). A folder takes
+/// one writer at a time, so any temporary file found is a dead one's.
+pub fn remove_stale_temps(dir: &Path) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(()); // no folder, nothing left over
+    };
+    for e in entries {
+        let e = e.with_context(|| format!("cannot list {}", dir.display()))?;
+        if is_temp_name(&e.file_name().to_string_lossy()) {
+            std::fs::remove_file(e.path())
+                .with_context(|| format!("cannot remove {}", e.path().display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// Syncs a folder, so that the renames into it survive a power loss.
+pub fn sync_dir(dir: &Path) -> Result<()> {
+    File::open(dir)
+        .and_then(|d| d.sync_all())
+        .with_context(|| format!("cannot sync folder {}", dir.display()))
+}
+
+/// Writes record batches of `schema` to `path` atomically (temporary file,
+/// fsync, rename), with zstd compression and the given key-value metadata.
+pub fn write_table_atomic(
+    path: &Path,
+    schema: SchemaRef,
+    batches: &[RecordBatch],
+    metadata: &[(String, String)],
+) -> Result<()> {
+    write_table(path, schema, batches, metadata, true)
+}
+
+/// Writes a table atomically (temporary file, rename). With `durable` the
+/// data is synced to disk before the rename and the folder after it, so it
+/// also survives a power loss; without, it survives the process being
+/// killed at any instant, which is all the run's per-cycle parts need.
+pub fn write_table(
+    path: &Path,
+    schema: SchemaRef,
+    batches: &[RecordBatch],
+    metadata: &[(String, String)],
+    durable: bool,
+) -> Result<()> {
+    write_atomic(path, durable, |file| {
+        let kv = metadata
+            .iter()
+            .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
+            .collect();
+        let props = WriterProperties::builder()
+            .set_compression(Compression::ZSTD(ZstdLevel::try_new(3)?))
+            .set_key_value_metadata(Some(kv))
+            .build();
+        let mut w = ArrowWriter::try_new(file, schema, Some(props)).map_err(parquet_error)?;
+        for b in batches {
+            w.write(b).map_err(parquet_error)?;
+        }
+        w.into_inner().map_err(parquet_error)
+    })
+}
+
+/// A Parquet writer's error as the binary prints it. An I/O error (a full
+/// disk) comes wrapped as `External: <error>` whose source is the same
+/// error again, which would print twice: unwrap it.
+fn parquet_error(e: parquet::errors::ParquetError) -> anyhow::Error {
+    match e {
+        parquet::errors::ParquetError::External(inner) => anyhow!("{inner}"),
+        other => anyhow::Error::new(other),
+    }
+}
+
+/// Writes `bytes` to `path` atomically, like [`write_table`].
+pub fn write_bytes(path: &Path, bytes: &[u8], durable: bool) -> Result<()> {
+    write_atomic(path, durable, |mut file| {
+        std::io::Write::write_all(&mut file, bytes)?;
+        Ok(file)
+    })
+}
+
+/// The one way files are written: `fill` writes the temporary file (and
+/// hands it back), which is then synced if `durable`, renamed into place,
+/// and its folder synced if `durable`. On an error the temporary file is
+/// removed and the error names `path` (one line, as the binary prints it).
+/// Each step is a crash point for the tests ([`crate::crash`]).
+fn write_atomic(path: &Path, durable: bool, fill: impl FnOnce(File) -> Result<File>) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create folder {}", dir.display()))?;
+    let cannot_write = || format!("cannot write {}", path.display());
+    crash::file_point(path, "begin").with_context(cannot_write)?;
+    let tmp = temp_path(path);
+    let result = (|| -> Result<()> {
+        let file =
+            File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        crash::file_point(path, "temp-created")?;
+        let file = fill(file)?;
+        crash::file_point(path, "temp-written")?;
+        if durable {
+            file.sync_all()?;
+            crash::file_point(path, "synced")?;
+        }
+        Ok(())
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e.context(cannot_write()));
+    }
+    if let Err(e) = std::fs::rename(&tmp, path) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(anyhow!(e).context(format!("cannot move {} into place", path.display())));
+    }
+    crash::file_point(path, "renamed").with_context(cannot_write)?;
+    if durable {
+        sync_dir(dir)?;
+        crash::file_point(path, "dir-synced").with_context(cannot_write)?;
+    }
+    Ok(())
+}
+
+/// Text from a file or a library error on one line: errors are one line.
+pub fn one_line(s: impl std::fmt::Display) -> String {
+    s.to_string().replace(['\n', '\r'], " ")
+}
+
+/// A record batch from named columns; `nullable` lists the columns that may
+/// hold nulls (the others must not).
+pub fn batch_of(columns: Vec<(&str, ArrayRef)>, nullable: &[&str]) -> RecordBatch {
+    let fields: Vec<Field> = columns
+        .iter()
+        .map(|(n, a)| Field::new(*n, a.data_type().clone(), nullable.contains(n)))
+        .collect();
+    let schema = Arc::new(Schema::new(fields));
+    RecordBatch::try_new(schema, columns.into_iter().map(|(_, a)| a).collect())
+        .expect("columns of equal length")
+}
