@@ -219,7 +219,7 @@ fn scene_toml() {
             let s = runner::scene::parse(&text, &p)?;
             // What a run does first with a scene: its cycles and manifest.
             let total = s.total_cycles();
-            let _ = s.stage_of(total);
+            let _ = s.schedule().stage_of(total);
             serde_json::to_string(&s)?;
             Ok(s)
         })? {

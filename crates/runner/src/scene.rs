@@ -184,16 +184,27 @@ impl Scene {
             .try_fold(0u64, |t, s| t.checked_add(s.cycles))
     }
 
-    /// The stage (index) that global cycle `c` (from 1) belongs to.
-    pub fn stage_of(&self, c: u64) -> usize {
-        let mut end = 0;
-        for (k, s) in self.stages.iter().enumerate() {
-            end += s.cycles;
-            if c <= end {
-                return k;
-            }
+    /// The run's stages and cycle streams as shake-sim shakes them (which
+    /// also says which stage a cycle belongs to).
+    pub fn schedule(&self) -> shake_sim::Schedule {
+        shake_sim::Schedule {
+            seed: self.seed,
+            stages: self
+                .stages
+                .iter()
+                .map(|s| shake_sim::schedule::Stage {
+                    params: shake_sim::StageParams {
+                        eps: s.eps,
+                        d: s.d,
+                        e: s.e,
+                        batch: Some(s.batch),
+                        lateral: s.lateral,
+                        monte_carlo: s.monte_carlo,
+                    },
+                    cycles: s.cycles,
+                })
+                .collect(),
         }
-        self.stages.len() - 1
     }
 }
 

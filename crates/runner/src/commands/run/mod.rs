@@ -22,7 +22,7 @@
 
 use crate::crash;
 use crate::progress::Progress;
-use crate::scene::{self, Initial, Scene, Stage};
+use crate::scene::{self, Initial, Scene};
 use crate::store::{self, batch_of};
 use analysis::{
     BULK_MARGIN, Coordination, VolumeFraction, block_average, surface::surface_of, transient_cut,
@@ -34,7 +34,7 @@ use packing_core::check::check_packing;
 use serde::{Deserialize, Serialize};
 use shake_sim::{
     Bed, ConsolidationReport, CycleFailed, CycleReport, DepositParams, DilationReport, PhaseKind,
-    Schedule, StabilizationReport, StageParams, deposit,
+    StabilizationReport, deposit,
 };
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -81,18 +81,6 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     let rows = execute(&scene, &run_id, &dir, true)?;
     print_summary(&scene, &dir, &rows);
     Ok(ExitCode::SUCCESS)
-}
-
-/// The stage parameters of a scene stage.
-fn stage_params(s: &Stage) -> StageParams {
-    StageParams {
-        eps: s.eps,
-        d: s.d,
-        e: s.e,
-        batch: Some(s.batch),
-        lateral: s.lateral,
-        monte_carlo: s.monte_carlo,
-    }
 }
 
 /// The first configuration of a run.
@@ -307,17 +295,7 @@ pub fn execute(
 
     let mut bed = Bed::new(packing);
     let mut bar = show_progress.then(|| Progress::new("cycles", total));
-    let schedule = Schedule {
-        seed: scene.seed,
-        stages: scene
-            .stages
-            .iter()
-            .map(|s| shake_sim::schedule::Stage {
-                params: stage_params(s),
-                cycles: s.cycles,
-            })
-            .collect(),
-    };
+    let schedule = scene.schedule();
     let shaken = schedule.run(&mut bed, start, |done| -> Result<()> {
         let (cyc, k, report) = (done.cycle, done.stage, done.report);
         let packing = &done.bed.packing;
