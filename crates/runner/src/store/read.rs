@@ -3,7 +3,21 @@
 //! (docs/data-format.md says what a reader guarantees), and a panic of the
 //! parquet crate on a corrupt file becomes an error naming the file.
 
-use super::*;
+use super::format::{
+    MAX_IMAGE, MAX_PER_UNIT_CUBE, SCHEMA_VERSION, keys, max_box_length, max_rows, one_line,
+};
+use anyhow::{Context, Result, anyhow, bail};
+use arrow::array::{
+    Array, BooleanArray, Float64Array, Int32Array, RecordBatch, StringArray, UInt32Array,
+    UInt64Array,
+};
+use packing_core::geometry::Vec3;
+use packing_core::{Packing, PeriodicBox, SphereId, Support};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::file::metadata::KeyValue;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::path::Path;
 
 /// A frame file read back.
 #[derive(Debug, Clone)]

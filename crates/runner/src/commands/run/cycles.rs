@@ -3,7 +3,14 @@
 //! reading back on resume, and the row of `timings.parquet`. The columns of
 //! `cycles.parquet` are written and read here and nowhere else.
 
-use super::*;
+use crate::store::{self, batch_of};
+use analysis::{BULK_MARGIN, Coordination, VolumeFraction, surface::surface_of};
+use anyhow::{Result, anyhow};
+use arrow::array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array};
+use packing_core::Packing;
+use shake_sim::{ConsolidationReport, CycleReport, DilationReport, PhaseKind, StabilizationReport};
+use std::path::Path;
+use std::sync::Arc;
 
 /// One row of `cycles.parquet`.
 #[derive(Debug, Clone, PartialEq)]

@@ -3,7 +3,14 @@
 //! consolidation of the parts into the run's tables once the last cycle is
 //! done. Every file is written through `store::write_atomic`.
 
-use super::*;
+use crate::crash;
+use crate::scene::Scene;
+use crate::store;
+use anyhow::{Context, Result, anyhow, bail};
+use arrow::array::RecordBatch;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// How far a run got.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

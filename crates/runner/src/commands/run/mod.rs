@@ -20,25 +20,16 @@
 //! bit-identical to an uninterrupted one. Wall-clock timings live in their
 //! own table because they are the one thing that differs between two runs.
 
-use crate::crash;
 use crate::progress::Progress;
 use crate::scene::{self, Initial, Scene};
-use crate::store::{self, batch_of};
-use analysis::{
-    BULK_MARGIN, Coordination, VolumeFraction, block_average, surface::surface_of, transient_cut,
-};
+use crate::store;
+use analysis::{block_average, transient_cut};
 use anyhow::{Context, Result, anyhow, bail};
-use arrow::array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array};
 use packing_core::Packing;
 use packing_core::check::check_packing;
-use serde::{Deserialize, Serialize};
-use shake_sim::{
-    Bed, ConsolidationReport, CycleFailed, CycleReport, DepositParams, DilationReport, PhaseKind,
-    StabilizationReport, deposit,
-};
+use shake_sim::{Bed, CycleFailed, DepositParams, deposit};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Arc;
 
 mod cycles;
 mod folder;
