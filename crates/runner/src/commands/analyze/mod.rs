@@ -14,36 +14,24 @@
 //! have the same bits for any number of threads.
 
 use crate::commands::run::{Manifest, RunStatus, read_manifest};
-use crate::progress::Progress;
-use crate::store::{self, batch_of, keys};
-use analysis::contacts::{ContactAutocorrelation, ContactFrame};
-use analysis::displacement::Displacements;
-use analysis::holes::slice;
-use analysis::pairs::Pairs;
-use analysis::{
-    PassKind, PassParams, Slab, block_average, bridges_of, surface::surface_of,
-    volume::volume_fraction_in, volume_profile,
-};
+use crate::store::{self, keys};
+use analysis::PassParams;
 use anyhow::{Context, Result, anyhow, bail};
-use arrow::array::{
-    ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
-};
 use packing_core::Packing;
-use rayon::prelude::*;
-use std::collections::BTreeMap;
 use std::hash::Hasher;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
+mod inputs;
 mod passes;
 mod steady;
+mod tables;
 mod windowed;
+pub use inputs::PassName;
+use inputs::*;
 use passes::*;
-use steady::*;
-use windowed::*;
 
 /// Arguments of `powder analyze`.
 #[derive(Debug, clap::Args)]
@@ -64,101 +52,6 @@ pub struct Args {
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     pub threads: Option<u32>,
-}
-
-/// The passes, in the order they run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
-pub enum PassName {
-    /// Bulk volume fraction per frame, and its height profile.
-    Volume,
-    /// Bulk coordination: mean c and P(n) per frame.
-    Coordination,
-    /// Contact autocorrelation z(t).
-    Contacts,
-    /// Pair distributions h(r) and g(z).
-    Pairs,
-    /// Displacement correlations H(r) and G(z) over one cycle.
-    Displacement,
-    /// Delaunay holes, their clusters, and a slice for pictures.
-    Holes,
-    /// Surface width sigma^2 and bed height z0 per frame.
-    Surface,
-    /// Bridges (spheres that support each other) per frame.
-    Bridges,
-    /// Steady-state means with block-averaging error bars.
-    Steady,
-}
-
-impl PassName {
-    /// The pass in the analysis crate, which owns its identity.
-    pub fn kind(self) -> PassKind {
-        match self {
-            PassName::Volume => PassKind::Volume,
-            PassName::Coordination => PassKind::Coordination,
-            PassName::Contacts => PassKind::Contacts,
-            PassName::Pairs => PassKind::Pairs,
-            PassName::Displacement => PassKind::Displacement,
-            PassName::Holes => PassKind::Holes,
-            PassName::Surface => PassKind::Surface,
-            PassName::Bridges => PassKind::Bridges,
-            PassName::Steady => PassKind::Steady,
-        }
-    }
-
-    /// The command-line name of an analysis pass.
-    pub fn of(kind: PassKind) -> Self {
-        match kind {
-            PassKind::Volume => PassName::Volume,
-            PassKind::Coordination => PassName::Coordination,
-            PassKind::Contacts => PassName::Contacts,
-            PassKind::Pairs => PassName::Pairs,
-            PassKind::Displacement => PassName::Displacement,
-            PassKind::Holes => PassName::Holes,
-            PassKind::Surface => PassName::Surface,
-            PassKind::Bridges => PassName::Bridges,
-            PassKind::Steady => PassName::Steady,
-        }
-    }
-
-    /// Every pass, in running order.
-    pub fn all() -> [PassName; 9] {
-        PassKind::ALL.map(PassName::of)
-    }
-
-    /// The name used in file names and metadata.
-    pub fn name(self) -> &'static str {
-        self.kind().name()
-    }
-
-    /// The pass's version: bumped whenever what it computes changes, which
-    /// makes every table it wrote stale.
-    pub fn version(self) -> u32 {
-        self.kind().version()
-    }
-
-    /// The tables the pass writes.
-    pub fn tables(self) -> &'static [&'static str] {
-        self.kind().tables()
-    }
-}
-
-/// The passes whose per-frame tables `steady` summarizes.
-fn summarized() -> [PassName; 5] {
-    PassKind::SUMMARIZED.map(PassName::of)
-}
-
-/// Everything a pass needs: the run, its frames (read once, when a pass
-/// needs them) and the steady-state window.
-struct RunInputs {
-    dir: PathBuf,
-    run_id: String,
-    fingerprint: String,
-    from_cycle: u64,
-    box_length: f64,
-    frames: Option<Vec<(u64, Packing)>>,
-    /// Every pass's parameters: what the passes compute with and what
-    /// their tables are keyed on.
-    params: PassParams,
 }
 
 /// Runs the analyze command.
@@ -308,18 +201,6 @@ fn load_frames(path: &Path, m: &Manifest) -> Result<Vec<(u64, Packing)>> {
         );
     }
     Ok(stored.frames.into_iter().map(|(_, c, p)| (c, p)).collect())
-}
-
-/// What a table must match to be up to date.
-#[derive(Debug, Clone, PartialEq)]
-struct Key {
-    version: u32,
-    params: String,
-    input: String,
-}
-
-fn table_path(dir: &Path, table: &str) -> PathBuf {
-    dir.join("analysis").join(format!("{table}.parquet"))
 }
 
 /// The parameters of a pass as canonical JSON: the pass's parameter struct

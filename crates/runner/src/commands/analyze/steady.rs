@@ -2,7 +2,11 @@
 //! tables, read back, handed to `analysis::steady` for the long-table series
 //! and the block averages, and written as `steady.parquet`.
 
-use super::*;
+use super::inputs::*;
+use super::tables::*;
+use crate::store;
+use anyhow::{Context, Result, anyhow};
+use arrow::array::{Float64Array, UInt32Array, UInt64Array};
 
 /// The steady-state means of the per-frame tables: one row per quantity.
 pub(super) fn steady(ctx: &RunInputs, key: &Key) -> Result<String> {

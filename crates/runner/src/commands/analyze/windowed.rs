@@ -2,7 +2,16 @@
 //! the contact autocorrelation, h(r) and g(z), H(r) and G(z), and the
 //! holes. Split from [`super::passes`] only to keep each file readable.
 
-use super::*;
+use super::inputs::*;
+use super::tables::*;
+use analysis::contacts::{ContactAutocorrelation, ContactFrame};
+use analysis::displacement::Displacements;
+use analysis::holes::slice;
+use analysis::pairs::Pairs;
+use anyhow::{Context, Result, anyhow};
+use arrow::array::{ArrayRef, BooleanArray};
+use rayon::prelude::*;
+use std::sync::Arc;
 
 /// The tables of the contacts, pairs, displacement and holes passes.
 pub(super) fn compute_windowed(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
