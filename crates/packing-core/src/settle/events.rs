@@ -8,8 +8,7 @@
 //! equation `A cos + B sin = C` are found and compared as sines and cosines;
 //! angles are used only on the rare arcs longer than [`SINES_ARC`].
 
-use super::Contact;
-use super::path::{Circle, Fall, Meridian};
+use super::path::{Circle, Contact, Fall, Meridian, rem_tau};
 use crate::geometry::{CONTACT_RANGE, Vec3};
 use crate::grid::CellGrid;
 use crate::tolerance::{ANGLE_WINDOW, CONTACT_TOL, SINES_ARC};
@@ -95,17 +94,6 @@ const SAME_IMAGE_SQ: f64 = 1e-12;
 #[inline]
 fn same_image(a: &Vec3, b: &Vec3) -> bool {
     (a - b).norm_squared() < SAME_IMAGE_SQ
-}
-
-/// `x.rem_euclid(TAU)`, to the bit, without the library's `fmod` for the
-/// usual `|x| < TAU` (where `x % TAU` is `x` itself).
-#[inline]
-pub(super) fn rem_tau(x: f64) -> f64 {
-    if x.abs() < TAU {
-        if x < 0.0 { x + TAU } else { x }
-    } else {
-        x.rem_euclid(TAU)
-    }
 }
 
 /// The first angle `x >= x0` congruent to `x_root` modulo 2 pi. For a contact

@@ -46,7 +46,7 @@ use crate::tolerance::{
     CONTACT_TOL, DEGENERATE_PAIR, ESCAPE_TANGENT_TOL, GRAZE_TOL, MAX_SETTLE_EVENTS,
 };
 use events::{Scan, push_if};
-use path::Path;
+use path::{Contact, Path};
 use std::f64::consts::TAU;
 
 mod events;
@@ -147,13 +147,6 @@ pub struct SettleOutcome {
     pub displacement: f64,
     /// What it rests on now.
     pub support: Support,
-}
-
-#[derive(Debug, Clone, Copy)]
-struct Contact {
-    id: u32,
-    /// Centre of the touching image, in the frame of the moving sphere.
-    centre: Vec3,
 }
 
 /// The kernel with its scratch buffers; reuse one across calls to avoid

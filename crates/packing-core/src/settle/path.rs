@@ -4,10 +4,30 @@
 //! unless a new contact comes first. Their event solvers are in
 //! [`super::events`].
 
-use super::events::rem_tau;
 use crate::geometry::Vec3;
 use crate::stability::Face;
-use std::f64::consts::FRAC_PI_2;
+use std::f64::consts::{FRAC_PI_2, TAU};
+
+/// A sphere the moving one touches: its id and the centre of the touching
+/// image, in the frame of the moving sphere.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Contact {
+    /// The sphere's id.
+    pub(super) id: u32,
+    /// Centre of the touching image, in the frame of the moving sphere.
+    pub(super) centre: Vec3,
+}
+
+/// `x.rem_euclid(TAU)`, to the bit, without the library's `fmod` for the
+/// usual `|x| < TAU` (where `x % TAU` is `x` itself).
+#[inline]
+pub(super) fn rem_tau(x: f64) -> f64 {
+    if x.abs() < TAU {
+        if x < 0.0 { x + TAU } else { x }
+    } else {
+        x.rem_euclid(TAU)
+    }
+}
 
 /// A vertical fall from `start`.
 #[derive(Debug, Clone, Copy)]
