@@ -1,7 +1,7 @@
 //! The sequential deposit against published values (model.md section 4):
 //! bulk volume fraction about 0.58 (0.581 +/- 0.001, Barker and Mehta 1992;
 //! 0.582, Visscher and Bolsterli 1972) and mean coordination 6.00, each
-//! sphere bringing three contacts. Issue 2's acceptance band, per seed.
+//! sphere bringing three contacts. The acceptance band holds per seed.
 
 use analysis::{BULK_MARGIN, Coordination, VolumeFraction};
 use packing_core::check::check_packing;

@@ -1,4 +1,4 @@
-//! A fuzzing campaign over everything powder reads (issue 9, part 3): scene
+//! A fuzzing campaign over everything powder reads: scene
 //! files, every Parquet table (frames, checkpoint, a run's per-cycle parts,
 //! cycles, analysis tables, the initial configuration of a scene),
 //! `manifest.json` and the command line.
@@ -857,8 +857,8 @@ fn binary() {
                 )
             }
             Job::Args(a) => {
-                // Deposits and runs of any size are the memory bounds' part
-                // of the issue; here the parser and the readers.
+                // Deposits and runs of any size are `tests/issue_sizes.rs`'s
+                // part (the memory bounds); here the parser and the readers.
                 // (A NUL byte cannot be passed to a process at all.)
                 if a.iter()
                     .any(|x| x == "deposit" || x == "run" || x.as_encoded_bytes().contains(&0))
