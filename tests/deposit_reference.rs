@@ -1,4 +1,4 @@
-//! The sequential deposit against published values (model.md section 4):
+//! The sequential deposit against published values (docs/model.md section 4):
 //! bulk volume fraction about 0.58 (0.581 +/- 0.001, Barker and Mehta 1992;
 //! 0.582, Visscher and Bolsterli 1972) and mean coordination 6.00, each
 //! sphere bringing three contacts. The acceptance band holds per seed.

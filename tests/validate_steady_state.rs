@@ -1,5 +1,5 @@
 //! Slow statistical validations of the shake cycle against the qualitative
-//! expectations of model.md section 5. Ignored in the default run; `just
+//! expectations of docs/model.md section 5. Ignored in the default run; `just
 //! validate` (cargo test --release -- --ignored) runs them.
 
 use analysis::{BULK_MARGIN, Coordination, VolumeFraction, block_average};

@@ -1,4 +1,4 @@
-//! Contact autocorrelation z(t) (model.md section 7.3).
+//! Contact autocorrelation z(t) (docs/model.md section 7.3).
 //!
 //! For each bulk sphere i at a starting cycle t', b_i is the vector of which
 //! other spheres it touches (1 for a contact, 0 otherwise; the base is not a

@@ -1,4 +1,4 @@
-//! Coordination of bulk spheres (model.md section 7.2): contacts per sphere,
+//! Coordination of bulk spheres (docs/model.md section 7.2): contacts per sphere,
 //! recomputed from positions with `packing_core`'s contact finder, the
 //! mean c and the fractions P(n).
 

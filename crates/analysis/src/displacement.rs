@@ -1,4 +1,4 @@
-//! Displacement correlations (model.md section 7.5). dz_i is sphere i's
+//! Displacement correlations (docs/model.md section 7.5). dz_i is sphere i's
 //! change of height over one cycle. H(r) is the mean of dz_i dz_j over pairs
 //! in a horizontal slab (|z_ij| < 1/2) at horizontal separation r; G(z) the
 //! same over pairs in a vertical cylinder (horizontal separation below 1/2)

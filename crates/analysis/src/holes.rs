@@ -1,4 +1,4 @@
-//! Holes (model.md section 7.6): the empty spheres that touch four packed
+//! Holes (docs/model.md section 7.6): the empty spheres that touch four packed
 //! spheres and overlap none. For equal spheres these are the circumspheres
 //! of the Delaunay tetrahedra of the centres, shrunk by the sphere radius
 //! 1/2; the periodic images in x and y are triangulated with the box.

@@ -1,4 +1,4 @@
-//! Measurement passes over stored configurations (model.md section 7).
+//! Measurement passes over stored configurations (docs/model.md section 7).
 //!
 //! Each pass is a compute object: parameters go into its constructor, frames
 //! are fed in with `accumulate`, and `finish` consumes it and returns an

@@ -1,4 +1,4 @@
-//! Pair distributions (model.md section 7.4): h(r) over pairs in a
+//! Pair distributions (docs/model.md section 7.4): h(r) over pairs in a
 //! horizontal slab one diameter thick (|z_ij| < 1/2), as a function of the
 //! horizontal separation r; g(z) over pairs in a vertical cylinder of one
 //! sphere's cross-section (horizontal separation below 1/2), as a function

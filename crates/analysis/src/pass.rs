@@ -109,7 +109,7 @@ pub struct BulkParams {
 }
 
 impl Default for BulkParams {
-    /// The bulk slab of model.md section 7 ([`BULK_MARGIN`]).
+    /// The bulk slab of docs/model.md section 7 ([`BULK_MARGIN`]).
     fn default() -> Self {
         Self {
             margin: BULK_MARGIN,
@@ -128,7 +128,7 @@ pub struct VolumeParams {
 }
 
 impl Default for VolumeParams {
-    /// The bulk slab of model.md section 7; layers of 0.1, a tenth of a
+    /// The bulk slab of docs/model.md section 7; layers of 0.1, a tenth of a
     /// diameter, fine enough to resolve the layering at the base.
     fn default() -> Self {
         Self {

@@ -4,7 +4,7 @@ use crate::surface::surface_of;
 use packing_core::Packing;
 
 /// Distance (diameters) the bulk keeps from the base and from the bed height:
-/// within about five diameters of either the packing is layered (model.md
+/// within about five diameters of either the packing is layered (docs/model.md
 /// section 4).
 pub const BULK_MARGIN: f64 = 5.0;
 

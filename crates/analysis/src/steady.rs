@@ -1,5 +1,5 @@
 //! Steady-state averages with error bars that account for the correlation
-//! between successive cycles (model.md section 7.8).
+//! between successive cycles (docs/model.md section 7.8).
 //!
 //! The transient is cut by a fixed, stated rule ([`transient_cut`]): the
 //! first third of a stage's cycles. The error of the mean comes from block

@@ -1,4 +1,4 @@
-//! Surface width and bed height (model.md section 7.7).
+//! Surface width and bed height (docs/model.md section 7.7).
 //!
 //! The base is split into `k x k` squares with `k = floor(L)` (unit squares
 //! when L is an integer, as in the paper; squares of side `L / k` otherwise).

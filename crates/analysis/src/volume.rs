@@ -1,4 +1,4 @@
-//! Volume fraction of a horizontal slab (model.md section 7.1), with spheres
+//! Volume fraction of a horizontal slab (docs/model.md section 7.1), with spheres
 //! cut by the slab's planes counted by their exact partial volume, and a
 //! height profile.
 

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 pub type Vec3 = Vector3<f64>;
 
 /// The smallest supported repeat length. Below it one sphere can touch two
-/// periodic images of another (model.md section 1).
+/// periodic images of another (docs/model.md section 1).
 pub const MIN_BOX: f64 = 3.0;
 
 /// Why a box cannot be built.

@@ -1,5 +1,5 @@
 //! Geometry and stability of packings of equal hard spheres on a hard, flat
-//! base, periodic in x and y (model.md sections 1-3 and 6).
+//! base, periodic in x and y (docs/model.md sections 1-3 and 6).
 //!
 //! **Units.** The sphere diameter is 1. Heights are the heights of sphere
 //! centres; a sphere resting on the base has its centre at z = 1/2. Gravity

@@ -15,7 +15,7 @@ impl SphereId {
     }
 }
 
-/// What a sphere rests on, as the settle kernel left it (model.md section 3).
+/// What a sphere rests on, as the settle kernel left it (docs/model.md section 3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Support {
     /// Not settled (yet): for example right after a dilation.

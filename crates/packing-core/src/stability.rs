@@ -1,5 +1,5 @@
 //! Stability and the downhill direction of one sphere, from the unit normals
-//! of its contacts (model.md section 2).
+//! of its contacts (docs/model.md section 2).
 //!
 //! Gravity is `g = -e_z` per unit weight. A direction `d` is *allowed* when it
 //! does not push into any contact: `d . n_i >= 0` for every contact normal
@@ -243,7 +243,7 @@ pub fn horizontal_escapes_into(normals: &[Vec3], out: &mut Vec<Vec3>) {
     }
 }
 
-/// Whether a sphere with these contact normals is stable (model.md section
+/// Whether a sphere with these contact normals is stable (docs/model.md section
 /// 2): touching the base, or `e_z` strictly inside the cone of the normals.
 pub fn is_stable(normals: &[Vec3], on_base: bool) -> bool {
     on_base

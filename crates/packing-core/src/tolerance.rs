@@ -1,4 +1,4 @@
-//! Every tolerance of the workspace, in one place (model.md section 6).
+//! Every tolerance of the workspace, in one place (docs/model.md section 6).
 //!
 //! Lengths are in sphere diameters. Positions in a bed some 30 diameters tall
 //! carry a round-off of a few 1e-15 per operation; the kernel re-projects the
@@ -77,7 +77,7 @@ pub const CIRCUMCENTRE_TOL: f64 = 1e-9;
 
 /// A sphere is stable only when the upward vertical is inside the cone of its
 /// contact normals with every reaction above this (unit weight). Reactions
-/// within it of zero are the degenerate equilibria of model.md section 3
+/// within it of zero are the degenerate equilibria of docs/model.md section 3
 /// (apex, saddle, edge of the support triangle): the sphere rolls off.
 pub const REACTION_TOL: f64 = 1e-9;
 

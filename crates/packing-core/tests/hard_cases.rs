@@ -1,4 +1,4 @@
-//! The hard geometric cases of the settle kernel (model.md section 3), one
+//! The hard geometric cases of the settle kernel (docs/model.md section 3), one
 //! test each.
 
 mod common;

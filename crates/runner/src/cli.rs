@@ -34,7 +34,7 @@ pub enum Command {
     /// Run a scene: deposit (or load) a bed and shake it cycle after cycle,
     /// storing every configuration; resumes a run that was interrupted.
     Run(commands::run::Args),
-    /// Measure a finished run from its stored frames (model.md section 7):
+    /// Measure a finished run from its stored frames (docs/model.md section 7):
     /// one or more Parquet tables per pass in RUN_DIR/analysis/. Only passes
     /// whose version, parameters or input changed are recomputed.
     Analyze(commands::analyze::Args),

@@ -1,4 +1,4 @@
-//! One shake cycle (model.md section 5) as a composition of phases.
+//! One shake cycle (docs/model.md section 5) as a composition of phases.
 //!
 //! Each phase is one [`Phase`]: dilation (with or without lateral shifts),
 //! Monte Carlo consolidation, nonsequential stabilization. A stage of a scene

@@ -1,4 +1,4 @@
-//! The sequential deposit (model.md section 4): spheres added one at a time
+//! The sequential deposit (docs/model.md section 4): spheres added one at a time
 //! at a uniformly random (x, y) above the local top, each settled by the
 //! kernel over the spheres already placed, which never move.
 

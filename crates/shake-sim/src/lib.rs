@@ -1,4 +1,4 @@
-//! Deposit and shake cycles of hard-sphere packings (model.md sections 4-5),
+//! Deposit and shake cycles of hard-sphere packings (docs/model.md sections 4-5),
 //! built on `packing-core`'s settle kernel.
 //!
 //! Every random number comes from one named generator

@@ -7,7 +7,7 @@ use crate::bed::Bed;
 use crate::rng::Stream;
 use packing_core::SettleError;
 
-/// The kinds of phase a cycle can hold (model.md section 5), in the order a
+/// The kinds of phase a cycle can hold (docs/model.md section 5), in the order a
 /// cycle runs them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum PhaseKind {

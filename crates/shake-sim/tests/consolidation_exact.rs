@@ -36,7 +36,7 @@ fn dilated_bed(n: usize, box_length: f64, eps: f64, seed: u64) -> Bed {
     bed
 }
 
-/// The rule of model.md section 5, phase 2, with a check of every trial
+/// The rule of docs/model.md section 5, phase 2, with a check of every trial
 /// against every other sphere (nearest periodic image: L >= 3, so no other
 /// image can be within 1) and the base. Draws from the stream in the order
 /// the phase documents: the sphere, a_z, then a_x and a_y if a_z < 0.

@@ -1,5 +1,5 @@
 //! The settle kernel: move one sphere downhill, everything else held fixed,
-//! until it is stable (model.md section 3).
+//! until it is stable (docs/model.md section 3).
 //!
 //! The motion is a chain of exact segments, each chosen by
 //! [`stability::steepest_descent`] from the contacts at its start:

@@ -1,4 +1,4 @@
-//! `powder analyze RUN_DIR`: the measurement passes of model.md section 7
+//! `powder analyze RUN_DIR`: the measurement passes of docs/model.md section 7
 //! over a run's stored frames, one or more Parquet tables per pass in
 //! `RUN_DIR/analysis/` (docs/data-format.md).
 //!
