@@ -7,7 +7,8 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 /// so that a seed gives the same stream in every release.
 pub type Stream = Xoshiro256PlusPlus;
 
-/// The stream for a run seed and a purpose (0 = deposit, 1 = shaking, ...):
+/// The stream for a run seed and a purpose (0 = the deposit, 1 + c = shake
+/// cycle c, see [`cycle_stream`]):
 /// separate purposes get unrelated streams, so adding draws to one phase
 /// never shifts another.
 pub fn stream(seed: u64, purpose: u64) -> Stream {

@@ -3,8 +3,12 @@
 //! One row per sphere per stored cycle. The file's key-value metadata says
 //! that the file is ours (`powder.schema_version`), which kind of table it
 //! holds, the box, the run's parameters and the program version. Files are
-//! written to a temporary name beside the target, synced, then renamed, so an
-//! interrupted write never leaves a file that looks complete.
+//! written to a temporary name beside the target, then renamed, so an
+//! interrupted write never leaves a file that looks complete; the final
+//! tables are also synced to disk, with their folder, before and after the
+//! rename (`durable`), while the per-cycle parts, the checkpoint and the
+//! manifest of a running run are not (a power cut may cost a run its resume
+//! point, never a complete-looking file).
 
 use crate::crash;
 use anyhow::{Context, Result, anyhow};
