@@ -26,10 +26,14 @@ pub fn available_memory() -> Option<f64> {
     }
 }
 
+/// The share of the available memory a bed may use: the rest is the
+/// system's and other processes'.
+const MEMORY_SHARE: f64 = 0.8;
+
 /// The memory a bed, and a read of stored frames, may use: 80 % of what the
 /// machine has available, or 8 GiB where that cannot be read.
 pub fn memory_budget() -> f64 {
-    0.8 * available_memory().unwrap_or(10.0 * 1024.0 * 1024.0 * 1024.0)
+    available_memory().map_or(8.0 * 1024.0 * 1024.0 * 1024.0, |a| MEMORY_SHARE * a)
 }
 
 /// Bytes in a human unit.
@@ -62,7 +66,7 @@ pub fn check_bed(
     let f = Footprint::of(n, box_length, max_eps);
     let sizes = format!("n = {n}, box = {}", short(box_length));
     if let Some(avail) = available
-        && (f.bytes > 0.8 * avail || f.bytes.is_nan())
+        && (f.bytes > MEMORY_SHARE * avail || f.bytes.is_nan())
     {
         bail!(
             "{what}: {sizes}: needs about {} ({} for the two cell grids of {} columns (L x L) \

@@ -259,22 +259,26 @@ impl Consolidation {
                     2.0 * rng.random::<f64>() - 1.0,
                 );
                 let r = upos[i] + Vec3::new(ax * self.d, ay * self.d, az * self.d);
-                let mut within_skin = (r - nb.refs[i]).norm_squared() <= half_skin2;
-                if !within_skin && short_steps {
-                    // The list cannot vouch for this trial, but a list made
-                    // where the sphere is can (moving a reference changes no
-                    // decision). Cheaper than asking the grid: a sphere
-                    // jammed at the edge of its skin would send every
-                    // outward trial there (15 % of the phase at d = 0.01).
-                    nb.refresh(i, upos[i]);
+                // The base first: a trial below it needs no neighbour work.
+                let mut within_skin = true;
+                let ok = r.z >= 0.5 && {
                     within_skin = (r - nb.refs[i]).norm_squared() <= half_skin2;
-                }
-                let ok = r.z >= 0.5
-                    && !if within_skin {
+                    if !within_skin && short_steps {
+                        // The list cannot vouch for this trial, but a list
+                        // made where the sphere is can (moving a reference
+                        // changes no decision). Cheaper than asking the
+                        // grid: a sphere jammed at the edge of its skin would
+                        // send every outward trial there (15 % of the phase
+                        // at d = 0.01).
+                        nb.refresh(i, upos[i]);
+                        within_skin = (r - nb.refs[i]).norm_squared() <= half_skin2;
+                    }
+                    !if within_skin {
                         nb.overlaps_listed(i, &r, &upos)
                     } else {
                         nb.overlaps_any(i, &r, &upos)
-                    };
+                    }
+                };
                 observe(Trial {
                     index: trials + t,
                     sphere: i as u32,

@@ -342,13 +342,13 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
     Ok(StoredFrames { metadata, frames })
 }
 
-/// An estimate of the bytes of `packing_core`'s cell grid (unit cells: a
-/// layer table per column, and room for twice as many centres per column as
-/// layers, doubled while the most crowded column does not fit).
+/// An estimate of the bytes of `packing_core`'s cell grid for this frame:
+/// [`packing_core::GridSize`] for its box and height, plus what a column more
+/// crowded than the two centres per layer the grid gives each costs (the
+/// grid then doubles every column's room until it fits).
 pub fn grid_bytes(p: &Packing) -> f64 {
-    let nx = p.bbox.length().floor().max(1.0);
     let top = p.pos.iter().map(|r| r.z).fold(0.0, f64::max);
-    let layers = (top.floor() + 1.0).max(8.0);
+    let g = packing_core::GridSize::of(p.bbox.length(), 1.0, top);
     let mut per_column: std::collections::HashMap<(i64, i64), usize> = Default::default();
     for r in &p.pos {
         *per_column
@@ -356,11 +356,12 @@ pub fn grid_bytes(p: &Packing) -> f64 {
             .or_default() += 1;
     }
     let crowded = per_column.values().copied().max().unwrap_or(0) as f64;
-    let mut cap = 2.0 * layers;
+    let room = 2.0 * g.layers;
+    let mut cap = room;
     while cap < crowded {
         cap *= 2.0;
     }
-    nx * nx * ((layers + 1.0) * 4.0 + cap * 32.0)
+    g.bytes + g.columns * (cap - room) * 32.0
 }
 
 /// Refuses a frame that no packing can be: more centres in a unit cube
