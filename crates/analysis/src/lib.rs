@@ -3,8 +3,10 @@
 //! Each pass is a compute object: parameters go into its constructor, frames
 //! are fed in with `accumulate`, and `finish` consumes it and returns an
 //! immutable result, so a result can never be read before it is computed.
-//! Passes never mutate a configuration and know nothing of files: the
-//! runner reads frames and writes the results.
+//! Passes never mutate a configuration and know nothing of files: each
+//! says what its tables hold ([`compute::run`], [`steady::output`], as
+//! [`Table`]s of typed columns), and the runner reads frames and writes
+//! those tables.
 //!
 //! Unless stated, a pass measures the *bulk*: the slab from
 //! [`BULK_MARGIN`] diameters above the base to [`BULK_MARGIN`] below the
@@ -13,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod bridges;
+pub mod compute;
 pub mod contacts;
 pub mod coordination;
 pub mod delaunay;
@@ -23,6 +26,7 @@ pub mod pass;
 pub mod slab;
 pub mod steady;
 pub mod surface;
+pub mod table;
 mod union_find;
 pub mod volume;
 
@@ -36,4 +40,5 @@ pub use pass::{BulkParams, PassKind, PassParams, VolumeParams};
 pub use slab::{BULK_MARGIN, Slab, SlabError};
 pub use steady::{SteadyRow, SteadyValue, block_average, default_window, transient_cut};
 pub use surface::{SurfaceFrame, SurfaceWidth};
+pub use table::{Column, PassOutput, Table};
 pub use volume::{VolumeFraction, VolumeFrame, sphere_volume_between, volume_profile};

@@ -10,6 +10,8 @@
 //! [`MIN_BLOCKS`] blocks (the plateau, or its best lower bound when the
 //! series is too short to reach one).
 
+use crate::table::{Column, PassOutput, Table};
+
 /// Fewest blocks a blocking level may have to count.
 pub const MIN_BLOCKS: usize = 8;
 
@@ -153,6 +155,77 @@ pub fn summarize(series: &[Series], from_cycle: u64) -> Vec<SteadyRow> {
             }
         })
         .collect()
+}
+
+/// The per-frame columns the summary reads, table by table: (column,
+/// quantity) pairs. The long tables it reads besides are `coordination_pn`
+/// (cycle, n, fraction) and `holes` (cycle, radius).
+pub const PER_FRAME_INPUTS: [(&str, &[(&str, &str)]); 4] = [
+    ("volume", &[("phi", "phi")]),
+    ("coordination", &[("mean", "c")]),
+    ("surface", &[("sigma2", "sigma2"), ("z0", "z0")]),
+    ("bridges", &[("pairs", "bridge_pairs")]),
+];
+
+/// The `steady` table: every per-frame series (`per_frame`, in the order
+/// of [`PER_FRAME_INPUTS`], the first of them giving the frames' cycles),
+/// P(n) from `pn` and the hole statistics from `hole_radii` (see
+/// [`long_table_series`]), block-averaged from `from_cycle` on.
+pub fn output(
+    mut per_frame: Vec<Series>,
+    pn: &[(u64, u32, f64)],
+    hole_radii: &[(u64, f64)],
+    from_cycle: u64,
+) -> PassOutput {
+    let cycles: Vec<u64> = per_frame
+        .first()
+        .map(|s| s.1.iter().map(|r| r.0).collect())
+        .unwrap_or_default();
+    per_frame.extend(long_table_series(&cycles, pn, hole_radii));
+    let rows = summarize(&per_frame, from_cycle);
+    let mut line = String::new();
+    for r in rows
+        .iter()
+        .filter(|r| r.quantity == "phi" || r.quantity == "c")
+    {
+        line.push_str(&format!(
+            "{} = {:.4} +/- {:.4}  ",
+            r.quantity, r.value.mean, r.value.error
+        ));
+    }
+    let table = Table::new(
+        "steady",
+        vec![
+            (
+                "quantity",
+                Column::Str(rows.iter().map(|r| r.quantity.clone()).collect()),
+            ),
+            (
+                "mean",
+                Column::F64(rows.iter().map(|r| r.value.mean).collect()),
+            ),
+            (
+                "error",
+                Column::F64(rows.iter().map(|r| r.value.error).collect()),
+            ),
+            (
+                "frames",
+                Column::U64(rows.iter().map(|r| r.value.count as u64).collect()),
+            ),
+            (
+                "first_cycle",
+                Column::U64(rows.iter().map(|r| r.first_cycle).collect()),
+            ),
+            (
+                "last_cycle",
+                Column::U64(rows.iter().map(|r| r.last_cycle).collect()),
+            ),
+        ],
+    );
+    PassOutput {
+        tables: vec![table],
+        summary: format!("{line}from cycle {from_cycle}"),
+    }
 }
 
 #[cfg(test)]

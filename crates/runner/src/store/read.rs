@@ -153,7 +153,10 @@ pub(super) fn metadata_of(
     }
 }
 
-pub(super) fn column<'a, T: 'static>(path: &Path, b: &'a RecordBatch, name: &str) -> Result<&'a T> {
+/// A column of a batch read from `path`, by name and arrow type: the one
+/// way every reader of a stored table gets at its columns, so that a
+/// missing or mistyped column is one error that names file and column.
+pub fn column<'a, T: 'static>(path: &Path, b: &'a RecordBatch, name: &str) -> Result<&'a T> {
     b.column_by_name(name)
         .ok_or_else(|| anyhow!("{}: column `{name}` is missing", path.display()))?
         .as_any()
@@ -166,6 +169,30 @@ pub(super) fn column<'a, T: 'static>(path: &Path, b: &'a RecordBatch, name: &str
                 found.unwrap_or_default()
             )
         })
+}
+
+/// The values of a numeric column (float or unsigned integer) as floats,
+/// nulls as NaN.
+pub fn numeric_values(path: &Path, b: &RecordBatch, name: &str) -> Result<Vec<f64>> {
+    use arrow::array::{Array, Float64Array, UInt32Array, UInt64Array};
+    let c = b
+        .column_by_name(name)
+        .ok_or_else(|| anyhow!("{}: column `{name}` is missing", path.display()))?;
+    let any = c.as_any();
+    let get = |r: usize, v: f64| if c.is_valid(r) { v } else { f64::NAN };
+    if let Some(a) = any.downcast_ref::<Float64Array>() {
+        Ok((0..a.len()).map(|r| get(r, a.value(r))).collect())
+    } else if let Some(a) = any.downcast_ref::<UInt64Array>() {
+        Ok((0..a.len()).map(|r| get(r, a.value(r) as f64)).collect())
+    } else if let Some(a) = any.downcast_ref::<UInt32Array>() {
+        Ok((0..a.len()).map(|r| get(r, a.value(r) as f64)).collect())
+    } else {
+        bail!(
+            "{}: column `{name}` is not numeric ({})",
+            path.display(),
+            c.data_type()
+        )
+    }
 }
 
 /// Reads a frame file: every frame, as packings. Checks that the file is

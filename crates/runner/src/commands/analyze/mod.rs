@@ -28,7 +28,6 @@ mod inputs;
 mod passes;
 mod steady;
 mod tables;
-mod windowed;
 pub use inputs::PassName;
 use inputs::*;
 use passes::*;

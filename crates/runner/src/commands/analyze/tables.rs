@@ -1,26 +1,18 @@
-//! Writing a pass's table with its key, and the small helpers the passes
-//! share: columns from vectors, a parallel map over frames in frame order,
-//! size histograms, one line of means, a typed column of a stored table.
+//! Writing a pass's table with its key: the typed columns `analysis` hands
+//! back become arrow arrays, behind a `run_id` column, in a Parquet file
+//! whose metadata holds the key; and the progress bar the passes report to.
 
 use super::inputs::*;
 use crate::progress::Progress;
 use crate::store::{self, batch_of, keys};
-use analysis::block_average;
-use anyhow::{Context, Result, anyhow};
-use arrow::array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array};
-use packing_core::Packing;
-use rayon::prelude::*;
-use std::collections::BTreeMap;
-use std::path::Path;
+use analysis::{Column, Table};
+use anyhow::Result;
+use arrow::array::{
+    ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
 use std::sync::{Arc, Mutex};
 
-pub(super) fn metadata(
-    ctx: &RunInputs,
-    pass: PassName,
-    table: &str,
-    key: &Key,
-    l: f64,
-) -> Vec<(String, String)> {
+fn metadata(ctx: &RunInputs, pass: PassName, table: &str, key: &Key) -> Vec<(String, String)> {
     vec![
         (
             keys::SCHEMA_VERSION.into(),
@@ -29,7 +21,7 @@ pub(super) fn metadata(
         (keys::KIND.into(), table.into()),
         (keys::PROGRAM.into(), store::program()),
         (keys::RUN_ID.into(), ctx.run_id.clone()),
-        (keys::BOX_LENGTH.into(), format!("{l:?}")),
+        (keys::BOX_LENGTH.into(), format!("{:?}", ctx.box_length)),
         (keys::PASS.into(), pass.name().into()),
         (keys::PASS_VERSION.into(), key.version.to_string()),
         (keys::PARAMS.into(), key.params.clone()),
@@ -37,111 +29,53 @@ pub(super) fn metadata(
     ]
 }
 
-/// Writes one table of a pass.
-pub(super) fn write(
-    ctx: &RunInputs,
-    pass: PassName,
-    table: &str,
-    key: &Key,
-    l: f64,
-    columns: Vec<(&str, ArrayRef)>,
-) -> Result<()> {
-    let mut all = vec![(
+/// A column as an arrow array.
+fn array(c: &Column) -> ArrayRef {
+    match c {
+        Column::F64(v) => Arc::new(Float64Array::from(v.clone())),
+        Column::U64(v) => Arc::new(UInt64Array::from(v.clone())),
+        Column::U32(v) => Arc::new(UInt32Array::from(v.clone())),
+        Column::Bool(v) => Arc::new(BooleanArray::from(v.clone())),
+        Column::Str(v) => Arc::new(StringArray::from_iter_values(v)),
+    }
+}
+
+/// Writes one table of a pass, atomically, with the pass's key.
+pub(super) fn write(ctx: &RunInputs, pass: PassName, table: &Table, key: &Key) -> Result<()> {
+    let mut all: Vec<(&str, ArrayRef)> = vec![(
         "run_id",
-        Arc::new(StringArray::from(vec![
-            ctx.run_id.as_str();
-            columns
-                .first()
-                .map_or(0, |c| c.1.len())
-        ])) as ArrayRef,
+        Arc::new(StringArray::from(vec![ctx.run_id.as_str(); table.rows()])),
     )];
-    all.extend(columns);
+    all.extend(table.columns.iter().map(|(n, c)| (*n, array(c))));
     let batch: RecordBatch = batch_of(all, &[]);
     store::write_table_atomic(
-        &table_path(&ctx.dir, table),
+        &table_path(&ctx.dir, table.name),
         batch.schema(),
         &[batch],
-        &metadata(ctx, pass, table, key, l),
+        &metadata(ctx, pass, table.name, key),
     )
 }
 
-pub(super) fn f64s(v: Vec<f64>) -> ArrayRef {
-    Arc::new(Float64Array::from(v))
-}
+/// The passes' progress, drawn by [`Progress`]: started by a pass, advanced
+/// from its worker threads.
+#[derive(Default)]
+pub(super) struct Bar(Mutex<Option<(Progress, u64)>>);
 
-pub(super) fn u64s(v: Vec<u64>) -> ArrayRef {
-    Arc::new(UInt64Array::from(v))
-}
+impl analysis::compute::Progress for Bar {
+    fn start(&self, label: &str, total: u64) {
+        *self.0.lock().expect("progress lock") = Some((Progress::new(label, total), 0));
+    }
 
-pub(super) fn u32s(v: Vec<u32>) -> ArrayRef {
-    Arc::new(UInt32Array::from(v))
-}
-
-pub(super) fn strs(v: Vec<&str>) -> ArrayRef {
-    Arc::new(StringArray::from(v))
-}
-
-/// Runs `f` on every frame in parallel, in frame order, with progress.
-pub(super) fn per_frame<T: Send>(
-    label: &str,
-    frames: &[(u64, Packing)],
-    f: impl Fn(u64, &Packing) -> Result<T> + Sync,
-) -> Result<Vec<T>> {
-    let progress = Mutex::new((Progress::new(label, frames.len() as u64), 0u64));
-    let out = frames
-        .par_iter()
-        .map(|(c, p)| {
-            let r = f(*c, p).with_context(|| format!("cycle {c}"));
-            let mut g = progress.lock().expect("progress lock");
-            g.1 += 1;
-            let done = g.1;
-            g.0.update(done, None);
-            r
-        })
-        .collect::<Result<Vec<T>>>();
-    progress.into_inner().expect("progress lock").0.finish();
-    out
-}
-
-/// Long-format histograms of sizes per frame: (cycle, size, how many) rows,
-/// sizes ascending within a frame.
-pub(super) fn size_histograms(
-    frames: impl Iterator<Item = (u64, Vec<usize>)>,
-) -> (Vec<u64>, Vec<u64>, Vec<u64>) {
-    let (mut cyc, mut size, mut count) = (vec![], vec![], vec![]);
-    for (cycle, sizes) in frames {
-        let mut hist: BTreeMap<usize, u64> = BTreeMap::new();
-        for s in sizes {
-            *hist.entry(s).or_default() += 1;
-        }
-        for (s, c) in hist {
-            cyc.push(cycle);
-            size.push(s as u64);
-            count.push(c);
+    fn advance(&self) {
+        if let Some((bar, done)) = self.0.lock().expect("progress lock").as_mut() {
+            *done += 1;
+            bar.update(*done, None);
         }
     }
-    (cyc, size, count)
-}
 
-pub(super) fn mean_line(name: &str, vals: &[f64]) -> String {
-    if vals.len() < 2 {
-        return String::new();
+    fn finish(&self) {
+        if let Some((bar, _)) = self.0.lock().expect("progress lock").take() {
+            bar.finish();
+        }
     }
-    let s = block_average(vals);
-    format!(
-        "{name} = {:.4} +/- {:.4} (steady, {} frames)",
-        s.mean, s.error, s.count
-    )
-}
-
-/// A column of a table read back, by name.
-pub(super) fn col<'a, T: 'static>(path: &Path, b: &'a RecordBatch, name: &str) -> Result<&'a T> {
-    b.column_by_name(name)
-        .and_then(|c| c.as_any().downcast_ref::<T>())
-        .ok_or_else(|| {
-            anyhow!(
-                "{}: column `{name}` is missing or has the wrong type",
-                path.display()
-            )
-        })
 }

@@ -1,12 +1,15 @@
 //! The per-cycle tables: one row of `cycles.parquet` per cycle (the bulk
 //! and surface measures and what each phase did), its writing and its
 //! reading back on resume, and the row of `timings.parquet`. The columns of
-//! `cycles.parquet` are written and read here and nowhere else.
+//! `cycles.parquet` are defined once, in [`CYCLE_COLUMNS`], for both.
 
-use crate::store::{self, batch_of};
+use crate::store::{self, batch_of, column};
 use analysis::{BULK_MARGIN, Coordination, VolumeFraction, surface::surface_of};
-use anyhow::{Result, anyhow};
-use arrow::array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array};
+use anyhow::{Result, bail};
+use arrow::array::{
+    Array, ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
+use arrow::datatypes::{DataType, Field, Schema};
 use packing_core::Packing;
 use shake_sim::{ConsolidationReport, CycleReport, DilationReport, PhaseKind, StabilizationReport};
 use std::path::Path;
@@ -81,11 +84,52 @@ pub(super) fn mc_trials(c: &CycleReport) -> u64 {
     c.consolidation.map_or(0, |m| m.trials)
 }
 
-/// `cycles.parquet` rows as a record batch.
-pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
+/// The columns of `cycles.parquet`, in stored order: name, type, and
+/// whether it may be null. The one definition of the table: the writer
+/// fills exactly these, the reader checks a file against them.
+const CYCLE_COLUMNS: [(&str, DataType, bool); 20] = [
+    ("run_id", DataType::Utf8, false),
+    ("cycle", DataType::UInt64, false),
+    ("stage", DataType::UInt32, false),
+    ("eps", DataType::Float64, true),
+    ("phi_bulk", DataType::Float64, true),
+    ("coordination_bulk", DataType::Float64, true),
+    ("slab_lo", DataType::Float64, true),
+    ("slab_hi", DataType::Float64, true),
+    ("z0", DataType::Float64, true),
+    ("sigma2", DataType::Float64, true),
+    ("phi_bed_dilated", DataType::Float64, true),
+    ("phi_bed_consolidated", DataType::Float64, true),
+    ("lateral_kept", DataType::UInt64, true),
+    ("mc_trials", DataType::UInt64, true),
+    ("mc_trials_per_sphere", DataType::Float64, true),
+    ("mc_accepted", DataType::UInt64, true),
+    ("mc_last_acceptance", DataType::Float64, true),
+    ("settles", DataType::UInt64, true),
+    ("resettles", DataType::UInt64, true),
+    ("mutual_supports", DataType::UInt64, false),
+];
+
+/// The schema of `cycles.parquet`.
+pub fn cycles_schema() -> Schema {
+    Schema::new(
+        CYCLE_COLUMNS
+            .iter()
+            .map(|(n, t, null)| Field::new(*n, t.clone(), *null))
+            .collect::<Vec<_>>(),
+    )
+}
+
+fn report(r: &CycleRow) -> Option<&CycleReport> {
+    r.report.as_ref()
+}
+
+/// One column of `cycles.parquet` for `rows` (of a bed of `n` spheres).
+fn cycle_column(name: &str, run_id: &str, n: usize, rows: &[CycleRow]) -> ArrayRef {
     let f = |g: &dyn Fn(&CycleRow) -> Option<f64>| -> ArrayRef {
         Arc::new(rows.iter().map(g).collect::<Float64Array>())
     };
+    // A shaken cycle's count; null for cycle 0.
     let u = |g: &dyn Fn(&CycleReport) -> u64| -> ArrayRef {
         Arc::new(
             rows.iter()
@@ -93,97 +137,47 @@ pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
                 .collect::<UInt64Array>(),
         )
     };
-    let cols: Vec<(&str, ArrayRef)> = vec![
-        (
-            "run_id",
-            Arc::new(StringArray::from(vec![run_id; rows.len()])),
-        ),
-        (
-            "cycle",
-            Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.cycle))),
-        ),
-        (
-            "stage",
-            Arc::new(UInt32Array::from_iter_values(rows.iter().map(|r| r.stage))),
-        ),
-        ("eps", f(&|r| opt(r.eps))),
-        ("phi_bulk", f(&|r| r.phi_bulk)),
-        ("coordination_bulk", f(&|r| r.coordination_bulk)),
-        ("slab_lo", f(&|r| r.slab.map(|s| s.0))),
-        ("slab_hi", f(&|r| r.slab.map(|s| s.1))),
-        ("z0", f(&|r| opt(r.z0))),
-        ("sigma2", f(&|r| opt(r.sigma2))),
-        (
-            "phi_bed_dilated",
-            f(&|r| {
-                r.report
-                    .as_ref()
-                    .and_then(|c| c.dilation)
-                    .map(|d| d.phi_bed)
-            }),
-        ),
-        (
-            "phi_bed_consolidated",
-            f(&|r| {
-                r.report
-                    .as_ref()
-                    .and_then(|c| c.consolidation)
-                    .map(|m| m.phi_bed)
-            }),
-        ),
-        (
-            "lateral_kept",
-            u(&|c| c.dilation.map_or(0, |d| d.lateral_kept)),
-        ),
-        ("mc_trials", u(&mc_trials)),
-        (
-            "mc_trials_per_sphere",
-            f(&|r| r.report.as_ref().map(|c| mc_trials(c) as f64 / n as f64)),
-        ),
-        (
-            "mc_accepted",
-            u(&|c| c.consolidation.map_or(0, |m| m.accepted)),
-        ),
-        (
-            "mc_last_acceptance",
-            f(&|r| {
-                r.report
-                    .as_ref()
-                    .and_then(|c| c.consolidation)
-                    .map(|m| m.last_acceptance)
-            }),
-        ),
-        ("settles", u(&|c| c.stabilization.map_or(0, |s| s.settles))),
-        (
-            "resettles",
-            u(&|c| c.stabilization.map_or(0, |s| s.resettles)),
-        ),
-        (
-            "mutual_supports",
-            Arc::new(UInt64Array::from_iter_values(
-                rows.iter().map(|r| r.mutual_supports),
-            )),
-        ),
-    ];
-    let nullable = [
-        "eps",
-        "phi_bulk",
-        "coordination_bulk",
-        "slab_lo",
-        "slab_hi",
-        "z0",
-        "sigma2",
-        "phi_bed_dilated",
-        "phi_bed_consolidated",
-        "lateral_kept",
-        "mc_trials",
-        "mc_trials_per_sphere",
-        "mc_accepted",
-        "mc_last_acceptance",
-        "settles",
-        "resettles",
-    ];
-    batch_of(cols, &nullable)
+    match name {
+        "run_id" => Arc::new(StringArray::from(vec![run_id; rows.len()])),
+        "cycle" => Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.cycle))),
+        "stage" => Arc::new(UInt32Array::from_iter_values(rows.iter().map(|r| r.stage))),
+        "eps" => f(&|r| opt(r.eps)),
+        "phi_bulk" => f(&|r| r.phi_bulk),
+        "coordination_bulk" => f(&|r| r.coordination_bulk),
+        "slab_lo" => f(&|r| r.slab.map(|s| s.0)),
+        "slab_hi" => f(&|r| r.slab.map(|s| s.1)),
+        "z0" => f(&|r| opt(r.z0)),
+        "sigma2" => f(&|r| opt(r.sigma2)),
+        "phi_bed_dilated" => f(&|r| report(r).and_then(|c| c.dilation).map(|d| d.phi_bed)),
+        "phi_bed_consolidated" => {
+            f(&|r| report(r).and_then(|c| c.consolidation).map(|m| m.phi_bed))
+        }
+        "lateral_kept" => u(&|c| c.dilation.map_or(0, |d| d.lateral_kept)),
+        "mc_trials" => u(&mc_trials),
+        "mc_trials_per_sphere" => f(&|r| report(r).map(|c| mc_trials(c) as f64 / n as f64)),
+        "mc_accepted" => u(&|c| c.consolidation.map_or(0, |m| m.accepted)),
+        "mc_last_acceptance" => f(&|r| {
+            report(r)
+                .and_then(|c| c.consolidation)
+                .map(|m| m.last_acceptance)
+        }),
+        "settles" => u(&|c| c.stabilization.map_or(0, |s| s.settles)),
+        "resettles" => u(&|c| c.stabilization.map_or(0, |s| s.resettles)),
+        "mutual_supports" => Arc::new(UInt64Array::from_iter_values(
+            rows.iter().map(|r| r.mutual_supports),
+        )),
+        other => unreachable!("cycles.parquet has no column {other}"),
+    }
+}
+
+/// `cycles.parquet` rows as a record batch.
+pub fn cycles_batch(run_id: &str, n: usize, rows: &[CycleRow]) -> RecordBatch {
+    let columns = CYCLE_COLUMNS
+        .iter()
+        .map(|(name, _, _)| cycle_column(name, run_id, n, rows))
+        .collect();
+    RecordBatch::try_new(Arc::new(cycles_schema()), columns)
+        .expect("every column of the cycles schema, of its type and length")
 }
 
 pub(super) fn timings_batch(run_id: &str, cycle: u64, r: &CycleReport) -> RecordBatch {
@@ -212,37 +206,28 @@ pub(super) fn timings_batch(run_id: &str, cycle: u64, r: &CycleReport) -> Record
     )
 }
 
-/// Reads the cycle rows back from `cycles` parts or the consolidated table.
+/// Reads the cycle rows back from `cycles` parts or the consolidated table,
+/// which must have the columns of [`CYCLE_COLUMNS`] with their types.
 pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
     let (_, batches) = store::read_table(path)?;
     let mut rows = Vec::new();
     for b in &batches {
-        let get = |name: &str| -> Result<&Float64Array> {
-            b.column_by_name(name)
-                .and_then(|c| c.as_any().downcast_ref::<Float64Array>())
-                .ok_or_else(|| {
-                    anyhow!("{}: column `{name}` is missing or mistyped", path.display())
-                })
-        };
-        let getu = |name: &str| -> Result<&UInt64Array> {
-            b.column_by_name(name)
-                .and_then(|c| c.as_any().downcast_ref::<UInt64Array>())
-                .ok_or_else(|| {
-                    anyhow!("{}: column `{name}` is missing or mistyped", path.display())
-                })
-        };
-        let stage = b
-            .column_by_name("stage")
-            .and_then(|c| c.as_any().downcast_ref::<UInt32Array>())
-            .ok_or_else(|| anyhow!("{}: column `stage` is missing or mistyped", path.display()))?;
-        let val = |a: &Float64Array, r: usize| {
-            if a.is_valid(r) {
-                Some(a.value(r))
-            } else {
-                None
+        for (name, ty, _) in &CYCLE_COLUMNS {
+            let found = b
+                .schema()
+                .field_with_name(name)
+                .map(|f| f.data_type().clone());
+            if found.as_ref().ok() != Some(ty) {
+                bail!(
+                    "{}: column `{name}` is missing or is not {ty}",
+                    path.display()
+                );
             }
-        };
-        use arrow::array::Array;
+        }
+        let get = |name: &str| column::<Float64Array>(path, b, name);
+        let getu = |name: &str| column::<UInt64Array>(path, b, name);
+        let stage = column::<UInt32Array>(path, b, "stage")?;
+        let val = |a: &Float64Array, r: usize| a.is_valid(r).then(|| a.value(r));
         let (cycle, eps, phi, co, lo, hi, z0, s2) = (
             getu("cycle")?,
             get("eps")?,

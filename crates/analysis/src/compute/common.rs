@@ -1,0 +1,120 @@
+//! What every pass's computation shares: its error, the
+//! progress it reports, a parallel map over frames in frame order, size
+//! histograms and the one-line steady mean. A leaf of `compute`.
+
+use crate::block_average;
+use crate::table::Column;
+use packing_core::Packing;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::fmt::Display;
+
+/// Why a pass could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PassError {
+    /// A frame (or the cycle that ends at it) cannot be measured.
+    #[error("cycle {cycle}: {message}")]
+    Frame {
+        /// The cycle of the frame.
+        cycle: u64,
+        /// Why.
+        message: String,
+    },
+    /// The steady window holds no frame.
+    #[error("no frame from cycle {0} on")]
+    NoFrame(u64),
+    /// The steady window holds no pair of consecutive frames.
+    #[error("no cycle from {0} on")]
+    NoCycle(u64),
+    /// The frames are not a sequence the pass can correlate.
+    #[error("{0}")]
+    Sequence(String),
+}
+
+/// Progress on a pass's work, reported from worker threads. The runner's
+/// implementation draws a bar; [`Silent`] reports nothing.
+pub trait Progress: Sync {
+    /// Work of `total` units labelled `label` begins.
+    fn start(&self, label: &str, total: u64);
+    /// One more unit is done.
+    fn advance(&self);
+    /// The work is done.
+    fn finish(&self);
+}
+
+/// Progress that reports nothing (tests, library use).
+pub struct Silent;
+
+impl Progress for Silent {
+    fn start(&self, _: &str, _: u64) {}
+    fn advance(&self) {}
+    fn finish(&self) {}
+}
+
+/// Runs `f` on every frame in parallel and returns the results in frame
+/// order (so whatever is summed from them has the same bits on any number
+/// of threads); an error names the frame's cycle.
+pub(super) fn per_frame<T: Send, E: Display>(
+    label: &str,
+    frames: &[(u64, Packing)],
+    progress: &dyn Progress,
+    f: impl Fn(u64, &Packing) -> Result<T, E> + Sync,
+) -> Result<Vec<T>, PassError> {
+    progress.start(label, frames.len() as u64);
+    let out = frames
+        .par_iter()
+        .map(|(c, p)| {
+            let r = f(*c, p).map_err(|e| PassError::Frame {
+                cycle: *c,
+                message: e.to_string(),
+            });
+            progress.advance();
+            r
+        })
+        .collect();
+    progress.finish();
+    out
+}
+
+/// Long-format histograms of sizes per frame: (cycle, size, how many)
+/// columns, sizes ascending within a frame.
+pub(super) fn size_histograms(
+    frames: impl Iterator<Item = (u64, Vec<usize>)>,
+    count_name: &'static str,
+) -> Vec<(&'static str, Column)> {
+    let (mut cyc, mut size, mut count) = (vec![], vec![], vec![]);
+    for (cycle, sizes) in frames {
+        let mut hist: BTreeMap<usize, u64> = BTreeMap::new();
+        for s in sizes {
+            *hist.entry(s).or_default() += 1;
+        }
+        for (s, c) in hist {
+            cyc.push(cycle);
+            size.push(s as u64);
+            count.push(c);
+        }
+    }
+    vec![
+        ("cycle", Column::U64(cyc)),
+        ("size", Column::U64(size)),
+        (count_name, Column::U64(count)),
+    ]
+}
+
+/// "name = mean +/- error (steady, n frames)" of the values of the frames
+/// from `from_cycle` on; empty with fewer than two.
+pub(super) fn mean_line(
+    name: &str,
+    rows: impl Iterator<Item = (u64, f64)>,
+    from_cycle: u64,
+) -> String {
+    let vals: Vec<f64> = rows.filter(|r| r.0 >= from_cycle).map(|r| r.1).collect();
+    if vals.len() < 2 {
+        return String::new();
+    }
+    let s = block_average(&vals);
+    format!(
+        "{name} = {:.4} +/- {:.4} (steady, {} frames)",
+        s.mean, s.error, s.count
+    )
+}
