@@ -25,6 +25,11 @@ test:
 validate:
     cargo test --release -p runner --test validate_steady_state -- --ignored
 
+# The stabilization soak: both readings, five intensities, with and without
+# lateral shifts and Monte Carlo, 5,120 cycles, every one checked.
+soak:
+    cargo test -p shake-sim --test soak -- --ignored --nocapture
+
 # Kill `powder run` and `powder analyze` at every crash point and at random
 # moments, make every write fail, and fill a tmpfs at many sizes (mounting
 # needs root); each must resume to an uninterrupted run's bytes.

@@ -8,7 +8,11 @@
 #
 # timings.parquet holds wall-clock seconds and is left out. Takes about two
 # minutes with a release or test-profile binary (the physics is optimized in
-# both).
+# both). With STABILIZATION=queue (or passes) every stage of the scenes
+# takes that reading of the stabilization rule instead of its own;
+# paper-scenes-queue.sha256 is the baseline of STABILIZATION=queue.
+# (The queue's frames hold the same columns, bit for bit, as before the
+# choice existed; the files differ by the scene in their metadata.)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin="${1:-target/release/powder}"
@@ -16,6 +20,10 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 for scene in pipelines/paper-eps0.05.toml pipelines/paper-eps0.5.toml pipelines/no-mc-eps0.5.toml; do
     name="$(basename "$scene" .toml)"
+    if [ -n "${STABILIZATION:-}" ]; then
+        sed -e '/^stabilization *=/d' -e "s/^\[\[stage\]\]/[[stage]]\nstabilization = \"$STABILIZATION\"/" "$scene" > "$work/$name.toml"
+        scene="$work/$name.toml"
+    fi
     "$bin" run "$scene" --out "$work/$name" >/dev/null 2>&1
     "$bin" analyze "$work/$name" >/dev/null 2>&1
     (cd "$work" && sha256sum "$name/frames.parquet" "$name/cycles.parquet" "$name"/analysis/*.parquet)

@@ -113,17 +113,44 @@ pub fn steepest_descent(normals: &[Vec3]) -> Option<Descent> {
     // the count known the loops unroll, and their exits cost no mispredicted
     // branches (a settle calls this after every event).
     match normals.len() {
-        1 => descent_among(<&[Vec3; 1]>::try_from(normals).expect("one normal")),
-        2 => descent_among(<&[Vec3; 2]>::try_from(normals).expect("two normals")),
-        3 => descent_among(<&[Vec3; 3]>::try_from(normals).expect("three normals")),
-        _ => descent_among(normals),
+        1 => descent_among(
+            <&[Vec3; 1]>::try_from(normals).expect("one normal"),
+            &[],
+            false,
+        ),
+        2 => descent_among(
+            <&[Vec3; 2]>::try_from(normals).expect("two normals"),
+            &[],
+            false,
+        ),
+        3 => descent_among(
+            <&[Vec3; 3]>::try_from(normals).expect("three normals"),
+            &[],
+            false,
+        ),
+        _ => descent_among(normals, &[], false),
     }
 }
 
+/// The steepest allowed descent that keeps none of the faces `excluded`,
+/// among the rolls that real contacts can make: a roll on two contacts
+/// counts only when both reactions are positive (a roll whose higher
+/// contact would have to pull is the roll on the lower one, and leads
+/// nowhere if that one is blocked). [`steepest_descent`] takes the fastest
+/// allowed roll and leaves reactions to the path, which ends where the
+/// reaction vanishes; the two agree but at the boundary between two faces,
+/// where the path of the face chosen ends where it starts. The kernel's
+/// rescue for a sphere caught there excludes the faces that led nowhere
+/// and asks this for the next way down; and a sphere for which this finds
+/// none (and no horizontal escape) is stable ([`is_stable`]).
+pub fn physical_descent(normals: &[Vec3], excluded: &[Face]) -> Option<Descent> {
+    descent_among(normals, excluded, true)
+}
+
 #[inline(always)]
-fn descent_among(normals: &[Vec3]) -> Option<Descent> {
+fn descent_among(normals: &[Vec3], excluded: &[Face], physical: bool) -> Option<Descent> {
     let g = Vec3::new(0.0, 0.0, -1.0);
-    if allowed(&g, normals, &[]) {
+    if allowed(&g, normals, &[]) && !excluded.contains(&Face::Free) {
         return Some(Descent {
             face: Face::Free,
             dir: g,
@@ -133,7 +160,8 @@ fn descent_among(normals: &[Vec3]) -> Option<Descent> {
     let mut best: Option<Descent> = None;
     let consider = |face: Face, d: Vec3, skip: &[usize], best: &mut Option<Descent>| {
         let rate = d.norm();
-        if rate <= REACTION_TOL || best.is_some_and(|b| b.rate >= rate) {
+        if rate <= REACTION_TOL || best.is_some_and(|b| b.rate >= rate) || excluded.contains(&face)
+        {
             return;
         }
         let dir = d / rate;
@@ -156,7 +184,7 @@ fn descent_among(normals: &[Vec3]) -> Option<Descent> {
             // Nearly parallel or antiparallel normals (a sphere squeezed
             // between two opposite contacts): the circle of the pair shrinks
             // to a point and there is no roll on both.
-            if tn <= DEGENERATE_PAIR {
+            if tn <= DEGENERATE_PAIR || excluded.contains(&Face::Two(a, b)) {
                 continue;
             }
             let t = t / tn;
@@ -192,7 +220,9 @@ fn descent_among(normals: &[Vec3]) -> Option<Descent> {
                     continue;
                 }
             }
-            if pair_allowed(&dir, normals, a, b) {
+            // See physical_descent.
+            let pulls = physical && !pair_reactions_positive(&normals[a], &normals[b]);
+            if !pulls && pair_allowed(&dir, normals, a, b) {
                 best = Some(Descent {
                     face: Face::Two(a, b),
                     dir,
@@ -248,7 +278,7 @@ pub fn horizontal_escapes_into(normals: &[Vec3], out: &mut Vec<Vec3>) {
 pub fn is_stable(normals: &[Vec3], on_base: bool) -> bool {
     on_base
         || clearly_stable_triple(normals)
-        || (steepest_descent(normals).is_none() && horizontal_escapes(normals).is_empty())
+        || (physical_descent(normals, &[]).is_none() && horizontal_escapes(normals).is_empty())
 }
 
 /// The reactions `lambda` with `lambda_a n_a + lambda_b n_b + lambda_c n_c =

@@ -86,6 +86,14 @@ pub const REACTION_TOL: f64 = 1e-9;
 /// returns an error naming the sphere instead of looping.
 pub const MAX_SETTLE_EVENTS: usize = 10_000;
 
+/// Events after which a settle still moving is taken to be caught at the
+/// boundary between two faces (a path that leads nowhere, chosen again and
+/// again) and the kernel starts excluding the faces whose paths move it by
+/// less than [`MOVE_TOL`] (`settle::Settler::settle`). Real settles take
+/// tens of events; a tenth of [`MAX_SETTLE_EVENTS`] leaves every settle
+/// that ever came to rest untouched and the rescue room to work.
+pub const RESCUE_AFTER: usize = MAX_SETTLE_EVENTS / 10;
+
 /// Roots of a contact equation along an arc closer than this (radians) to the
 /// segment's start are taken to belong to a contact already touching there.
 /// Round-off of 1e-16 in a squared distance moves a tangential root by about

@@ -20,6 +20,8 @@
 //! batch = 1300              # trials per batch (default: N, one sweep)
 //! lateral = true            # lateral shifts in the dilation
 //! monte_carlo = true        # the consolidation phase
+//! stabilization = "passes"  # or "queue": the reading of the stabilization
+//!                           # rule (docs/model.md section 5.3)
 //!
 //! [output]
 //! store_every = 1           # store every k-th cycle's configuration
@@ -66,6 +68,7 @@ struct RawStage {
     batch: Option<i64>,
     lateral: Option<bool>,
     monte_carlo: Option<bool>,
+    stabilization: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -108,6 +111,39 @@ pub struct Stage {
     pub lateral: bool,
     /// Monte Carlo consolidation on.
     pub monte_carlo: bool,
+    /// The reading of the stabilization rule. A manifest written before
+    /// the rule was a choice holds none and ran the queue.
+    #[serde(default = "queue", with = "rule_name")]
+    pub stabilization: shake_sim::StabilizationRule,
+}
+
+fn queue() -> shake_sim::StabilizationRule {
+    shake_sim::StabilizationRule::Queue
+}
+
+/// The rule by its name in manifests, as scenes spell it.
+mod rule_name {
+    use serde::{Deserialize, Deserializer, Serializer};
+    use shake_sim::StabilizationRule;
+
+    pub fn serialize<S: Serializer>(r: &StabilizationRule, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(r.name())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<StabilizationRule, D::Error> {
+        let name = String::deserialize(d)?;
+        super::rule_of(&name).ok_or_else(|| {
+            serde::de::Error::custom(format!(
+                "stabilization = {name:?}: must be \"passes\" or \"queue\""
+            ))
+        })
+    }
+}
+
+/// A stabilization rule by name.
+fn rule_of(name: &str) -> Option<shake_sim::StabilizationRule> {
+    use shake_sim::StabilizationRule::*;
+    [Passes, Queue].into_iter().find(|r| r.name() == name)
 }
 
 /// A validated scene.
@@ -200,6 +236,7 @@ impl Scene {
                         batch: Some(s.batch),
                         lateral: s.lateral,
                         monte_carlo: s.monte_carlo,
+                        stabilization: s.stabilization,
                     },
                     cycles: s.cycles,
                 })
@@ -308,6 +345,15 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
         if batch < 1 {
             bail!("{} = {batch}: must be a whole number >= 1", key("batch"));
         }
+        let stabilization = match r.stabilization.as_deref() {
+            None => shake_sim::StabilizationRule::Passes,
+            Some(name) => rule_of(name).ok_or_else(|| {
+                anyhow!(
+                    "{} = {name:?}: must be \"passes\" or \"queue\"",
+                    key("stabilization")
+                )
+            })?,
+        };
         stages.push(Stage {
             name: r.name.unwrap_or_else(|| format!("stage{k}")),
             eps: r.eps,
@@ -317,6 +363,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
             batch: batch as u64,
             lateral: r.lateral.unwrap_or(true),
             monte_carlo: r.monte_carlo.unwrap_or(true),
+            stabilization,
         });
     }
     if stages
@@ -363,6 +410,16 @@ mod tests {
             (st.d, st.e, st.batch, st.lateral, st.monte_carlo),
             (0.01, 0.01, 100, true, true)
         );
+        assert_eq!(st.stabilization, shake_sim::StabilizationRule::Passes);
+        let q = parse(
+            &format!("{OK}stabilization = \"queue\"\n"),
+            Path::new("q.toml"),
+        )
+        .unwrap();
+        assert_eq!(
+            q.stages[0].stabilization,
+            shake_sim::StabilizationRule::Queue
+        );
         assert_eq!(s.initial, Initial::Deposit);
     }
 
@@ -379,6 +436,10 @@ mod tests {
         assert!(err(&OK.replace("eps = 0.5", "eps = -1")).contains("stage[0].eps = -1"));
         assert!(err(&OK.replace("cycles = 3", "cycles = 0")).contains("stage[0].cycles"));
         assert!(err(&format!("{OK}e = 1.5\n")).contains("stage[0].e = 1.5"));
+        assert!(
+            err(&format!("{OK}stabilization = \"heap\"\n"))
+                .contains("stage[0].stabilization = \"heap\"")
+        );
         let unknown = err(&format!("{OK}colour = 3\n"));
         assert!(
             unknown.contains("colour") && unknown.contains("s.toml"),

@@ -6,7 +6,7 @@ use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_mai
 use shake_sim::consolidate::Consolidation;
 use shake_sim::dilate::Dilation;
 use shake_sim::rng::cycle_stream;
-use shake_sim::stabilize::Stabilization;
+use shake_sim::stabilize::{Stabilization, StabilizationRule};
 use shake_sim::{Bed, Phase};
 use shake_sim::{DepositParams, deposit};
 
@@ -66,18 +66,23 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("shake_sim::stabilization");
     g.throughput(Throughput::Elements(1300));
     g.sample_size(20);
-    g.bench_function("n1300_after_dilation_eps0.5", |b| {
-        b.iter_batched(
-            || bed.clone(),
-            |mut bed| {
-                Stabilization
-                    .apply(&mut bed, &mut cycle_stream(1, 3))
-                    .unwrap();
-                bed
+    for rule in [StabilizationRule::Queue, StabilizationRule::Passes] {
+        g.bench_function(
+            format!("n1300_after_dilation_eps0.5_{}", rule.name()),
+            |b| {
+                b.iter_batched(
+                    || bed.clone(),
+                    |mut bed| {
+                        Stabilization { rule }
+                            .apply(&mut bed, &mut cycle_stream(1, 3))
+                            .unwrap();
+                        bed
+                    },
+                    BatchSize::LargeInput,
+                )
             },
-            BatchSize::LargeInput,
-        )
-    });
+        );
+    }
     g.finish();
 }
 

@@ -13,7 +13,7 @@ use crate::phase::{
     StabilizationReport,
 };
 use crate::rng::Stream;
-use crate::stabilize::Stabilization;
+use crate::stabilize::{Stabilization, StabilizationRule};
 use std::time::Instant;
 
 /// What one cycle did: each phase's report (`None` for a phase the cycle
@@ -70,11 +70,13 @@ pub struct StageParams {
     pub lateral: bool,
     /// Whether the cycle includes the Monte Carlo consolidation.
     pub monte_carlo: bool,
+    /// The reading of the stabilization rule.
+    pub stabilization: StabilizationRule,
 }
 
 impl Default for StageParams {
     /// The paper's parameters at eps = 0.05: d = e = 0.01, a batch of one
-    /// sweep, every effect on.
+    /// sweep, every effect on, stabilization by passes.
     fn default() -> Self {
         Self {
             eps: 0.05,
@@ -83,6 +85,7 @@ impl Default for StageParams {
             batch: None,
             lateral: true,
             monte_carlo: true,
+            stabilization: StabilizationRule::Passes,
         }
     }
 }
@@ -107,7 +110,9 @@ impl ShakeCycle {
                 batch: p.batch,
             }));
         }
-        phases.push(Box::new(Stabilization));
+        phases.push(Box::new(Stabilization {
+            rule: p.stabilization,
+        }));
         Self { phases }
     }
 

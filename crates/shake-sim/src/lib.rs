@@ -29,3 +29,4 @@ pub use phase::{
     StabilizationReport,
 };
 pub use schedule::{CycleDone, CycleFailed, Schedule};
+pub use stabilize::StabilizationRule;

@@ -57,8 +57,13 @@ pub struct ConsolidationReport {
 pub struct StabilizationReport {
     /// Settle calls.
     pub settles: u64,
-    /// Of those, calls for spheres that had lost a support (re-queued).
+    /// Of those, calls for a sphere settled before in the same phase.
     pub resettles: u64,
+    /// Passes over the bed (the passes reading; 0 for the queue).
+    pub passes: u64,
+    /// Settle calls the passes reading saved: spheres left where they were
+    /// because nothing near them had moved since they last stayed put.
+    pub skipped: u64,
 }
 
 /// The report of one phase, by kind.

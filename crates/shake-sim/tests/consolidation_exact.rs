@@ -209,6 +209,8 @@ fn issue_mc_large_step_paper_bed_completes_40_cycles() {
         batch: Some(1300),
         lateral: true,
         monte_carlo: true,
+        // The reading the failing runs were made with.
+        stabilization: shake_sim::StabilizationRule::Queue,
     });
     for c in 1..=40 {
         cycle.run(&mut bed, &mut cycle_stream(1, c)).unwrap();

@@ -80,7 +80,9 @@ fn checked_cycle(p: &StageParams) -> ShakeCycle {
         }));
     }
     phases.push(Box::new(Checked {
-        inner: Stabilization,
+        inner: Stabilization {
+            rule: p.stabilization,
+        },
         stable_after: true,
     }));
     ShakeCycle::from_phases(phases)

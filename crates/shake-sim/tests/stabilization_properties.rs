@@ -9,7 +9,7 @@ use proptest::test_runner::RngSeed;
 use shake_sim::consolidate::Consolidation;
 use shake_sim::dilate::Dilation;
 use shake_sim::rng::cycle_stream;
-use shake_sim::stabilize::Stabilization;
+use shake_sim::stabilize::{Stabilization, StabilizationRule};
 use shake_sim::{Bed, DepositParams, Phase, PhaseReport, deposit};
 
 /// The fixed seed of the case generator, so that CI runs the same cases
@@ -42,8 +42,10 @@ proptest! {
         eps in 0.01f64..1.0,
         lateral in any::<bool>(),
         mc_step in prop::option::of(0.002f64..0.3),
+        by_passes in any::<bool>(),
         s in 0u64..1_000_000,
     ) {
+        let rule = if by_passes { StabilizationRule::Passes } else { StabilizationRule::Queue };
         let p = deposit(&DepositParams { n, box_length: l, seed: s }, |_| {}).unwrap();
         let mut bed = Bed::new(p);
         let mut rng = cycle_stream(s, 1);
@@ -52,7 +54,7 @@ proptest! {
             Consolidation { d, e: 0.05, batch: None }.apply(&mut bed, &mut rng).unwrap();
         }
         let before = total_height(&bed);
-        let report = Stabilization.apply(&mut bed, &mut rng).unwrap();
+        let report = Stabilization { rule }.apply(&mut bed, &mut rng).unwrap();
         let PhaseReport::Stabilization(r) = report else {
             panic!("a stabilization reports as one: {report:?}")
         };
@@ -60,7 +62,7 @@ proptest! {
         let check = check_packing(&bed.packing);
         prop_assert!(
             check.is_ok() && check.max_depth < 1e-9,
-            "n {n}, L {l}, eps {eps}: overlaps {:?}, unstable {:?}",
+            "n {n}, L {l}, eps {eps}, {rule:?}: overlaps {:?}, unstable {:?}",
             &check.overlaps[..check.overlaps.len().min(3)],
             &check.unstable[..check.unstable.len().min(3)]
         );

@@ -43,7 +43,8 @@ use crate::grid::CellGrid;
 use crate::packing::{Packing, SphereId, Support};
 use crate::stability::{self, Face};
 use crate::tolerance::{
-    CONTACT_TOL, DEGENERATE_PAIR, ESCAPE_TANGENT_TOL, GRAZE_TOL, MAX_SETTLE_EVENTS,
+    CONTACT_TOL, DEGENERATE_PAIR, ESCAPE_TANGENT_TOL, GRAZE_TOL, MAX_SETTLE_EVENTS, MOVE_TOL,
+    RESCUE_AFTER,
 };
 use events::{Scan, push_if};
 use path::{Contact, Path};
@@ -161,6 +162,10 @@ pub struct Settler {
     /// Sphere images the last segment could meet (id, centre in its frame).
     cands: Vec<(u32, Vec3)>,
     escapes: Vec<Vec3>,
+    /// Whether a resting centre's projection onto its supports is refused
+    /// when it would bring it closer to another contact it overlaps (see
+    /// [`Settler::guard_projection`]).
+    guard_projection: bool,
 }
 
 /// The length of the probe along each way out of a degenerate equilibrium
@@ -182,6 +187,7 @@ impl Settler {
     pub fn new() -> Self {
         Self {
             max_events: MAX_SETTLE_EVENTS,
+            guard_projection: false,
             trace: None,
             contacts: Vec::new(),
             normals: Vec::new(),
@@ -194,6 +200,19 @@ impl Settler {
     pub fn with_max_events(mut self, max_events: usize) -> Self {
         self.max_events = max_events;
         self
+    }
+
+    /// Whether a resting centre's projection onto its supports is refused
+    /// when it would bring the centre closer to another contact it overlaps,
+    /// or into one. Each projection moves a centre by at most `CONTACT_TOL`;
+    /// a sphere settled again and again (about ten times a cycle under the
+    /// passes reading of the stabilization) walks into a neighbour by the
+    /// sum of those steps: an overlap of 1.05e-9, past `OVERLAP_TOL`, at
+    /// cycle 116 of the no-Monte-Carlo scene. Off by default, which keeps
+    /// the bits of every run made before it existed; the passes reading
+    /// turns it on.
+    pub fn guard_projection(&mut self, on: bool) {
+        self.guard_projection = on;
     }
 
     /// The same kernel, recording the position after every segment.
@@ -228,6 +247,8 @@ impl Settler {
         }
         let mut p = start;
         let mut segments = 0;
+        // Faces whose path made no progress from the current position.
+        let mut stalled: Vec<stability::Face> = Vec::new();
         if let Some(t) = &mut self.trace {
             t.clear();
         }
@@ -255,10 +276,15 @@ impl Settler {
                 // normals, without its search (see the function's proof).
                 let mut ids = [0, 1, 2].map(|k| SphereId(self.contacts[k].id));
                 ids.sort();
-                project_onto(&mut p, [0, 1, 2].map(|k| self.contacts[k].centre));
+                self.project_resting(&mut p, [0, 1, 2]);
                 break Support::Spheres(ids);
             }
-            let (face, dir) = match stability::steepest_descent(&self.normals) {
+            let descent = if stalled.is_empty() {
+                stability::steepest_descent(&self.normals)
+            } else {
+                stability::physical_descent(&self.normals, &stalled)
+            };
+            let (face, dir) = match descent {
                 Some(d) => (d.face, d.dir),
                 None => {
                     stability::horizontal_escapes_into(&self.normals, &mut self.escapes);
@@ -268,7 +294,7 @@ impl Settler {
                             .expect("a strictly stable sphere has a support triple");
                         let mut ids = t.map(|k| SphereId(self.contacts[k].id));
                         ids.sort();
-                        project_onto(&mut p, t.map(|k| self.contacts[k].centre));
+                        self.project_resting(&mut p, t);
                         break Support::Spheres(ids);
                     }
                     let e = if escapes.len() == 1 && escapes[0] == Vec3::zeros() {
@@ -299,7 +325,26 @@ impl Settler {
                     contacts: self.contacts.iter().map(|c| c.id).collect(),
                 });
             }
-            p = self.segment(grid, i, &p, face, &dir);
+            let next = self.segment(grid, i, &p, face, &dir);
+            // A sphere still moving after RESCUE_AFTER events is caught at
+            // the boundary between two faces, where the choice of a face and
+            // the end of its path disagree by round-off: a path ends where
+            // it starts (or a few ulps away, and the next one comes back),
+            // and the same face is chosen again. From then on a face whose
+            // path moves the sphere by less than MOVE_TOL is excluded until the
+            // sphere gets somewhere; the next best way down is taken. Below
+            // RESCUE_AFTER nothing changes, so no settle that came to rest
+            // before this rescue existed comes to rest elsewhere now.
+            if segments > RESCUE_AFTER {
+                if (next - p).norm() <= MOVE_TOL {
+                    if !stalled.contains(&face) {
+                        stalled.push(face);
+                    }
+                } else {
+                    stalled.clear();
+                }
+            }
+            p = next;
             if let Some(t) = &mut self.trace {
                 t.push(p);
             }
@@ -390,6 +435,29 @@ impl Settler {
     /// the position at its first event. Every sphere image the segment could
     /// meet is left in `self.cands`, which therefore also holds every contact
     /// at the returned position.
+    /// Projects a resting centre onto the supports `triple` (indices into
+    /// the contacts), unless (with [`Settler::guard_projection`]) that would
+    /// bring it closer to another contact it overlaps, or into one: a step of at most `CONTACT_TOL` each time, but
+    /// a sphere settled again and again (the passes reading settles a
+    /// sphere about ten times a cycle) would walk into that neighbour by
+    /// the sum of its steps (an overlap of 1.05e-9, past `OVERLAP_TOL`,
+    /// cycle 116 of the no-Monte-Carlo scene).
+    fn project_resting(&self, p: &mut Vec3, triple: [usize; 3]) {
+        let mut q = *p;
+        project_onto(&mut q, triple.map(|k| self.contacts[k].centre));
+        let deepens = self.guard_projection
+            && self.contacts.iter().enumerate().any(|(k, c)| {
+                if triple.contains(&k) {
+                    return false;
+                }
+                let after = (q - c.centre).norm_squared();
+                after < 1.0 && after < (*p - c.centre).norm_squared()
+            });
+        if !deepens {
+            *p = q;
+        }
+    }
+
     fn segment(&mut self, grid: &CellGrid, i: usize, p: &Vec3, face: Face, dir: &Vec3) -> Vec3 {
         self.cands.clear();
         let (centre_a, centre_b) = self.face_centres(face);

@@ -87,7 +87,7 @@ pub(super) fn mc_trials(c: &CycleReport) -> u64 {
 /// The columns of `cycles.parquet`, in stored order: name, type, and
 /// whether it may be null. The one definition of the table: the writer
 /// fills exactly these, the reader checks a file against them.
-const CYCLE_COLUMNS: [(&str, DataType, bool); 20] = [
+const CYCLE_COLUMNS: [(&str, DataType, bool); 22] = [
     ("run_id", DataType::Utf8, false),
     ("cycle", DataType::UInt64, false),
     ("stage", DataType::UInt32, false),
@@ -107,6 +107,8 @@ const CYCLE_COLUMNS: [(&str, DataType, bool); 20] = [
     ("mc_last_acceptance", DataType::Float64, true),
     ("settles", DataType::UInt64, true),
     ("resettles", DataType::UInt64, true),
+    ("stabilization_passes", DataType::UInt64, true),
+    ("settles_skipped", DataType::UInt64, true),
     ("mutual_supports", DataType::UInt64, false),
 ];
 
@@ -163,6 +165,8 @@ fn cycle_column(name: &str, run_id: &str, n: usize, rows: &[CycleRow]) -> ArrayR
         }),
         "settles" => u(&|c| c.stabilization.map_or(0, |s| s.settles)),
         "resettles" => u(&|c| c.stabilization.map_or(0, |s| s.resettles)),
+        "stabilization_passes" => u(&|c| c.stabilization.map_or(0, |s| s.passes)),
+        "settles_skipped" => u(&|c| c.stabilization.map_or(0, |s| s.skipped)),
         "mutual_supports" => Arc::new(UInt64Array::from_iter_values(
             rows.iter().map(|r| r.mutual_supports),
         )),
@@ -251,6 +255,7 @@ pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
             getu("resettles")?,
             getu("mutual_supports")?,
         );
+        let (passes, skipped) = (getu("stabilization_passes")?, getu("settles_skipped")?);
         for r in 0..b.num_rows() {
             // A shaken cycle's row; the Monte Carlo's columns are null when
             // the cycle had none.
@@ -268,6 +273,8 @@ pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
                 stabilization: Some(StabilizationReport {
                     settles: se.value(r),
                     resettles: rs.value(r),
+                    passes: passes.value(r),
+                    skipped: skipped.value(r),
                 }),
                 mutual_supports: ms.value(r),
                 seconds: Vec::new(),

@@ -1,0 +1,70 @@
+//! The soak of the stabilization (`just soak`, ignored by default: about
+//! three minutes): both readings of the rule, eps in {0.05, 0.2, 0.5, 1, 2},
+//! with and without lateral shifts and the Monte Carlo, two seeds; 5,000
+//! cycles in all, every one checked for overlaps and stability. Every
+//! failure it has found is a regression test in packing-core
+//! (`issue_caught_between_two_faces.rs`,
+//! `issue_projection_walks_into_a_neighbour.rs`).
+
+use packing_core::check::check_packing;
+use shake_sim::rng::cycle_stream;
+use shake_sim::{Bed, DepositParams, ShakeCycle, StabilizationRule, StageParams, deposit};
+
+#[test]
+#[ignore = "slow: just soak"]
+fn both_readings_keep_every_invariant_for_5000_cycles() {
+    let mut failures = Vec::new();
+    let mut cycles_run = 0;
+    for rule in [StabilizationRule::Passes, StabilizationRule::Queue] {
+        for eps in [0.05, 0.2, 0.5, 1.0, 2.0] {
+            for (lateral, monte_carlo) in
+                [(true, true), (false, true), (true, false), (false, false)]
+            {
+                for seed in [11, 12] {
+                    let p = deposit(
+                        &DepositParams {
+                            n: 500,
+                            box_length: 6.0,
+                            seed,
+                        },
+                        |_| {},
+                    )
+                    .unwrap();
+                    let mut bed = Bed::new(p);
+                    let mut cycle = ShakeCycle::new(&StageParams {
+                        eps,
+                        lateral,
+                        monte_carlo,
+                        stabilization: rule,
+                        ..StageParams::default()
+                    });
+                    for c in 1..=64 {
+                        cycles_run += 1;
+                        let at = format!(
+                            "{rule:?} eps {eps} lateral {lateral} mc {monte_carlo} seed {seed} cycle {c}"
+                        );
+                        if let Err(e) = cycle.run(&mut bed, &mut cycle_stream(seed, c)) {
+                            failures.push(format!("{at}: {e}"));
+                            break;
+                        }
+                        let check = check_packing(&bed.packing);
+                        if !check.is_ok() {
+                            failures.push(format!(
+                                "{at}: overlaps {:?}, unstable {:?}",
+                                &check.overlaps[..check.overlaps.len().min(3)],
+                                &check.unstable[..check.unstable.len().min(3)]
+                            ));
+                            break;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    println!("{cycles_run} cycles, {} failures", failures.len());
+    assert!(
+        failures.is_empty(),
+        "{cycles_run} cycles:\n{}",
+        failures.join("\n")
+    );
+}
