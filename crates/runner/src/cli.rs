@@ -38,6 +38,10 @@ pub enum Command {
     /// one or more Parquet tables per pass in RUN_DIR/analysis/. Only passes
     /// whose version, parameters or input changed are recomputed.
     Analyze(commands::analyze::Args),
+    /// Run every point of a sweep (a base scene and axes of values), analyze
+    /// them and gather one Parquet dataset under data/sweeps/<name>/. Only
+    /// what is missing or stale is done again.
+    Sweep(commands::sweep::Args),
 }
 
 /// The one line `powder` prints for a bad command line: clap's first line,

@@ -56,6 +56,7 @@ fn main() -> ExitCode {
         Command::Export(a) => commands::export::run(&a),
         Command::Run(a) => commands::run::run(&a),
         Command::Analyze(a) => commands::analyze::run(&a),
+        Command::Sweep(a) => commands::sweep::run(&a),
     };
     match result {
         Ok(code) => code,

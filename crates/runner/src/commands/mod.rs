@@ -4,6 +4,7 @@ pub mod analyze;
 pub mod deposit;
 pub mod export;
 pub mod run;
+pub mod sweep;
 pub mod verify;
 
 /// Parses a box length, rejecting values the geometry does not support.

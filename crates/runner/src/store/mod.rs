@@ -194,7 +194,11 @@ pub fn write_bytes(path: &Path, bytes: &[u8], durable: bool) -> Result<()> {
 /// and its folder synced if `durable`. On an error the temporary file is
 /// removed and the error names `path` (one line, as the binary prints it).
 /// Each step is a crash point for the tests ([`crate::crash`]).
-fn write_atomic(path: &Path, durable: bool, fill: impl FnOnce(File) -> Result<File>) -> Result<()> {
+pub fn write_atomic(
+    path: &Path,
+    durable: bool,
+    fill: impl FnOnce(File) -> Result<File>,
+) -> Result<()> {
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())

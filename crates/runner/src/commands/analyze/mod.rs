@@ -56,7 +56,46 @@ pub struct Args {
 /// Runs the analyze command.
 pub fn run(a: &Args) -> Result<ExitCode> {
     super::set_threads(a.threads);
-    let dir = &a.run_dir;
+    let options = Options {
+        passes: a.passes.clone(),
+        force: a.force,
+        from_cycle: a.from_cycle,
+    };
+    analyze_dir(&a.run_dir, &options, &mut |line| println!("{line}"))?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// What to analyze in a run folder.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    /// Passes to run (empty: all).
+    pub passes: Vec<PassName>,
+    /// Recompute even the passes that are up to date.
+    pub force: bool,
+    /// First cycle of the steady state (default: `analysis::default_window`).
+    pub from_cycle: Option<u64>,
+}
+
+/// What a pass would do on a run, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PassPlan {
+    /// Its tables match their key.
+    UpToDate,
+    /// It must run: the reason.
+    Stale(String),
+    /// It cannot run on this run: the reason.
+    Skipped(String),
+}
+
+/// A complete run folder, ready for its passes.
+struct Opened {
+    manifest: Manifest,
+    frames_path: PathBuf,
+    ctx: RunInputs,
+    chosen: Vec<PassName>,
+}
+
+fn open(dir: &Path, o: &Options) -> Result<Opened> {
     let manifest = read_manifest(dir)?
         .ok_or_else(|| anyhow!("{}: not a run folder (no manifest.json)", dir.display()))?;
     let frames_path = dir.join("frames.parquet");
@@ -68,21 +107,18 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             manifest.total_cycles
         );
     }
-    // An analysis that was killed leaves temporary files: litter, never
-    // under a final name.
-    store::remove_stale_temps(&dir.join("analysis"))?;
     let stage_cycles: Vec<u64> = manifest.scene.stages.iter().map(|s| s.cycles).collect();
-    let default_from = analysis::default_window(&stage_cycles);
-    let from_cycle = a.from_cycle.unwrap_or(default_from);
+    let from_cycle = o
+        .from_cycle
+        .unwrap_or_else(|| analysis::default_window(&stage_cycles));
     if from_cycle > manifest.total_cycles {
         bail!(
             "--from-cycle {from_cycle}: the run has {} cycles",
             manifest.total_cycles
         );
     }
-    let started = Instant::now();
-    let mut ctx = RunInputs {
-        dir: dir.clone(),
+    let ctx = RunInputs {
+        dir: dir.to_path_buf(),
         run_id: manifest.run_id.clone(),
         fingerprint: fingerprint(&frames_path)?,
         from_cycle,
@@ -90,10 +126,10 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         frames: None,
         params: PassParams::default(),
     };
-    let mut chosen: Vec<PassName> = if a.passes.is_empty() {
+    let mut chosen: Vec<PassName> = if o.passes.is_empty() {
         PassName::all().to_vec()
     } else {
-        a.passes.clone()
+        o.passes.clone()
     };
     if chosen.contains(&PassName::Steady) {
         // steady summarizes these tables: bring them up to date first.
@@ -101,70 +137,109 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     }
     chosen.sort();
     chosen.dedup();
-    let every_cycle = manifest.scene.store_every == 1;
+    Ok(Opened {
+        manifest,
+        frames_path,
+        ctx,
+        chosen,
+    })
+}
+
+/// The plan of one pass (its key and what it would do).
+fn plan_of(op: &Opened, pass: PassName, force: bool) -> Result<(Key, PassPlan)> {
+    let key = Key {
+        version: pass.version(),
+        params: params_of(pass, &op.ctx)?,
+        input: input_of(pass, &op.ctx)?,
+    };
+    let every_cycle = op.manifest.scene.store_every == 1;
+    let plan = match stale_reason(&op.ctx.dir, pass, &key) {
+        None if !force => PassPlan::UpToDate,
+        _ if matches!(pass, PassName::Contacts | PassName::Displacement) && !every_cycle => {
+            PassPlan::Skipped(format!(
+                "needs every cycle stored (the scene stores every {})",
+                op.manifest.scene.store_every
+            ))
+        }
+        _ if force => PassPlan::Stale("forced".into()),
+        reason => PassPlan::Stale(reason.unwrap_or_default()),
+    };
+    Ok((key, plan))
+}
+
+/// What each pass would do on the run in `dir`, without doing it. The plan
+/// of `steady` assumes the passes before it have run (their new keys are
+/// what it would be keyed on), so after a stale pass it says so.
+pub fn plan(dir: &Path, o: &Options) -> Result<Vec<(PassName, PassPlan)>> {
+    let op = open(dir, o)?;
+    let mut out = Vec::new();
+    let mut any_stale = false;
+    for &pass in &op.chosen {
+        let (_, mut p) = plan_of(&op, pass, o.force)?;
+        if pass == PassName::Steady && any_stale && p == PassPlan::UpToDate {
+            p = PassPlan::Stale("a table it summarizes will change".into());
+        }
+        any_stale |= matches!(p, PassPlan::Stale(_)) && summarized().contains(&pass);
+        out.push((pass, p));
+    }
+    Ok(out)
+}
+
+/// Brings the tables of the run in `dir` up to date (every stale pass, in
+/// order), writing one line per pass to `say`; returns how many ran.
+pub fn analyze_dir(dir: &Path, o: &Options, say: &mut dyn FnMut(String)) -> Result<usize> {
+    // An analysis that was killed leaves temporary files: litter, never
+    // under a final name.
+    store::remove_stale_temps(&dir.join("analysis"))?;
+    let mut op = open(dir, o)?;
+    let started = Instant::now();
     let mut ran = 0;
-    for pass in chosen {
-        let params = params_of(pass, &ctx)?;
-        let key = Key {
-            version: pass.version(),
-            params: params.clone(),
-            input: input_of(pass, &ctx)?,
-        };
-        match stale_reason(&ctx.dir, pass, &key) {
-            None if !a.force => {
-                println!("{:<13} up to date", pass.name());
+    for pass in op.chosen.clone() {
+        let (key, plan) = plan_of(&op, pass, o.force)?;
+        let why = match plan {
+            PassPlan::UpToDate => {
+                say(format!("{:<13} up to date", pass.name()));
                 continue;
             }
-            reason => {
-                let why = if a.force {
-                    "forced".to_string()
-                } else {
-                    reason.unwrap_or_default()
-                };
-                if matches!(pass, PassName::Contacts | PassName::Displacement) && !every_cycle {
-                    println!(
-                        "{:<13} skipped: needs every cycle stored (the scene stores every {})",
-                        pass.name(),
-                        manifest.scene.store_every
-                    );
-                    continue;
-                }
-                let t = Instant::now();
-                if pass != PassName::Steady && ctx.frames.is_none() {
-                    ctx.frames = Some(load_frames(&frames_path, &manifest)?);
-                }
-                // A pass that fails on the frames says which file it read.
-                let summary = if pass == PassName::Steady {
-                    compute(pass, &ctx, &key)?
-                } else {
-                    compute(pass, &ctx, &key).with_context(|| {
-                        format!("{}: pass {}", frames_path.display(), pass.name())
-                    })?
-                };
-                ran += 1;
-                println!(
-                    "{:<13} {why}: recomputed in {:.2} s{}",
-                    pass.name(),
-                    t.elapsed().as_secs_f64(),
-                    if summary.is_empty() {
-                        String::new()
-                    } else {
-                        format!("; {summary}")
-                    }
-                );
+            PassPlan::Skipped(why) => {
+                say(format!("{:<13} skipped: {why}", pass.name()));
+                continue;
             }
+            PassPlan::Stale(why) => why,
+        };
+        let t = Instant::now();
+        if pass != PassName::Steady && op.ctx.frames.is_none() {
+            op.ctx.frames = Some(load_frames(&op.frames_path, &op.manifest)?);
         }
+        // A pass that fails on the frames says which file it read.
+        let summary = if pass == PassName::Steady {
+            compute(pass, &op.ctx, &key)?
+        } else {
+            compute(pass, &op.ctx, &key)
+                .with_context(|| format!("{}: pass {}", op.frames_path.display(), pass.name()))?
+        };
+        ran += 1;
+        say(format!(
+            "{:<13} {why}: recomputed in {:.2} s{}",
+            pass.name(),
+            t.elapsed().as_secs_f64(),
+            if summary.is_empty() {
+                String::new()
+            } else {
+                format!("; {summary}")
+            }
+        ));
     }
     if ran == 0 {
-        println!("nothing to do: every table is up to date (--force recomputes)");
+        say("nothing to do: every table is up to date (--force recomputes)".into());
     } else {
-        println!(
+        say(format!(
             "{ran} pass(es) in {:.2} s; tables in {}",
             started.elapsed().as_secs_f64(),
-            ctx.dir.join("analysis").display()
-        );
+            op.ctx.dir.join("analysis").display()
+        ));
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(ran)
 }
 
 /// The content hash of a file (xxHash64, streamed), as 16 hex digits.

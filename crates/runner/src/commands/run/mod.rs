@@ -69,13 +69,13 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("data/runs").join(&run_id));
-    let rows = execute(&scene, &run_id, &dir, true)?;
+    let rows = execute(&scene, &run_id, &dir, None)?;
     print_summary(&scene, &dir, &rows);
     Ok(ExitCode::SUCCESS)
 }
 
 /// The first configuration of a run.
-fn initial_packing(scene: &Scene) -> Result<Packing> {
+fn initial_packing(scene: &Scene, show_progress: bool) -> Result<Packing> {
     match &scene.initial {
         Initial::Deposit => {
             let params = DepositParams {
@@ -83,10 +83,16 @@ fn initial_packing(scene: &Scene) -> Result<Packing> {
                 box_length: scene.box_length,
                 seed: scene.seed,
             };
-            let mut bar = Progress::new("deposit", scene.n as u64);
-            let p = deposit(&params, |k| bar.update(k as u64, None))
-                .context("initial deposit failed")?;
-            bar.finish();
+            let mut bar = show_progress.then(|| Progress::new("deposit", scene.n as u64));
+            let p = deposit(&params, |k| {
+                if let Some(b) = &mut bar {
+                    b.update(k as u64, None)
+                }
+            })
+            .context("initial deposit failed")?;
+            if let Some(b) = bar {
+                b.finish();
+            }
             Ok(p)
         }
         Initial::File { path, cycle } => {
@@ -166,13 +172,16 @@ fn refuse_unless_settled(path: &Path, cycle: u64, p: &Packing, why: &str) -> Res
 }
 
 /// Runs (or resumes, or finds complete) the scene in `dir`; returns the
-/// cycle rows. `show_progress` draws the progress bar.
+/// cycle rows. Without `on_cycle` it draws progress bars and says when a run
+/// was complete already; with it, it is silent and calls `on_cycle` with
+/// each cycle done (a sweep's workers).
 pub fn execute(
     scene: &Scene,
     run_id: &str,
     dir: &Path,
-    show_progress: bool,
+    on_cycle: Option<&dyn Fn(u64)>,
 ) -> Result<Vec<CycleRow>> {
+    let show_progress = on_cycle.is_none();
     let total = scene.total_cycles();
     if let Some(m) = read_manifest(dir)? {
         if m.scene != *scene {
@@ -182,12 +191,14 @@ pub fn execute(
                 m.run_id
             );
         }
-        if m.status == RunStatus::Complete {
+        if m.status == RunStatus::Complete && show_progress {
             eprintln!(
                 "{}: run already complete ({} cycles); nothing to do",
                 dir.display(),
                 m.cycles_done
             );
+        }
+        if m.status == RunStatus::Complete {
             remove_leftovers(dir)?;
             let path = dir.join("cycles.parquet");
             let rows = read_cycle_rows(&path)?;
@@ -259,7 +270,7 @@ pub fn execute(
         eprintln!("{}: resuming after cycle {c} of {total}", dir.display());
         (c, p)
     } else {
-        let p = initial_packing(scene)?;
+        let p = initial_packing(scene, on_cycle.is_none())?;
         let row = measure(0, 0, f64::NAN, &p, None);
         let frame = store::frame_batch(run_id, 0, &p);
         write_part(dir, "frames", 0, frame.clone(), &md("frames"))?;
@@ -330,6 +341,9 @@ pub fn execute(
         if let Some(b) = &mut bar {
             let msg = row.phi_bulk.map(|p| format!("phi {p:.4}"));
             b.update(cyc, msg.as_deref());
+        }
+        if let Some(f) = on_cycle {
+            f(cyc);
         }
         rows.push(row);
         Ok(())

@@ -1,0 +1,394 @@
+//! Sweep files: a base scene and axes of values, resolved into points, each
+//! a validated scene addressed by the hash of its canonical rendering
+//! (docs/data-format.md, "Sweeps").
+//!
+//! ```toml
+//! name = "quick"              # default: the file's stem
+//! [scene.system]              # the base scene, as a scene file holds it
+//! n = 300
+//! box = 5.0
+//! [[scene.stage]]
+//! eps = 0.3
+//! cycles = 12
+//! [axes]                      # lists of values; the points are their product
+//! eps = [0.1, 0.3]
+//! seed = [1, 2]
+//! [[zip]]                     # axes that vary together (equal lengths)
+//! d = [0.01, 0.02]
+//! e = [0.01, 0.005]
+//! ```
+
+use crate::scene::{self, Scene};
+use anyhow::{Result, anyhow, bail};
+use std::hash::Hasher;
+use std::path::{Path, PathBuf};
+
+/// The keys an axis may vary, in the order points are enumerated (the last
+/// varies fastest): the system's, then every stage's.
+pub const AXIS_KEYS: [&str; 11] = [
+    "n",
+    "box",
+    "seed",
+    "eps",
+    "d",
+    "e",
+    "batch",
+    "lateral",
+    "monte_carlo",
+    "stabilization",
+    "cycles",
+];
+
+fn is_system_key(k: &str) -> bool {
+    matches!(k, "n" | "box" | "seed")
+}
+
+/// A resolved sweep.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    /// The sweep's name.
+    pub name: String,
+    /// The sweep file.
+    pub path: PathBuf,
+    /// Its text, copied into the dataset.
+    pub text: String,
+    /// The points, in enumeration order.
+    pub points: Vec<Point>,
+}
+
+/// One point of a sweep: a run.
+#[derive(Debug, Clone)]
+pub struct Point {
+    /// Its index in the sweep (what `--point` and Slurm array tasks take).
+    pub index: usize,
+    /// The axis values that make it, in [`AXIS_KEYS`] order.
+    pub values: Vec<(String, toml::Value)>,
+    /// The resolved scene; its name is the run id.
+    pub scene: Scene,
+    /// The hash of [`canonical`] of the scene, 16 hex digits.
+    pub hash: String,
+}
+
+impl Point {
+    /// The run id: `p` and the hash. The same point in two sweeps is the
+    /// same run.
+    pub fn run_id(&self) -> String {
+        format!("p{}", self.hash)
+    }
+
+    /// The axis values as `key = value` text.
+    pub fn label(&self) -> String {
+        self.values
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+/// The canonical rendering of a scene that addresses its run: its JSON
+/// (fields in declaration order, floats in shortest round-trip form, as
+/// `serde_json` writes them) with the name left empty, since the name is
+/// the address.
+pub fn canonical(scene: &Scene) -> String {
+    let mut s = scene.clone();
+    s.name = String::new();
+    serde_json::to_string(&s).expect("a scene serializes")
+}
+
+/// The xxHash64 of the canonical rendering, as 16 hex digits.
+pub fn hash_of(scene: &Scene) -> String {
+    let mut h = twox_hash::XxHash64::with_seed(0);
+    h.write(canonical(scene).as_bytes());
+    format!("{:016x}", h.finish())
+}
+
+/// Reads and resolves a sweep file: every point validated as a scene,
+/// before anything runs.
+pub fn load(path: &Path) -> Result<Sweep> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| anyhow!("{}: cannot read ({e})", path.display()))?;
+    parse(&text, path)
+}
+
+/// An axis: one key, or keys that vary together.
+struct Axis {
+    keys: Vec<String>,
+    values: Vec<Vec<toml::Value>>,
+}
+
+/// Parses and resolves sweep text; `path` names it in errors.
+pub fn parse(text: &str, path: &Path) -> Result<Sweep> {
+    let f = path.display();
+    let mut top: toml::Table = toml::from_str(text)
+        .map_err(|e| anyhow!("{f}: {}", crate::store::one_line(e.message().trim())))?;
+    for k in top.keys() {
+        if !matches!(k.as_str(), "name" | "scene" | "axes" | "zip") {
+            bail!("{f}: unknown key `{k}` (expected name, scene, axes, zip)");
+        }
+    }
+    let name = match top.remove("name") {
+        None => path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "sweep".into()),
+        Some(toml::Value::String(s)) if valid_name(&s) => s,
+        Some(v) => bail!("{f}: name = {v}: must be a string of letters, digits, '-', '_' and '.'"),
+    };
+    let base = match top.remove("scene") {
+        Some(toml::Value::Table(t)) => t,
+        Some(_) => {
+            bail!("{f}: scene: must be a table (the base scene: [scene.system], [[scene.stage]])")
+        }
+        None => bail!("{f}: scene: missing (the base scene: [scene.system], [[scene.stage]])"),
+    };
+    let mut axes: Vec<Axis> = Vec::new();
+    let mut seen: Vec<String> = Vec::new();
+    let mut take = |key: &str, v: toml::Value, at: &str| -> Result<Vec<toml::Value>> {
+        if !AXIS_KEYS.contains(&key) {
+            bail!(
+                "{f}: {at}.{key}: not a key an axis can vary (one of {})",
+                AXIS_KEYS.join(", ")
+            );
+        }
+        if seen.iter().any(|s| s == key) {
+            bail!("{f}: {at}.{key}: this key is already an axis");
+        }
+        seen.push(key.to_string());
+        match v {
+            toml::Value::Array(a) if !a.is_empty() => Ok(a),
+            toml::Value::Array(_) => {
+                bail!("{f}: {at}.{key} = []: an axis needs at least one value")
+            }
+            other => bail!("{f}: {at}.{key} = {other}: must be a list of values"),
+        }
+    };
+    match top.remove("axes") {
+        None => {}
+        Some(toml::Value::Table(t)) => {
+            for (k, v) in t {
+                let values = take(&k, v, "axes")?;
+                axes.push(Axis {
+                    keys: vec![k],
+                    values: values.into_iter().map(|x| vec![x]).collect(),
+                });
+            }
+        }
+        Some(_) => bail!("{f}: axes: must be a table of lists"),
+    }
+    match top.remove("zip") {
+        None => {}
+        Some(toml::Value::Array(groups)) => {
+            for (g, group) in groups.into_iter().enumerate() {
+                let toml::Value::Table(t) = group else {
+                    bail!("{f}: zip[{g}]: must be a table of lists ([[zip]])");
+                };
+                let at = format!("zip[{g}]");
+                let mut keys = Vec::new();
+                let mut lists: Vec<Vec<toml::Value>> = Vec::new();
+                for (k, v) in t {
+                    let values = take(&k, v, &at)?;
+                    if let Some(first) = lists.first()
+                        && first.len() != values.len()
+                    {
+                        bail!(
+                            "{f}: {at}.{k}: {} values, but {}.{} has {}: axes that vary together need as many values",
+                            values.len(),
+                            at,
+                            keys[0],
+                            first.len()
+                        );
+                    }
+                    keys.push(k);
+                    lists.push(values);
+                }
+                if keys.is_empty() {
+                    bail!("{f}: {at}: empty");
+                }
+                let count = lists[0].len();
+                let values = (0..count)
+                    .map(|i| lists.iter().map(|l| l[i].clone()).collect())
+                    .collect();
+                axes.push(Axis { keys, values });
+            }
+        }
+        Some(_) => bail!("{f}: zip: must be a list of tables ([[zip]])"),
+    }
+    let rank = |a: &Axis| {
+        a.keys
+            .iter()
+            .map(|k| {
+                AXIS_KEYS
+                    .iter()
+                    .position(|x| x == k)
+                    .expect("checked above")
+            })
+            .min()
+            .expect("an axis has a key")
+    };
+    axes.sort_by_key(rank);
+    // The product, the last axis fastest.
+    let total: usize = axes.iter().map(|a| a.values.len()).product();
+    if total > 100_000 {
+        bail!("{f}: the axes make {total} points; at most 100000");
+    }
+    let mut points: Vec<Point> = Vec::with_capacity(total);
+    for index in 0..total {
+        let mut rest = index;
+        let mut pick = vec![0; axes.len()];
+        for (a, axis) in axes.iter().enumerate().rev() {
+            pick[a] = rest % axis.values.len();
+            rest /= axis.values.len();
+        }
+        let mut values: Vec<(String, toml::Value)> = Vec::new();
+        for (a, axis) in axes.iter().enumerate() {
+            for (k, key) in axis.keys.iter().enumerate() {
+                values.push((key.clone(), axis.values[pick[a]][k].clone()));
+            }
+        }
+        values.sort_by_key(|(k, _)| AXIS_KEYS.iter().position(|x| x == k));
+        let mut scene_table = base.clone();
+        for (k, v) in &values {
+            set_key(&mut scene_table, k, v.clone())
+                .map_err(|e| anyhow!("{f}: point {index} ({k} = {v}): {e}"))?;
+        }
+        let scene_text = toml::to_string(&toml::Value::Table(scene_table))
+            .map_err(|e| anyhow!("{f}: point {index}: {e}"))?;
+        let mut scene = scene::parse(&scene_text, path).map_err(|e| {
+            let msg = e.to_string();
+            let msg = msg
+                .strip_prefix(&format!("{f}: "))
+                .unwrap_or(&msg)
+                .to_string();
+            let label = values
+                .iter()
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            anyhow!("{f}: point {index} ({label}): scene.{msg}")
+        })?;
+        let hash = hash_of(&scene);
+        if let Some(other) = points.iter().find(|p| p.hash == hash) {
+            bail!(
+                "{f}: points {} and {index} are the same run (an axis repeats a value)",
+                other.index
+            );
+        }
+        scene.name = format!("p{hash}");
+        points.push(Point {
+            index,
+            values,
+            scene,
+            hash,
+        });
+    }
+    Ok(Sweep {
+        name,
+        path: path.to_path_buf(),
+        text: text.to_string(),
+        points,
+    })
+}
+
+fn valid_name(s: &str) -> bool {
+    !s.is_empty()
+        && !s.starts_with('.')
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
+}
+
+/// Sets an axis key in the base scene: a system key in `[system]`, a stage
+/// key in every `[[stage]]`.
+fn set_key(scene: &mut toml::Table, key: &str, v: toml::Value) -> Result<()> {
+    if is_system_key(key) {
+        let system = scene
+            .entry("system")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let toml::Value::Table(t) = system else {
+            bail!("scene.system: must be a table");
+        };
+        t.insert(key.to_string(), v);
+        return Ok(());
+    }
+    match scene.get_mut("stage") {
+        Some(toml::Value::Array(stages)) if !stages.is_empty() => {
+            for s in stages {
+                let toml::Value::Table(t) = s else {
+                    bail!("scene.stage: must be tables ([[scene.stage]])");
+                };
+                t.insert(key.to_string(), v.clone());
+            }
+            Ok(())
+        }
+        _ => bail!("scene.stage: the base scene needs at least one [[scene.stage]] to vary {key}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str =
+        "[scene.system]\nn = 100\nbox = 5.0\n[[scene.stage]]\neps = 0.3\ncycles = 2\n";
+
+    fn err(text: &str) -> String {
+        parse(text, Path::new("s.toml")).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn points_are_the_product_of_the_axes_last_fastest() {
+        let s = parse(
+            &format!("{BASE}[axes]\nseed = [1, 2]\neps = [0.1, 0.2, 0.3]\n[[zip]]\nd = [0.01, 0.02]\ne = [0.01, 0.005]\n"),
+            Path::new("q.toml"),
+        )
+        .unwrap();
+        assert_eq!(s.name, "q");
+        assert_eq!(s.points.len(), 12);
+        let p = &s.points[1];
+        assert_eq!(p.label(), "seed = 1, eps = 0.1, d = 0.02, e = 0.005");
+        assert_eq!(
+            (p.scene.seed, p.scene.stages[0].d, p.scene.stages[0].e),
+            (1, 0.02, 0.005)
+        );
+        assert_eq!(
+            s.points[11].label(),
+            "seed = 2, eps = 0.3, d = 0.02, e = 0.005"
+        );
+        // The address is the resolved scene's, whatever the sweep or its name.
+        let alone = parse(
+            &format!(
+                "name = \"other\"\n{}",
+                BASE.replace("cycles = 2", "cycles = 2\nd = 0.02\ne = 0.005\neps = 0.1")
+            ),
+            Path::new("x.toml"),
+        )
+        .unwrap();
+        assert_eq!(alone.points[0].hash, p.hash);
+        assert_eq!(p.run_id(), format!("p{}", p.hash));
+    }
+
+    #[test]
+    fn bad_sweeps_are_refused_naming_the_key() {
+        assert!(err(&format!("{BASE}[axes]\ncolour = [1]\n")).contains("axes.colour"));
+        assert!(err(&format!("{BASE}[axes]\neps = []\n")).contains("axes.eps = []"));
+        assert!(err(&format!("{BASE}[axes]\neps = 0.2\n")).contains("must be a list"));
+        let bad = err(&format!("{BASE}[axes]\neps = [0.2, -1.0]\n"));
+        assert!(
+            bad.contains("point 1 (eps = -1.0): scene.stage[0].eps = -1"),
+            "{bad}"
+        );
+        assert!(err(&format!("{BASE}[[zip]]\nd = [0.1]\ne = [0.1, 0.2]\n")).contains("zip[0].e"));
+        assert!(
+            err(&format!(
+                "{BASE}[axes]\neps = [0.2]\n[[zip]]\neps = [0.1]\n"
+            ))
+            .contains("already an axis")
+        );
+        assert!(err(&format!("{BASE}[axes]\nseed = [1, 1]\n")).contains("same run"));
+        assert!(err("[axes]\neps = [0.1]\n").contains("scene: missing"));
+        assert!(err(&format!("{BASE}speed = 3\n")).contains("unknown key `speed`"));
+        for e in [err(&format!("{BASE}[axes]\nn = [0]\n")), err("x = [")] {
+            assert!(!e.contains('\n'), "{e}");
+        }
+    }
+}
