@@ -227,3 +227,76 @@ fn analysis_tables_read_back_with_polars() {
     assert!((f64s(&steady, "mean")[row] - mean).abs() < 1e-12);
     assert_eq!(u64s(&steady, "frames")[row], sel.len() as u64);
 }
+
+/// A sweep's dataset read with polars: every file of a table has the same
+/// schema, with the point's parameters as typed leading columns, and the
+/// summary's steady phi is the mean of the volume table over its window.
+#[test]
+fn a_sweep_dataset_reads_back_with_polars() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path().join("quick");
+    let sweep = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../pipelines/sweeps/quick.toml");
+    powder(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        root.to_str().unwrap(),
+        "--progress",
+        "plain",
+    ]);
+    let files = |table: &str| -> Vec<DataFrame> {
+        let mut paths: Vec<_> = std::fs::read_dir(root.join("tables").join(table))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        paths.sort();
+        paths.iter().map(|p| read(p).0).collect()
+    };
+    let volume = files("volume");
+    assert_eq!(volume.len(), 4);
+    for df in &volume {
+        assert_eq!(df.schema(), volume[0].schema());
+        assert_eq!(df.column("param_eps").unwrap().dtype(), &DataType::Float64);
+        assert_eq!(df.column("param_seed").unwrap().dtype(), &DataType::UInt64);
+        assert_eq!(
+            df.column("param_lateral").unwrap().dtype(),
+            &DataType::Boolean
+        );
+    }
+    let (summary, md) = read(&root.join("summary.parquet"));
+    assert_eq!(
+        md.get("powder.schema_version").map(String::as_str),
+        Some("1")
+    );
+    let (q, mean, first, last, point) = (
+        strings(&summary, "quantity"),
+        f64s(&summary, "mean"),
+        u64s(&summary, "first_cycle"),
+        u64s(&summary, "last_cycle"),
+        u64s(&summary, "point"),
+    );
+    let mut checked = 0;
+    for k in 0..q.len() {
+        if q[k] != "phi" {
+            continue;
+        }
+        let v = volume
+            .iter()
+            .find(|df| u64s(df, "point")[0] == point[k])
+            .expect("the point's volume table");
+        let (c, phi) = (u64s(v, "cycle"), f64s(v, "phi"));
+        let sel: Vec<f64> = (0..c.len())
+            .filter(|&r| c[r] >= first[k] && c[r] <= last[k])
+            .map(|r| phi[r])
+            .collect();
+        let m = sel.iter().sum::<f64>() / sel.len() as f64;
+        assert!(
+            (m - mean[k]).abs() < 1e-12,
+            "point {}: {m} vs {}",
+            point[k],
+            mean[k]
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 4);
+}
