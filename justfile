@@ -13,6 +13,17 @@ run SCENE *ARGS:
 analyze RUN *ARGS:
     cargo run --release -- analyze {{RUN}} {{ARGS}}
 
+# Run a sweep (every point, only what is stale) into data/sweeps/<name>/,
+# e.g. `just sweep pipelines/sweeps/quick.toml`.
+sweep SWEEP *ARGS:
+    cargo run --release -- sweep {{SWEEP}} {{ARGS}}
+
+# The quick sweep on a real single-node Slurm (installs slurm-wlm and munge
+# with apt if missing; leaves no daemon running), compared with a local one.
+slurm-test:
+    cargo build -p runner --bin powder
+    tests/slurm/slurm_test.sh
+
 # Verify a stored configuration.
 verify FILE:
     cargo run --release -- verify {{FILE}}

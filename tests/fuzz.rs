@@ -239,6 +239,57 @@ fn scene_toml() {
     });
 }
 
+/// Sweep files (the shipped ones spoilt byte by byte, or with an axis line
+/// replaced): resolved into points that are all valid scenes, or refused in
+/// one line naming the file.
+#[test]
+fn sweep_toml() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../pipelines/sweeps");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    let texts: Vec<Vec<u8>> = files.iter().map(|f| std::fs::read(f).unwrap()).collect();
+    let axis_line = prop_oneof![
+        Just("eps = []".to_string()),
+        Just("eps = [-1.0]".to_string()),
+        Just("seed = [1, 1]".to_string()),
+        Just("colour = [1]".to_string()),
+        Just("n = [0, 5]".to_string()),
+        Just("box = [2.0]".to_string()),
+        Just("cycles = [1, 2]".to_string()),
+        Just("stabilization = [\"heap\"]".to_string()),
+        "[a-z_]{1,12} = \\[[-0-9., \"a-z]{0,16}\\]",
+    ];
+    let text = (any::<Index>(), byte_edits(), axis_line, any::<bool>()).prop_map(
+        move |(i, e, line, spoil_bytes)| {
+            let t = &texts[i.index(texts.len())];
+            if spoil_bytes {
+                String::from_utf8_lossy(&apply_bytes(t.clone(), &e)).into_owned()
+            } else {
+                let t = String::from_utf8_lossy(t).into_owned();
+                t.replacen("[axes]\n", &format!("[axes]\n{line}\n"), 1)
+            }
+        },
+    );
+    campaign(256, text, |text| {
+        let path = PathBuf::from("fuzz/sweep.toml");
+        let p = path.clone();
+        match guarded(move || runner::commands::sweep::spec::parse(&text, &p))? {
+            Ok(s) => {
+                for pt in &s.points {
+                    let sc = &pt.scene;
+                    prop_assert!(sc.n >= 1 && sc.box_length >= 3.0 && !sc.stages.is_empty());
+                    prop_assert_eq!(&sc.name, &pt.run_id());
+                }
+            }
+            Err(e) => one_line_naming(&e, &[&path])?,
+        }
+        Ok(())
+    });
+}
+
 // ------------------------------------------------------------ frame files
 
 /// The promises of `store::read_frames` on a file it accepts.
@@ -721,6 +772,7 @@ fn cli_arguments() {
                 }
                 Command::Run(a) => prop_assert!(a.threads.is_none_or(|t| t >= 1)),
                 Command::Analyze(a) => prop_assert!(a.threads.is_none_or(|t| t >= 1)),
+                Command::Sweep(a) => prop_assert!(a.jobs.is_none_or(|t| t >= 1)),
                 Command::Verify { .. } | Command::Export(_) => {}
             },
             Err(e) => {

@@ -122,8 +122,9 @@ fn a_failing_point_is_recorded_and_the_others_go_on() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(!o.status.success(), "{text}");
+    // (The longest points go first: the first frame written is point 1's.)
     assert!(
-        text.contains("1 failed") && text.contains("point 0 failed:"),
+        text.contains("1 failed") && text.contains("point 1 failed: cannot write"),
         "{text}"
     );
     let points = std::fs::read(root.join("points.parquet")).unwrap();

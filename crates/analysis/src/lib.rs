@@ -41,4 +41,6 @@ pub use slab::{BULK_MARGIN, Slab, SlabError};
 pub use steady::{SteadyRow, SteadyValue, block_average, default_window, transient_cut};
 pub use surface::{SurfaceFrame, SurfaceWidth};
 pub use table::{Column, PassOutput, Table};
-pub use volume::{VolumeFraction, VolumeFrame, sphere_volume_between, volume_profile};
+pub use volume::{
+    Homogeneity, VolumeFraction, VolumeFrame, homogeneity, sphere_volume_between, volume_profile,
+};

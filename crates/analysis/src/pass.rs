@@ -77,8 +77,10 @@ impl PassKind {
     /// change, which makes every table it wrote stale.
     pub fn version(self) -> u32 {
         match self {
+            PassKind::Volume => crate::volume::VERSION,
             PassKind::Pairs => crate::pairs::VERSION,
             PassKind::Holes => crate::holes::VERSION,
+            PassKind::Steady => crate::steady::VERSION,
             _ => 1,
         }
     }
@@ -123,7 +125,8 @@ impl Default for BulkParams {
 pub struct VolumeParams {
     /// Distance of the bulk slab from the base and from the surface.
     pub margin: f64,
-    /// Width of the layers of the height profile.
+    /// Width of the layers of the height profile and of the slope of phi
+    /// over the bulk slab.
     pub profile_width: f64,
 }
 
@@ -133,7 +136,7 @@ impl Default for VolumeParams {
     fn default() -> Self {
         Self {
             margin: BULK_MARGIN,
-            profile_width: 0.1,
+            profile_width: crate::volume::LAYER,
         }
     }
 }

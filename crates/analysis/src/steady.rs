@@ -12,6 +12,11 @@
 
 use crate::table::{Column, PassOutput, Table};
 
+/// The version of the steady-state summary (see
+/// [`crate::PassKind::version`]). 2: the halves of the bulk slab and the
+/// slope of phi against height.
+pub const VERSION: u32 = 2;
+
 /// Fewest blocks a blocking level may have to count.
 pub const MIN_BLOCKS: usize = 8;
 
@@ -161,7 +166,15 @@ pub fn summarize(series: &[Series], from_cycle: u64) -> Vec<SteadyRow> {
 /// quantity) pairs. The long tables it reads besides are `coordination_pn`
 /// (cycle, n, fraction) and `holes` (cycle, radius).
 pub const PER_FRAME_INPUTS: [(&str, &[(&str, &str)]); 4] = [
-    ("volume", &[("phi", "phi")]),
+    (
+        "volume",
+        &[
+            ("phi", "phi"),
+            ("phi_lower", "phi_lower"),
+            ("phi_upper", "phi_upper"),
+            ("phi_slope", "phi_slope"),
+        ],
+    ),
     ("coordination", &[("mean", "c")]),
     ("surface", &[("sigma2", "sigma2"), ("z0", "z0")]),
     ("bridges", &[("pairs", "bridge_pairs")]),

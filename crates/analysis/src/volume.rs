@@ -20,6 +20,15 @@ pub fn sphere_volume_between(zc: f64, lo: f64, hi: f64) -> f64 {
     f(b) - f(a)
 }
 
+/// The version of what the volume pass computes (see
+/// [`crate::PassKind::version`]). 2: the halves of the slab and the slope
+/// of phi against height.
+pub const VERSION: u32 = 2;
+
+/// The layer width of the slope and of the height profile: a tenth of a
+/// diameter, fine enough to resolve the layering at the base.
+pub const LAYER: f64 = 0.1;
+
 /// The volume fraction of one frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VolumeFrame {
@@ -29,12 +38,64 @@ pub struct VolumeFrame {
     pub slab: Slab,
     /// Sphere volume inside the slab over the slab volume.
     pub phi: f64,
+    /// How phi varies with height inside the slab.
+    pub homogeneity: Homogeneity,
+}
+
+/// How the volume fraction varies with height inside a slab: whether the
+/// bulk is homogeneous.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Homogeneity {
+    /// Phi of the lower half of the slab.
+    pub phi_lower: f64,
+    /// Phi of the upper half.
+    pub phi_upper: f64,
+    /// The least-squares slope of phi against height (per diameter) over
+    /// the layers of [`LAYER`] that tile the slab from its bottom.
+    pub slope: f64,
+}
+
+/// The halves and the slope of phi in `slab`, with layers of `width`.
+pub fn homogeneity(packing: &Packing, slab: Slab, width: f64) -> Homogeneity {
+    let mid = 0.5 * (slab.lo + slab.hi);
+    let half = |lo: f64, hi: f64| volume_fraction_in(packing, Slab { lo, hi });
+    let layers = ((slab.thickness() / width).floor() as usize).max(1);
+    let mut v = vec![0.0; layers];
+    for p in &packing.pos {
+        let rel = |z: f64| (z - slab.lo) / width;
+        let k0 = rel(p.z - 0.5).floor().max(0.0) as usize;
+        let k1 = (rel(p.z + 0.5).floor().max(0.0) as usize).min(layers - 1);
+        for (k, slot) in v.iter_mut().enumerate().take(k1 + 1).skip(k0) {
+            let lo = slab.lo + k as f64 * width;
+            *slot += sphere_volume_between(p.z, lo, lo + width);
+        }
+    }
+    let l = packing.bbox.length();
+    let phi: Vec<f64> = v.iter().map(|x| x / (l * l * width)).collect();
+    let zs: Vec<f64> = (0..layers)
+        .map(|k| slab.lo + (k as f64 + 0.5) * width)
+        .collect();
+    let (zm, pm) = (
+        zs.iter().sum::<f64>() / layers as f64,
+        phi.iter().sum::<f64>() / layers as f64,
+    );
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (z, f) in zs.iter().zip(&phi) {
+        sxy += (z - zm) * (f - pm);
+        sxx += (z - zm) * (z - zm);
+    }
+    Homogeneity {
+        phi_lower: half(slab.lo, mid),
+        phi_upper: half(mid, slab.hi),
+        slope: if sxx > 0.0 { sxy / sxx } else { 0.0 },
+    }
 }
 
 /// The bulk volume-fraction pass.
 #[derive(Debug, Clone)]
 pub struct VolumeFraction {
     margin: f64,
+    layer: f64,
     rows: Vec<VolumeFrame>,
 }
 
@@ -55,8 +116,15 @@ impl VolumeFraction {
     pub fn new(margin: f64) -> Self {
         Self {
             margin,
+            layer: LAYER,
             rows: Vec::new(),
         }
+    }
+
+    /// The same pass with layers of `width` for the slope.
+    pub fn with_layer(mut self, width: f64) -> Self {
+        self.layer = width;
+        self
     }
 
     /// Measures one frame.
@@ -66,6 +134,7 @@ impl VolumeFraction {
             cycle,
             slab,
             phi: volume_fraction_in(packing, slab),
+            homogeneity: homogeneity(packing, slab, self.layer),
         });
         Ok(())
     }
@@ -101,6 +170,69 @@ pub fn volume_profile(packing: &Packing, width: f64) -> Vec<(f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use packing_core::geometry::Vec3;
+    use packing_core::test_util::lcg;
+    use packing_core::{PeriodicBox, Support};
+
+    /// Random non-overlapping spheres, `count(k)` of them with centres in
+    /// the unit layer [k, k + 1) for k in 0..layers (random sequential
+    /// addition), in a box of side `l`.
+    fn layered_bed(l: f64, layers: usize, count: impl Fn(usize) -> usize, seed: u64) -> Packing {
+        let mut rnd = lcg(seed);
+        let mut p = Packing::new(PeriodicBox::new(l).unwrap());
+        for k in 0..layers {
+            let mut placed = 0;
+            while placed < count(k) {
+                let c = Vec3::new(rnd() * l, rnd() * l, 0.5 + k as f64 + rnd());
+                let clear = p.pos.iter().all(|q| p.bbox.separation(q, &c).norm() >= 1.0);
+                if clear {
+                    p.push(c, Support::None);
+                    placed += 1;
+                }
+            }
+        }
+        p
+    }
+
+    /// A bed of the same density at every height: the slope is zero within
+    /// its spread over seeds, and the halves agree.
+    #[test]
+    fn a_homogeneous_bed_has_no_slope() {
+        let slab = Slab { lo: 3.0, hi: 13.0 };
+        let slopes: Vec<f64> = (1..=6)
+            .map(|s| homogeneity(&layered_bed(8.0, 16, |_| 25, s), slab, LAYER).slope)
+            .collect();
+        let mean = slopes.iter().sum::<f64>() / 6.0;
+        let sd = (slopes.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 5.0).sqrt();
+        assert!(
+            mean.abs() < 3.0 * sd / 6f64.sqrt() + 1e-12,
+            "slope {mean} +/- {sd}"
+        );
+        assert!(mean.abs() < 1e-3, "{slopes:?}");
+    }
+
+    /// A bed whose sphere count per layer grows by 2 a layer: phi grows by
+    /// 2 (pi / 6) / L^2 per diameter, and the slope gives it back (the
+    /// spheres' own extent smooths the steps but not the trend).
+    #[test]
+    fn a_bed_with_a_known_gradient_gives_it_back() {
+        let l = 8.0;
+        let slab = Slab { lo: 3.0, hi: 13.0 };
+        let expected = 2.0 * (PI / 6.0) / (l * l);
+        let slopes: Vec<f64> = (1..=4)
+            .map(|s| homogeneity(&layered_bed(l, 16, |k| 8 + 2 * k, s), slab, LAYER).slope)
+            .collect();
+        let mean = slopes.iter().sum::<f64>() / 4.0;
+        assert!(
+            (mean - expected).abs() < 0.1 * expected,
+            "slope {mean}, expected {expected}: {slopes:?}"
+        );
+        let h = homogeneity(&layered_bed(l, 16, |k| 8 + 2 * k, 9), slab, LAYER);
+        assert!(h.phi_upper > h.phi_lower + 2.0 * expected, "{h:?}");
+        // The halves are the slab's phi between them.
+        let phi = volume_fraction_in(&layered_bed(l, 16, |k| 8 + 2 * k, 9), slab);
+        assert!((0.5 * (h.phi_lower + h.phi_upper) - phi).abs() < 1e-12);
+    }
 
     /// The closed form against a midpoint-rule integration of the
     /// cross-section, for cuts through, beside and around the sphere.

@@ -17,7 +17,7 @@ pub(super) fn volume(
     progress: &dyn Progress,
 ) -> Result<PassOutput, PassError> {
     let rows = per_frame("volume", frames, progress, |c, p| {
-        let mut pass = VolumeFraction::new(params.margin);
+        let mut pass = VolumeFraction::new(params.margin).with_layer(params.profile_width);
         pass.accumulate(c, p)?;
         Ok::<_, crate::SlabError>((pass.finish()[0], volume_profile(p, params.profile_width)))
     })?;
@@ -37,6 +37,18 @@ pub(super) fn volume(
                 Column::F64(rows.iter().map(|r| r.0.slab.hi).collect()),
             ),
             ("phi", Column::F64(rows.iter().map(|r| r.0.phi).collect())),
+            (
+                "phi_lower",
+                Column::F64(rows.iter().map(|r| r.0.homogeneity.phi_lower).collect()),
+            ),
+            (
+                "phi_upper",
+                Column::F64(rows.iter().map(|r| r.0.homogeneity.phi_upper).collect()),
+            ),
+            (
+                "phi_slope",
+                Column::F64(rows.iter().map(|r| r.0.homogeneity.slope).collect()),
+            ),
         ],
     );
     let (mut cyc, mut lo, mut hi, mut phi) = (vec![], vec![], vec![], vec![]);

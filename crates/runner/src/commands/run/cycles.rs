@@ -4,7 +4,7 @@
 //! `cycles.parquet` are defined once, in [`CYCLE_COLUMNS`], for both.
 
 use crate::store::{self, batch_of, column};
-use analysis::{BULK_MARGIN, Coordination, VolumeFraction, surface::surface_of};
+use analysis::{BULK_MARGIN, Coordination, Homogeneity, VolumeFraction, surface::surface_of};
 use anyhow::{Result, bail};
 use arrow::array::{
     Array, ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
@@ -30,6 +30,8 @@ pub struct CycleRow {
     pub coordination_bulk: Option<f64>,
     /// Bulk slab bounds.
     pub slab: Option<(f64, f64)>,
+    /// How phi varies with height in the bulk slab.
+    pub homogeneity: Option<Homogeneity>,
     /// Pairs of spheres that support each other (0 for a deposit).
     pub mutual_supports: u64,
     /// Bed height z0.
@@ -67,6 +69,7 @@ pub(super) fn measure(
         phi_bulk: v.map(|v| v.phi),
         coordination_bulk: c.map(|c| c.mean),
         slab: v.map(|v| (v.slab.lo, v.slab.hi)),
+        homogeneity: v.map(|v| v.homogeneity),
         mutual_supports: p.mutual_support_pairs() as u64,
         z0: surf.z0,
         sigma2: surf.sigma2,
@@ -87,7 +90,7 @@ pub(super) fn mc_trials(c: &CycleReport) -> u64 {
 /// The columns of `cycles.parquet`, in stored order: name, type, and
 /// whether it may be null. The one definition of the table: the writer
 /// fills exactly these, the reader checks a file against them.
-const CYCLE_COLUMNS: [(&str, DataType, bool); 22] = [
+const CYCLE_COLUMNS: [(&str, DataType, bool); 25] = [
     ("run_id", DataType::Utf8, false),
     ("cycle", DataType::UInt64, false),
     ("stage", DataType::UInt32, false),
@@ -96,6 +99,9 @@ const CYCLE_COLUMNS: [(&str, DataType, bool); 22] = [
     ("coordination_bulk", DataType::Float64, true),
     ("slab_lo", DataType::Float64, true),
     ("slab_hi", DataType::Float64, true),
+    ("phi_lower", DataType::Float64, true),
+    ("phi_upper", DataType::Float64, true),
+    ("phi_slope", DataType::Float64, true),
     ("z0", DataType::Float64, true),
     ("sigma2", DataType::Float64, true),
     ("phi_bed_dilated", DataType::Float64, true),
@@ -148,6 +154,9 @@ fn cycle_column(name: &str, run_id: &str, n: usize, rows: &[CycleRow]) -> ArrayR
         "coordination_bulk" => f(&|r| r.coordination_bulk),
         "slab_lo" => f(&|r| r.slab.map(|s| s.0)),
         "slab_hi" => f(&|r| r.slab.map(|s| s.1)),
+        "phi_lower" => f(&|r| r.homogeneity.map(|h| h.phi_lower)),
+        "phi_upper" => f(&|r| r.homogeneity.map(|h| h.phi_upper)),
+        "phi_slope" => f(&|r| r.homogeneity.map(|h| h.slope)),
         "z0" => f(&|r| opt(r.z0)),
         "sigma2" => f(&|r| opt(r.sigma2)),
         "phi_bed_dilated" => f(&|r| report(r).and_then(|c| c.dilation).map(|d| d.phi_bed)),
@@ -242,6 +251,7 @@ pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
             get("z0")?,
             get("sigma2")?,
         );
+        let (hl, hu, hs) = (get("phi_lower")?, get("phi_upper")?, get("phi_slope")?);
         let (pd, pc, acc) = (
             get("phi_bed_dilated")?,
             get("phi_bed_consolidated")?,
@@ -286,6 +296,11 @@ pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
                 phi_bulk: val(phi, r),
                 coordination_bulk: val(co, r),
                 slab: val(lo, r).zip(val(hi, r)),
+                homogeneity: val(hl, r).map(|phi_lower| Homogeneity {
+                    phi_lower,
+                    phi_upper: val(hu, r).unwrap_or(f64::NAN),
+                    slope: val(hs, r).unwrap_or(f64::NAN),
+                }),
                 mutual_supports: ms.value(r),
                 z0: val(z0, r).unwrap_or(f64::NAN),
                 sigma2: val(s2, r).unwrap_or(f64::NAN),

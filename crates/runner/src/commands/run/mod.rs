@@ -427,5 +427,31 @@ fn print_summary(scene: &Scene, dir: &Path, rows: &[CycleRow]) {
             "stage {} (eps = {}): steady over {} cycles after a transient of {cut}: phi_bulk = {:.4} +/- {:.4}, c_bulk = {:.3} +/- {:.3}",
             st.name, st.eps, p.count, p.mean, p.error, c.mean, c.error
         );
+        let h: Vec<_> = sel.iter().filter_map(|r| r.homogeneity).collect();
+        let avg = |f: fn(&analysis::Homogeneity) -> f64| {
+            block_average(&h.iter().map(f).collect::<Vec<_>>())
+        };
+        let (lower, upper, slope) = (avg(|h| h.phi_lower), avg(|h| h.phi_upper), avg(|h| h.slope));
+        println!(
+            "  bulk homogeneity: phi of the lower half {:.4} +/- {:.4}, upper half {:.4} +/- {:.4}; slope d phi / dz = {:+.5} +/- {:.5} per diameter",
+            lower.mean, lower.error, upper.mean, upper.error, slope.mean, slope.error
+        );
+        if let Some(w) = homogeneity_warning(slope.mean, slope.error) {
+            println!("  {w}");
+        }
     }
+}
+
+/// A warning when the steady slope of phi against height is significantly
+/// non-zero (more than three error bars): the bulk value then depends on
+/// where the slab is.
+pub fn homogeneity_warning(slope: f64, error: f64) -> Option<String> {
+    (error > 0.0 && slope.abs() > 3.0 * error).then(|| {
+        format!(
+            "warning: the bulk is not homogeneous: phi {} by {:.4} per diameter of height ({:.1} error bars from flat), so its mean depends on where the bulk slab is (docs/model.md section 7.1)",
+            if slope < 0.0 { "falls" } else { "rises" },
+            slope.abs(),
+            slope.abs() / error
+        )
+    })
 }

@@ -116,7 +116,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             crate::limits::available_memory(),
         )?;
     }
-    prepare_root(&root, &sweep)?;
+    prepare_root(&root, &sweep, a.point.is_none())?;
     let started = Instant::now();
     let chosen: Vec<&Point> = match a.point {
         Some(i) => vec![sweep.points.get(i).ok_or_else(|| {
@@ -138,7 +138,11 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         ProgressMode::Plain => false,
         ProgressMode::Auto => std::io::stderr().is_terminal(),
     };
-    let outcomes = run_points(&root, &chosen, jobs, bars)?;
+    // The longest points first, so that no worker is left with a long one
+    // at the end while the others idle (the order changes no byte).
+    let mut queue = chosen.clone();
+    queue.sort_by(|a, b| cost(b).total_cmp(&cost(a)).then(a.index.cmp(&b.index)));
+    let outcomes = run_points(&root, &queue, jobs, bars)?;
     let idle = outcomes
         .iter()
         .all(|o| !o.simulated && o.passes == 0 && o.copied == 0);
@@ -194,12 +198,15 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     }
 }
 
-/// The root's folders, and the sweep file's copy (the sweep file as it was
-/// when its runs were made; a sweep of another name is refused).
-fn prepare_root(root: &Path, sweep: &Sweep) -> Result<()> {
+/// The root's folders, and the sweep file's copy. `alone`: no other process
+/// works in the root (a sweep without `--point`; the tasks of a Slurm array
+/// share it), so temporary files found there are a dead one's and go.
+fn prepare_root(root: &Path, sweep: &Sweep, alone: bool) -> Result<()> {
     std::fs::create_dir_all(root.join("runs"))
         .with_context(|| format!("cannot create {}", root.display()))?;
-    crate::store::remove_stale_temps(root)?;
+    if alone {
+        crate::store::remove_stale_temps(root)?;
+    }
     let copy = root.join("sweep.toml");
     let same = std::fs::read_to_string(&copy).ok().as_deref() == Some(sweep.text.as_str());
     if !same {
@@ -210,6 +217,19 @@ fn prepare_root(root: &Path, sweep: &Sweep) -> Result<()> {
         })?;
     }
     Ok(())
+}
+
+/// A point's expected cost, to order the work: spheres times cycles, times
+/// the Monte Carlo's growth with the intensity (a consolidation undoes a
+/// dilation by eps; measured on the paper's bed, seconds per cycle grow
+/// about linearly, 0.06 s at eps 0.025 to 1.3 s at eps 3).
+fn cost(p: &Point) -> f64 {
+    p.scene
+        .stages
+        .iter()
+        .map(|s| s.cycles as f64 * (if s.monte_carlo { 0.15 + s.eps } else { 0.02 }))
+        .sum::<f64>()
+        * p.scene.n as f64
 }
 
 /// What one point did.

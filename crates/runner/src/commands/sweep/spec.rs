@@ -358,7 +358,7 @@ mod tests {
         let alone = parse(
             &format!(
                 "name = \"other\"\n{}",
-                BASE.replace("cycles = 2", "cycles = 2\nd = 0.02\ne = 0.005\neps = 0.1")
+                BASE.replace("eps = 0.3", "eps = 0.1\nd = 0.02\ne = 0.005")
             ),
             Path::new("x.toml"),
         )
@@ -386,7 +386,12 @@ mod tests {
         );
         assert!(err(&format!("{BASE}[axes]\nseed = [1, 1]\n")).contains("same run"));
         assert!(err("[axes]\neps = [0.1]\n").contains("scene: missing"));
-        assert!(err(&format!("{BASE}speed = 3\n")).contains("unknown key `speed`"));
+        assert!(err(&format!("speed = 3\n{BASE}")).contains("unknown key `speed`"));
+        let in_stage = err(&format!("{BASE}speed = 3\n"));
+        assert!(
+            in_stage.contains("point 0 ()") && in_stage.contains("speed"),
+            "{in_stage}"
+        );
         for e in [err(&format!("{BASE}[axes]\nn = [0]\n")), err("x = [")] {
             assert!(!e.contains('\n'), "{e}");
         }
