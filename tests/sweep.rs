@@ -37,7 +37,7 @@ fn ok(o: &Output) -> String {
 }
 
 /// Content hashes of every dataset file but the wall-clock timings, by
-/// path under the root.
+/// path under the root; `points.parquet` by its columns but `seconds`.
 fn hashes(root: &Path) -> BTreeMap<String, u64> {
     fn walk(dir: &Path, root: &Path, out: &mut BTreeMap<String, u64>) {
         for e in std::fs::read_dir(dir).unwrap() {
@@ -45,6 +45,23 @@ fn hashes(root: &Path) -> BTreeMap<String, u64> {
             let rel = p.strip_prefix(root).unwrap().display().to_string();
             if p.is_dir() {
                 walk(&p, root, out);
+            } else if rel == "points.parquet" {
+                use std::hash::{Hash, Hasher};
+                let mut h = std::collections::hash_map::DefaultHasher::new();
+                let (_, batches) = runner::store::read_table(&p).unwrap();
+                for b in &batches {
+                    for (f, c) in b.schema().fields().iter().zip(b.columns()) {
+                        if f.name() != "seconds" {
+                            f.name().hash(&mut h);
+                            for r in 0..c.len() {
+                                arrow::util::display::array_value_to_string(c, r)
+                                    .unwrap()
+                                    .hash(&mut h);
+                            }
+                        }
+                    }
+                }
+                out.insert(rel, h.finish());
             } else if !rel.contains("timings") && !rel.contains("/parts/") {
                 use std::hash::{Hash, Hasher};
                 let mut h = std::collections::hash_map::DefaultHasher::new();

@@ -81,3 +81,21 @@ pub fn drop_sequence(l: f64, drops: &[(f64, f64)], ties: &[f64]) -> Result<(), S
     }
     Ok(())
 }
+
+/// A bed stored to the bit by a regression test (`tests/data/*.txt`): a
+/// comment line, then the box length (f64 bits) and the sphere count, then
+/// per line an id and a centre (f64 bits, hex). Supports are left out: the
+/// kernel does not read them.
+pub fn stored_bed(text: &str) -> Packing {
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let head: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
+    let l = f64::from_bits(head[0].parse().unwrap());
+    let mut p = Packing::new(PeriodicBox::new(l).unwrap());
+    for line in lines {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        let f = |s: &str| f64::from_bits(u64::from_str_radix(s, 16).unwrap());
+        p.push(Vec3::new(f(w[1]), f(w[2]), f(w[3])), Support::None);
+    }
+    assert_eq!(p.len(), head[1].parse::<usize>().unwrap());
+    p
+}

@@ -14,22 +14,10 @@
 
 mod common;
 use common::*;
-use packing_core::geometry::Vec3;
-use packing_core::{CellGrid, Packing, PeriodicBox, Settler, SphereId, Support};
+use packing_core::{CellGrid, Packing, Settler, SphereId, Support};
 
 fn bed() -> Packing {
-    let text = include_str!("data/caught_between_two_faces.txt");
-    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let head: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
-    let l = f64::from_bits(head[0].parse().unwrap());
-    let mut p = Packing::new(PeriodicBox::new(l).unwrap());
-    for line in lines {
-        let w: Vec<&str> = line.split_whitespace().collect();
-        let f = |s: &str| f64::from_bits(u64::from_str_radix(s, 16).unwrap());
-        p.push(Vec3::new(f(w[1]), f(w[2]), f(w[3])), Support::None);
-    }
-    assert_eq!(p.len(), head[1].parse::<usize>().unwrap());
-    p
+    stored_bed(include_str!("data/caught_between_two_faces.txt"))
 }
 
 #[test]

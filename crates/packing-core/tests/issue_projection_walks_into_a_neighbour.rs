@@ -12,22 +12,11 @@
 
 mod common;
 use common::*;
-use packing_core::geometry::Vec3;
 use packing_core::tolerance::OVERLAP_TOL;
-use packing_core::{CellGrid, Packing, PeriodicBox, Settler, Support};
+use packing_core::{CellGrid, Packing, Settler};
 
 fn bed() -> Packing {
-    let text = include_str!("data/projection_walks_into_a_neighbour.txt");
-    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let head: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
-    let l = f64::from_bits(head[0].parse().unwrap());
-    let mut p = Packing::new(PeriodicBox::new(l).unwrap());
-    for line in lines {
-        let w: Vec<&str> = line.split_whitespace().collect();
-        let f = |s: &str| f64::from_bits(u64::from_str_radix(s, 16).unwrap());
-        p.push(Vec3::new(f(w[1]), f(w[2]), f(w[3])), Support::None);
-    }
-    p
+    stored_bed(include_str!("data/projection_walks_into_a_neighbour.txt"))
 }
 
 /// The overlap of 854 and 1193 after settling 854, with or without the guard.

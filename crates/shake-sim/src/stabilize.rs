@@ -179,14 +179,7 @@ fn passes_guarded(
                 bed.packing.support[i],
             );
             let drawn = draws.get();
-            let out = bed
-                .settler
-                .settle(&mut bed.packing, &mut bed.grid, i, &mut tie)?;
-            report.settles += 1;
-            if count[i] > 0 {
-                report.resettles += 1;
-            }
-            count[i] += 1;
+            let out = settle_counted(bed, i, &mut tie, &mut report, &mut count)?;
             moved |= out.displacement > MOVE_TOL;
             if !skip {
                 continue;
@@ -211,6 +204,26 @@ fn passes_guarded(
     }
     report.skipped = report.passes * n as u64 - report.settles;
     Ok(report)
+}
+
+/// Settles sphere `i`, counting the call (and, for a sphere settled before
+/// in this phase, the repeat) in the report.
+fn settle_counted(
+    bed: &mut Bed,
+    i: usize,
+    tie: &mut impl packing_core::TieBreak,
+    report: &mut StabilizationReport,
+    count: &mut [u32],
+) -> Result<packing_core::SettleOutcome, CycleError> {
+    let out = bed
+        .settler
+        .settle(&mut bed.packing, &mut bed.grid, i, tie)?;
+    report.settles += 1;
+    if count[i] > 0 {
+        report.resettles += 1;
+    }
+    count[i] += 1;
+    Ok(out)
 }
 
 fn bits(v: packing_core::geometry::Vec3) -> [u64; 3] {
@@ -243,14 +256,7 @@ fn queue(bed: &mut Bed, rng: &mut Stream) -> Result<StabilizationReport, CycleEr
             return Err(stuck(report.settles, &count));
         }
         let old = bed.packing.support[i];
-        let out = bed
-            .settler
-            .settle(&mut bed.packing, &mut bed.grid, i, &mut tie)?;
-        report.settles += 1;
-        if count[i] > 0 {
-            report.resettles += 1;
-        }
-        count[i] += 1;
+        let out = settle_counted(bed, i, &mut tie, &mut report, &mut count)?;
         if old != out.support {
             for j in old.spheres() {
                 leaning[j.index()].retain(|&k| k as usize != i);

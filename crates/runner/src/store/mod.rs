@@ -94,6 +94,27 @@ pub fn frame_metadata(run_id: &str, box_length: f64, params_json: &str) -> Vec<(
     ]
 }
 
+/// The content hash of a file (xxHash64 with seed 0, streamed), as 16 hex
+/// digits: what the analysis keys and the sweep's dataset copies record as
+/// their input.
+pub fn fingerprint(path: &Path) -> Result<String> {
+    use std::hash::Hasher;
+    use std::io::Read;
+    let mut f = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+    let mut h = twox_hash::XxHash64::with_seed(0);
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f
+            .read(&mut buf)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        if n == 0 {
+            break;
+        }
+        h.write(&buf[..n]);
+    }
+    Ok(format!("{:016x}", h.finish()))
+}
+
 /// A temporary path beside `path`, unique to this process.
 fn temp_path(path: &Path) -> PathBuf {
     let name = path

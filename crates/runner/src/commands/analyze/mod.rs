@@ -18,8 +18,6 @@ use crate::store::{self, keys};
 use analysis::PassParams;
 use anyhow::{Context, Result, anyhow, bail};
 use packing_core::Packing;
-use std::hash::Hasher;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -120,7 +118,7 @@ fn open(dir: &Path, o: &Options) -> Result<Opened> {
     let ctx = RunInputs {
         dir: dir.to_path_buf(),
         run_id: manifest.run_id.clone(),
-        fingerprint: fingerprint(&frames_path)?,
+        fingerprint: store::fingerprint(&frames_path)?,
         from_cycle,
         box_length: manifest.scene.box_length,
         frames: None,
@@ -240,24 +238,6 @@ pub fn analyze_dir(dir: &Path, o: &Options, say: &mut dyn FnMut(String)) -> Resu
         ));
     }
     Ok(ran)
-}
-
-/// The content hash of a file (xxHash64, streamed), as 16 hex digits.
-fn fingerprint(path: &Path) -> Result<String> {
-    let mut f =
-        std::fs::File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
-    let mut h = twox_hash::XxHash64::with_seed(0);
-    let mut buf = vec![0u8; 1 << 20];
-    loop {
-        let n = f
-            .read(&mut buf)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
-        if n == 0 {
-            break;
-        }
-        h.write(&buf[..n]);
-    }
-    Ok(format!("{:016x}", h.finish()))
 }
 
 /// The run's frames, which must be the system its manifest describes.

@@ -11,8 +11,6 @@ use analysis::PassKind;
 use anyhow::{Context, Result};
 use arrow::array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array};
 use arrow::datatypes::{Field, Schema};
-use std::hash::Hasher;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -85,24 +83,6 @@ fn with_parameters(p: &Point, b: &RecordBatch) -> RecordBatch {
     RecordBatch::try_new(Arc::new(Schema::new(fields)), cols).expect("columns of equal length")
 }
 
-/// The content hash of a file, as in the analysis keys.
-fn fingerprint(path: &Path) -> Result<String> {
-    let mut f =
-        std::fs::File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
-    let mut h = twox_hash::XxHash64::with_seed(0);
-    let mut buf = vec![0u8; 1 << 20];
-    loop {
-        let n = f
-            .read(&mut buf)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
-        if n == 0 {
-            break;
-        }
-        h.write(&buf[..n]);
-    }
-    Ok(format!("source:{:016x}", h.finish()))
-}
-
 fn metadata(table: &str, run_id: &str, input: &str) -> Vec<(String, String)> {
     vec![
         (
@@ -126,7 +106,7 @@ pub fn copy_point(root: &Path, p: &Point) -> Result<usize> {
         if !src.exists() {
             continue; // a pass the run cannot give (sparse frames)
         }
-        let input = fingerprint(&src)?;
+        let input = format!("source:{}", store::fingerprint(&src)?);
         let dir = table_dir(root, table);
         let dst = dir.join(format!("{}.parquet", p.run_id()));
         if dst.exists()
@@ -229,6 +209,25 @@ pub fn write_tables(root: &Path, sweep: &Sweep, status: &[PointStatus]) -> Resul
             status.iter().map(|s| s.cycles_done).collect::<Vec<_>>(),
         )),
     ));
+    // Wall seconds the run's cycles took (its timings table), the one
+    // column that differs between two sweeps of the same points.
+    let mut seconds = Vec::with_capacity(n);
+    for p in &sweep.points {
+        let path = root.join("runs").join(p.run_id()).join("timings.parquet");
+        let total = if path.exists() {
+            let mut t = 0.0;
+            for b in &store::read_table(&path)?.1 {
+                t += store::numeric_values(&path, b, "seconds_total")?
+                    .iter()
+                    .sum::<f64>();
+            }
+            Some(t)
+        } else {
+            None
+        };
+        seconds.push(total);
+    }
+    cols.push(("seconds", Arc::new(Float64Array::from(seconds))));
     cols.push((
         "error",
         Arc::new(StringArray::from(
@@ -236,7 +235,7 @@ pub fn write_tables(root: &Path, sweep: &Sweep, status: &[PointStatus]) -> Resul
         )),
     ));
     debug_assert_eq!(status.len(), n);
-    let batch = store::batch_of(cols, &["error"]);
+    let batch = store::batch_of(cols, &["seconds", "error"]);
     store::write_table_atomic(
         &root.join("points.parquet"),
         batch.schema(),
