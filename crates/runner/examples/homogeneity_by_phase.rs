@@ -33,7 +33,10 @@ fn main() {
     let slope = |bed: &Bed, slab: Slab| homogeneity(&bed.packing, slab, LAYER).slope;
     let (mut dil, mut mc, mut st) = (vec![], vec![], vec![]);
     for c in 1..=cycles {
-        let slab = Slab::bulk(&bed.packing, BULK_MARGIN).expect("a bulk");
+        let Ok(slab) = Slab::bulk(&bed.packing, BULK_MARGIN) else {
+            eprintln!("N {n} in L = 8 is too shallow for a bulk slab");
+            std::process::exit(1);
+        };
         let mut rng = cycle_stream(1, c);
         Dilation { eps, lateral: true }
             .apply(&mut bed, &mut rng)
