@@ -118,6 +118,16 @@ const CYCLE_COLUMNS: [(&str, DataType, bool); 25] = [
     ("mutual_supports", DataType::UInt64, false),
 ];
 
+/// The columns of [`CYCLE_COLUMNS`] that runs made by earlier versions of
+/// powder lack; a reader takes them as absent (their values null or 0).
+const ADDED_LATER: [&str; 5] = [
+    "phi_lower",
+    "phi_upper",
+    "phi_slope",
+    "stabilization_passes",
+    "settles_skipped",
+];
+
 /// The schema of `cycles.parquet`.
 pub fn cycles_schema() -> Schema {
     Schema::new(
@@ -230,6 +240,9 @@ pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
                 .schema()
                 .field_with_name(name)
                 .map(|f| f.data_type().clone());
+            if found.is_err() && ADDED_LATER.contains(name) {
+                continue;
+            }
             if found.as_ref().ok() != Some(ty) {
                 bail!(
                     "{}: column `{name}` is missing or is not {ty}",
@@ -251,7 +264,11 @@ pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
             get("z0")?,
             get("sigma2")?,
         );
-        let (hl, hu, hs) = (get("phi_lower")?, get("phi_upper")?, get("phi_slope")?);
+        // Columns a run made before they existed does not have: read as
+        // absent (null), so that such a run still resumes and reports.
+        let opt_f = |name: &str| get(name).ok();
+        let opt_u = |name: &str| getu(name).ok();
+        let (hl, hu, hs) = (opt_f("phi_lower"), opt_f("phi_upper"), opt_f("phi_slope"));
         let (pd, pc, acc) = (
             get("phi_bed_dilated")?,
             get("phi_bed_consolidated")?,
@@ -265,7 +282,7 @@ pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
             getu("resettles")?,
             getu("mutual_supports")?,
         );
-        let (passes, skipped) = (getu("stabilization_passes")?, getu("settles_skipped")?);
+        let (passes, skipped) = (opt_u("stabilization_passes"), opt_u("settles_skipped"));
         for r in 0..b.num_rows() {
             // A shaken cycle's row; the Monte Carlo's columns are null when
             // the cycle had none.
@@ -283,8 +300,8 @@ pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
                 stabilization: Some(StabilizationReport {
                     settles: se.value(r),
                     resettles: rs.value(r),
-                    passes: passes.value(r),
-                    skipped: skipped.value(r),
+                    passes: passes.map_or(0, |a| a.value(r)),
+                    skipped: skipped.map_or(0, |a| a.value(r)),
                 }),
                 mutual_supports: ms.value(r),
                 seconds: Vec::new(),
@@ -296,10 +313,10 @@ pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
                 phi_bulk: val(phi, r),
                 coordination_bulk: val(co, r),
                 slab: val(lo, r).zip(val(hi, r)),
-                homogeneity: val(hl, r).map(|phi_lower| Homogeneity {
+                homogeneity: hl.and_then(|a| val(a, r)).map(|phi_lower| Homogeneity {
                     phi_lower,
-                    phi_upper: val(hu, r).unwrap_or(f64::NAN),
-                    slope: val(hs, r).unwrap_or(f64::NAN),
+                    phi_upper: hu.and_then(|a| val(a, r)).unwrap_or(f64::NAN),
+                    slope: hs.and_then(|a| val(a, r)).unwrap_or(f64::NAN),
                 }),
                 mutual_supports: ms.value(r),
                 z0: val(z0, r).unwrap_or(f64::NAN),
@@ -309,4 +326,69 @@ pub(super) fn read_cycle_rows(path: &Path) -> Result<Vec<CycleRow>> {
         }
     }
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arrow::datatypes::Schema;
+
+    fn row(cycle: u64) -> CycleRow {
+        CycleRow {
+            cycle,
+            stage: 0,
+            eps: 0.5,
+            phi_bulk: Some(0.55),
+            coordination_bulk: Some(4.5),
+            slab: Some((5.0, 13.0)),
+            homogeneity: Some(Homogeneity {
+                phi_lower: 0.56,
+                phi_upper: 0.54,
+                slope: -0.002,
+            }),
+            mutual_supports: 7,
+            z0: 18.0,
+            sigma2: 0.3,
+            report: None,
+        }
+    }
+
+    /// The table reads back what was written; and a table of a run made
+    /// before the later columns existed reads too, with those absent.
+    #[test]
+    fn cycle_rows_read_back_with_or_without_the_later_columns() {
+        let dir = tempfile::tempdir().unwrap();
+        let rows = vec![row(0), row(1)];
+        let b = cycles_batch("r", 100, &rows);
+        let md = vec![
+            (
+                store::keys::SCHEMA_VERSION.to_string(),
+                store::SCHEMA_VERSION.to_string(),
+            ),
+            (store::keys::KIND.to_string(), "cycles".to_string()),
+        ];
+        let now = dir.path().join("now.parquet");
+        store::write_table_atomic(&now, b.schema(), std::slice::from_ref(&b), &md).unwrap();
+        assert_eq!(read_cycle_rows(&now).unwrap(), rows);
+        let keep: Vec<usize> = (0..b.num_columns())
+            .filter(|&k| !ADDED_LATER.contains(&b.schema().field(k).name().as_str()))
+            .collect();
+        let old = b.project(&keep).unwrap();
+        assert_eq!(old.num_columns(), b.num_columns() - ADDED_LATER.len());
+        let before = dir.path().join("before.parquet");
+        let schema: Arc<Schema> = old.schema();
+        store::write_table_atomic(&before, schema, &[old], &md).unwrap();
+        let back = read_cycle_rows(&before).unwrap();
+        assert!(back.iter().all(|r| r.homogeneity.is_none()));
+        assert_eq!(back[1].phi_bulk, Some(0.55));
+        // A column that is required still is.
+        let no_phi: Vec<usize> = (0..b.num_columns())
+            .filter(|&k| b.schema().field(k).name() != "phi_bulk")
+            .collect();
+        let broken = dir.path().join("broken.parquet");
+        let nb = b.project(&no_phi).unwrap();
+        store::write_table_atomic(&broken, nb.schema(), &[nb], &md).unwrap();
+        let e = read_cycle_rows(&broken).unwrap_err().to_string();
+        assert!(e.contains("phi_bulk"), "{e}");
+    }
 }

@@ -428,6 +428,13 @@ fn print_summary(scene: &Scene, dir: &Path, rows: &[CycleRow]) {
             st.name, st.eps, p.count, p.mean, p.error, c.mean, c.error
         );
         let h: Vec<_> = sel.iter().filter_map(|r| r.homogeneity).collect();
+        if h.len() < 2 {
+            // A run made before the halves and the slope were recorded.
+            println!(
+                "  bulk homogeneity: not in this run's cycles table; `powder analyze` measures it from the frames"
+            );
+            continue;
+        }
         let avg = |f: fn(&analysis::Homogeneity) -> f64| {
             block_average(&h.iter().map(f).collect::<Vec<_>>())
         };
