@@ -265,7 +265,21 @@ pub fn parse(text: &str, path: &Path) -> Result<Sweep> {
                 .map(|(k, v)| format!("{k} = {v}"))
                 .collect::<Vec<_>>()
                 .join(", ");
-            anyhow!("{f}: point {index} ({label}): scene.{msg}")
+            // A refused value names its key as the scene does (stage[0].eps);
+            // a value of the wrong type is a TOML error about the scene text
+            // made for the point, whose line numbers mean nothing here.
+            if ["system.", "stage", "initial", "output"]
+                .iter()
+                .any(|k| msg.starts_with(k))
+            {
+                anyhow!("{f}: point {index} ({label}): scene.{msg}")
+            } else {
+                let msg = match msg.rfind(" (line ") {
+                    Some(k) if msg.ends_with(')') => msg[..k].to_string(),
+                    _ => msg,
+                };
+                anyhow!("{f}: point {index} ({label}): {msg}")
+            }
         })?;
         let hash = hash_of(&scene);
         if let Some(other) = points.iter().find(|p| p.hash == hash) {
@@ -378,6 +392,11 @@ mod tests {
             "{bad}"
         );
         assert!(err(&format!("{BASE}[[zip]]\nd = [0.1]\ne = [0.1, 0.2]\n")).contains("zip[0].e"));
+        let typed = err(&format!("{BASE}[axes]\neps = [0.1, \"x\"]\n"));
+        assert!(
+            typed.contains("point 1 (eps = \"x\"): invalid type") && !typed.contains("line"),
+            "{typed}"
+        );
         assert!(
             err(&format!(
                 "{BASE}[axes]\neps = [0.2]\n[[zip]]\neps = [0.1]\n"
