@@ -24,6 +24,11 @@ slurm-test:
     cargo build -p runner --bin powder
     tests/slurm/slurm_test.sh
 
+# Execute notebooks/explore.ipynb headlessly against the quick sweep's
+# dataset (made first if missing); fails if a cell fails.
+notebook *ROOT:
+    notebooks/run.sh {{ROOT}}
+
 # Verify a stored configuration.
 verify FILE:
     cargo run --release -- verify {{FILE}}
