@@ -452,7 +452,7 @@ fn print_summary(scene: &Scene, dir: &Path, rows: &[CycleRow]) {
 /// A warning when the steady slope of phi against height is significantly
 /// non-zero (more than three error bars): the bulk value then depends on
 /// where the slab is.
-pub fn homogeneity_warning(slope: f64, error: f64) -> Option<String> {
+fn homogeneity_warning(slope: f64, error: f64) -> Option<String> {
     (error > 0.0 && slope.abs() > 3.0 * error).then(|| {
         format!(
             "warning: the bulk is not homogeneous: phi {} by {:.4} per diameter of height ({:.1} error bars from flat), so its mean depends on where the bulk slab is (docs/model.md section 7.1)",

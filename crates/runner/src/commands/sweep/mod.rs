@@ -8,7 +8,7 @@
 
 use crate::commands::analyze::{self, PassPlan};
 use crate::commands::run::{RunStatus, execute, read_manifest};
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -143,9 +143,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     let mut queue = chosen.clone();
     queue.sort_by(|a, b| cost(b).total_cmp(&cost(a)).then(a.index.cmp(&b.index)));
     let outcomes = run_points(&root, &queue, jobs, bars)?;
-    let idle = outcomes
-        .iter()
-        .all(|o| !o.simulated && o.passes == 0 && o.copied == 0);
+    let idle = outcomes.iter().all(Outcome::did_nothing);
     let failed: Vec<&Outcome> = outcomes
         .iter()
         .filter(|o| o.status.status == "failed")
@@ -242,6 +240,13 @@ struct Outcome {
     status: PointStatus,
 }
 
+impl Outcome {
+    /// Whether the point needed nothing: no cycle, no pass, no copy.
+    fn did_nothing(&self) -> bool {
+        !self.simulated && self.passes == 0 && self.copied == 0
+    }
+}
+
 /// Runs, analyzes and copies the points over `jobs` workers, each on a
 /// rayon pool of one thread.
 fn run_points(root: &Path, points: &[&Point], jobs: usize, bars: bool) -> Result<Vec<Outcome>> {
@@ -298,11 +303,7 @@ fn run_points(root: &Path, points: &[&Point], jobs: usize, bars: bool) -> Result
                         }
                     };
                     let o = pool.install(|| one_point(root, p, &on_cycle));
-                    let idle = o.status.status != "failed"
-                        && !o.simulated
-                        && o.passes == 0
-                        && o.copied == 0;
-                    if main.is_none() && !idle {
+                    if main.is_none() && (o.status.status == "failed" || !o.did_nothing()) {
                         let what = match o.status.status {
                             "failed" => {
                                 format!("FAILED: {}", o.status.error.as_deref().unwrap_or(""))
@@ -410,13 +411,4 @@ fn explain(root: &Path, sweep: &Sweep) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// A sweep file's points, for the command's callers (tests).
-pub fn load(path: &Path) -> Result<Sweep> {
-    let s = spec::load(path)?;
-    if s.points.is_empty() {
-        bail!("{}: no points", path.display());
-    }
-    Ok(s)
 }
