@@ -6,6 +6,7 @@
 
 use crate::geometry::Vec3;
 use crate::stability::Face;
+use crate::tolerance::CONTACT_TOL;
 use std::f64::consts::{FRAC_PI_2, TAU};
 
 /// A sphere the moving one touches: its id and the centre of the touching
@@ -166,13 +167,30 @@ impl Circle {
         let between = centre_b - centre_a;
         let dist = between.norm();
         let axis = between / dist;
-        let centre = (centre_a + centre_b) * 0.5;
-        let radius = (1.0 - 0.25 * dist * dist).max(0.0).sqrt();
+        let mut centre = (centre_a + centre_b) * 0.5;
+        let mut radius = (1.0 - 0.25 * dist * dist).max(0.0).sqrt();
         let tilt = (1.0 - axis.z * axis.z).max(0.0).sqrt();
         let to_lowest = (Vec3::new(0.0, 0.0, -1.0) + axis * axis.z) / tilt;
         let across = axis.cross(&to_lowest);
-        let w0 = p - centre;
-        let (wc, ws) = (w0.dot(&to_lowest), w0.dot(&across));
+        let mut w0 = p - centre;
+        let (mut wc, mut ws) = (w0.dot(&to_lowest), w0.dot(&across));
+        // The circle of points at distance exactly 1 from both contacts
+        // passes within round-off of p when the contacts are far from
+        // opposite; when they are nearly opposite its radius is small and
+        // p, at distances within CONTACT_TOL of 1, lies off it by up to
+        // CONTACT_TOL / radius (1.6e-8 at radius 0.005: cycle 12 of a deep
+        // bed, tests/issue_rest_inside_a_support.rs). The segment would then
+        // start with a jump onto the circle, past a sphere it should have
+        // met. When that jump exceeds the contact tolerance, the roll follows the circle through p about the same
+        // axis instead: it keeps both contacts at the distances they have.
+        let axial = w0.dot(&axis);
+        let wr = (wc * wc + ws * ws).sqrt();
+        if axial.hypot(wr - radius) > CONTACT_TOL {
+            centre += axis * axial;
+            radius = wr;
+            w0 = p - centre;
+            (wc, ws) = (w0.dot(&to_lowest), w0.dot(&across));
+        }
         let phi0 = ws.atan2(wc);
         let wr = (wc * wc + ws * ws).sqrt();
         let start = if wr > 0.0 {
@@ -240,5 +258,58 @@ impl Circle {
     /// The point at the angle phi whose cosine and sine are given.
     pub(super) fn point(&self, cos_phi: f64, sin_phi: f64) -> Vec3 {
         self.centre + (self.to_lowest * cos_phi + self.across * sin_phi) * self.radius
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The circle of a roll on two nearly opposite contacts (radius 0.005)
+    /// passes through the start even when the start is off the circle of
+    /// unit distances by more than the contact tolerance (here 1.6e-8, from
+    /// distances 1 and 1 + 8e-11), and keeps both distances along the arc.
+    /// On well-separated contacts it is the circle of unit distances, as
+    /// before (which the bits of earlier runs need).
+    #[test]
+    fn a_roll_starts_where_the_sphere_is() {
+        let rho: f64 = 0.005;
+        let dist = 2.0 * (1.0 - rho * rho).sqrt();
+        let axis = Vec3::new(0.995, 0.0, 0.0998).normalize();
+        let (a, b) = (
+            Vec3::new(0.3, 0.2, 0.1),
+            Vec3::new(0.3, 0.2, 0.1) + axis * dist,
+        );
+        let dir = Vec3::new(0.0, 1.0, -0.2).normalize();
+        // A start at distance 1 from a and 1 + 8e-11 from b.
+        let (ra, rb) = (1.0, 1.0 + 8e-11);
+        let x = (dist * dist + ra * ra - rb * rb) / (2.0 * dist);
+        let out = axis.cross(&Vec3::y()).normalize();
+        let p = a + axis * x + out * (ra * ra - x * x).sqrt();
+        let mid = (a + b) * 0.5;
+        assert!(((p - a).norm() - ra).abs() < 1e-14 && ((p - b).norm() - rb).abs() < 1e-14);
+        let naive_radius = (1.0 - 0.25 * (b - a).norm_squared()).sqrt();
+        let off = ((p - mid).norm() - naive_radius).abs();
+        assert!(
+            off > 10.0 * CONTACT_TOL,
+            "the start is only {off:e} off the unit circle"
+        );
+        let c = Circle::new(&p, a, b, &dir);
+        assert!(
+            (c.at(0.0) - p).norm() < 1e-15,
+            "the roll starts {:e} from the sphere",
+            (c.at(0.0) - p).norm()
+        );
+        for s in [1e-4, 1e-3, 5e-3] {
+            let q = c.at(s);
+            assert!(((q - a).norm() - (p - a).norm()).abs() < 1e-14);
+            assert!(((q - b).norm() - (p - b).norm()).abs() < 1e-14);
+        }
+        // Well separated contacts: the circle of unit distances.
+        let (a, b) = (Vec3::new(-0.5, 0.0, 0.0), Vec3::new(0.5, 0.0, 0.0));
+        let p = Vec3::new(0.0, 0.0, 0.75f64.sqrt() + 5e-11);
+        let c = Circle::new(&p, a, b, &dir);
+        assert_eq!(c.radius, 0.75f64.sqrt());
+        assert_eq!(c.centre, Vec3::zeros());
     }
 }
