@@ -29,6 +29,17 @@ slurm-test:
 notebook *ROOT:
     notebooks/run.sh {{ROOT}}
 
+# Draw the figures of the shipped paper run and intensity sweep (running
+# what is missing), and the README's figures in docs/figures/ from the small
+# tables copied to docs/figures/source/.
+figures:
+    docs/figures/make.sh
+
+# Draw the figures of a run or of a sweep's dataset, e.g.
+# `just plot data/runs/paper-eps0.5-seed1` (add `--format png` for bitmaps).
+plot INPUT *ARGS:
+    cargo run --release -- plot {{INPUT}} {{ARGS}}
+
 # Verify a stored configuration.
 verify FILE:
     cargo run --release -- verify {{FILE}}

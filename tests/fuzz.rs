@@ -738,7 +738,7 @@ fn arg() -> impl Strategy<Value = OsString> {
     use std::os::unix::ffi::OsStringExt;
     prop_oneof![
         4 => prop::sample::select(vec![
-            "deposit", "verify", "export", "run", "analyze", "help", "--help", "-h",
+            "deposit", "verify", "export", "run", "analyze", "plot", "png", "svg", "help", "--help", "-h",
             "--version", "-V", "--n", "--box", "--seed", "--out", "--format", "--threads",
             "--pass", "--force", "--from-cycle", "extxyz", "xyz", "volume", "steady",
             "nonsense", "--", "-", "--n=", "--box=nan", "--n=0", "--threads=0", "--box=1e300",
@@ -773,6 +773,7 @@ fn cli_arguments() {
                 Command::Run(a) => prop_assert!(a.threads.is_none_or(|t| t >= 1)),
                 Command::Analyze(a) => prop_assert!(a.threads.is_none_or(|t| t >= 1)),
                 Command::Sweep(a) => prop_assert!(a.jobs.is_none_or(|t| t >= 1)),
+                Command::Plot(_) => {}
                 Command::Verify { .. } | Command::Export(_) => {}
             },
             Err(e) => {

@@ -42,6 +42,9 @@ pub enum Command {
     /// them and gather one Parquet dataset under data/sweeps/<name>/. Only
     /// what is missing or stale is done again.
     Sweep(commands::sweep::Args),
+    /// Draw the figures of a run or of a sweep's dataset from its stored
+    /// tables (SVG, or PNG on request) into its figures/ folder.
+    Plot(commands::plot::Args),
 }
 
 /// The one line `powder` prints for a bad command line: clap's first line,

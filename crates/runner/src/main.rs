@@ -57,6 +57,7 @@ fn main() -> ExitCode {
         Command::Run(a) => commands::run::run(&a),
         Command::Analyze(a) => commands::analyze::run(&a),
         Command::Sweep(a) => commands::sweep::run(&a),
+        Command::Plot(a) => commands::plot::run(&a),
     };
     match result {
         Ok(code) => code,

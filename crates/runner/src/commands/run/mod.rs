@@ -447,6 +447,10 @@ fn print_summary(scene: &Scene, dir: &Path, rows: &[CycleRow]) {
             println!("  {w}");
         }
     }
+    println!(
+        "figures: `powder analyze {0}` then `powder plot {0}` (SVG in {0}/figures)",
+        dir.display()
+    );
 }
 
 /// A warning when the steady slope of phi against height is significantly

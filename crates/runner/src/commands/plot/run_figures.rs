@@ -1,0 +1,465 @@
+//! The figures of one run, from its stored tables only (`cycles.parquet`
+//! and `analysis/*.parquet`): never by simulating again. A figure whose
+//! table is missing (a pass not run) is skipped with the reason.
+
+use super::figure::{Body, Disc, Figure, Series};
+use crate::store::{self, column, numeric_values};
+use anyhow::{Result, anyhow, bail};
+use arrow::array::{Array, StringArray};
+use arrow::record_batch::RecordBatch;
+use arrow::util::display::array_value_to_string;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A stored table's columns, read once.
+pub(super) struct Tab {
+    path: PathBuf,
+    batches: Vec<RecordBatch>,
+}
+
+impl Tab {
+    /// The table at `path`, or `None` when there is no such file.
+    pub(super) fn load(path: &Path) -> Result<Option<Tab>> {
+        if !path.exists() {
+            return Ok(None);
+        }
+        let (_, batches) = store::read_table(path)?;
+        Ok(Some(Tab {
+            path: path.to_path_buf(),
+            batches,
+        }))
+    }
+
+    /// A numeric column, as floats.
+    pub(super) fn num(&self, name: &str) -> Result<Vec<f64>> {
+        let mut v = Vec::new();
+        for b in &self.batches {
+            v.extend(numeric_values(&self.path, b, name)?);
+        }
+        Ok(v)
+    }
+
+    /// A text column.
+    pub(super) fn text(&self, name: &str) -> Result<Vec<String>> {
+        let mut v = Vec::new();
+        for b in &self.batches {
+            let c = column::<StringArray>(&self.path, b, name)?;
+            v.extend((0..c.len()).map(|r| c.value(r).to_string()));
+        }
+        Ok(v)
+    }
+
+    /// The column names, in the table's order.
+    pub(super) fn columns(&self) -> Vec<String> {
+        self.batches.first().map_or(Vec::new(), |b| {
+            b.schema()
+                .fields()
+                .iter()
+                .map(|f| f.name().clone())
+                .collect()
+        })
+    }
+
+    /// Any column, each value as text (nulls empty): for grouping by values
+    /// of any type.
+    pub(super) fn display(&self, name: &str) -> Result<Vec<String>> {
+        let mut v = Vec::new();
+        for b in &self.batches {
+            let c = b
+                .column_by_name(name)
+                .ok_or_else(|| anyhow!("{}: column `{name}` is missing", self.path.display()))?;
+            for r in 0..c.len() {
+                v.push(array_value_to_string(c, r).unwrap_or_default());
+            }
+        }
+        Ok(v)
+    }
+
+    /// Rows.
+    pub(super) fn rows(&self) -> usize {
+        self.batches.iter().map(|b| b.num_rows()).sum()
+    }
+}
+
+/// The steady summary of a run: quantity -> (mean, error), and the window.
+pub(super) struct Steady {
+    pub(super) values: BTreeMap<String, (f64, f64)>,
+    pub(super) first: f64,
+    pub(super) last: f64,
+}
+
+impl Steady {
+    pub(super) fn load(run: &Path) -> Result<Option<Steady>> {
+        let Some(t) = Tab::load(&run.join("analysis/steady.parquet"))? else {
+            return Ok(None);
+        };
+        let (q, m, e) = (t.text("quantity")?, t.num("mean")?, t.num("error")?);
+        let (f, l) = (t.num("first_cycle")?, t.num("last_cycle")?);
+        let values = q.into_iter().zip(m.into_iter().zip(e)).collect();
+        Ok(Some(Steady {
+            values,
+            first: f.first().copied().unwrap_or(0.0),
+            last: l.first().copied().unwrap_or(f64::INFINITY),
+        }))
+    }
+
+    fn window(&self) -> String {
+        format!("cycles {}-{}", self.first, self.last)
+    }
+}
+
+/// Bin width of the hole-radius distribution (in diameters).
+pub const HOLE_RADIUS_BIN: f64 = 0.005;
+
+/// What one run gives: its figures and, for each left out, why.
+pub struct RunFigures {
+    /// The figures drawn from the run's tables.
+    pub figures: Vec<Figure>,
+    /// Figures left out: (name, reason).
+    pub skipped: Vec<(String, String)>,
+}
+
+/// The figures of the run in `run`, titled with `name`.
+pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
+    let cycles_path = run.join("cycles.parquet");
+    let Some(cycles) = Tab::load(&cycles_path)? else {
+        bail!(
+            "{}: no cycles.parquet: not a finished run (a run in progress or failed has its cycles in parts/)",
+            run.display()
+        );
+    };
+    let mut out = RunFigures {
+        figures: Vec::new(),
+        skipped: Vec::new(),
+    };
+    let steady = Steady::load(run)?;
+    let analysis = |t: &str| run.join("analysis").join(format!("{t}.parquet"));
+    let missing = |out: &mut RunFigures, fig: &str, table: &str| {
+        out.skipped.push((
+            fig.to_string(),
+            format!("no analysis/{table}.parquet (run `powder analyze` on the run first)"),
+        ));
+    };
+    let cycle = cycles.num("cycle")?;
+    // phi(t) and c(t), the paper's Fig. 2 kind, with the steady mean.
+    for (fig, col, label, quantity) in [
+        ("phi_t", "phi_bulk", "bulk volume fraction phi", "phi"),
+        ("c_t", "coordination_bulk", "bulk mean coordination c", "c"),
+    ] {
+        let y = cycles.num(col)?;
+        let mut series = vec![Series::line(
+            "",
+            cycle.iter().copied().zip(y.iter().copied()).collect(),
+        )];
+        if let Some(s) = &steady
+            && let Some(&(m, e)) = s.values.get(quantity)
+        {
+            series[0].label = "each cycle".into();
+            let name = format!("steady mean {m:.4} +/- {e:.4} ({})", s.window());
+            // Not data: the mean drawn over the window, without markers.
+            series.push(Series::guide(name, vec![(s.first, m), (s.last, m)]));
+        }
+        out.figures.push(Figure {
+            name: fig.into(),
+            title: format!("{name}: {label} against cycles"),
+            x_label: "shake cycle t".into(),
+            y_label: label.into(),
+            body: Body::Chart {
+                series,
+                log_x: false,
+                marks: Vec::new(),
+            },
+        });
+    }
+    // P(n): the steady fraction of bulk spheres with n contacts.
+    match &steady {
+        Some(s) => {
+            let mut pts = Vec::new();
+            let mut err = Vec::new();
+            for (q, &(m, e)) in &s.values {
+                if let Some(n) = q.strip_prefix("P(").and_then(|r| r.strip_suffix(')'))
+                    && let Ok(n) = n.parse::<f64>()
+                {
+                    pts.push((n, m));
+                    err.push(e);
+                }
+            }
+            let mut order: Vec<usize> = (0..pts.len()).collect();
+            order.sort_by(|&a, &b| pts[a].0.total_cmp(&pts[b].0));
+            let (pts, err) = (
+                order.iter().map(|&k| pts[k]).collect(),
+                order.iter().map(|&k| err[k]).collect(),
+            );
+            out.figures.push(Figure {
+                name: "pn".into(),
+                title: format!("{name}: coordination distribution ({})", s.window()),
+                x_label: "contacts n".into(),
+                y_label: "fraction of bulk spheres P(n)".into(),
+                body: Body::Chart {
+                    series: vec![Series::with_errors("", pts, err)],
+                    log_x: false,
+                    marks: Vec::new(),
+                },
+            });
+        }
+        None => missing(&mut out, "pn", "steady"),
+    }
+    // z(t), Fig. 6: the contact autocorrelation against the lag.
+    match Tab::load(&analysis("contacts"))? {
+        Some(t) => {
+            let pts = t.num("lag")?.into_iter().zip(t.num("z")?).collect();
+            out.figures.push(Figure {
+                name: "z_t".into(),
+                title: format!("{name}: contacts kept after t cycles"),
+                x_label: "lag t (cycles)".into(),
+                y_label: "contact autocorrelation z(t)".into(),
+                body: Body::Chart {
+                    series: vec![Series::line("", pts)],
+                    log_x: false,
+                    marks: Vec::new(),
+                },
+            });
+        }
+        None => missing(&mut out, "z_t", "contacts"),
+    }
+    // h(r), g(z) (Fig. 8) and H(r), G(z) (Fig. 9).
+    for (table, key, figs) in [
+        (
+            "pairs",
+            "distribution",
+            [
+                (
+                    "h",
+                    "h_r",
+                    "radial pair correlation h(r)",
+                    "horizontal separation r (diameters)",
+                ),
+                (
+                    "g",
+                    "g_z",
+                    "vertical pair correlation g(z)",
+                    "vertical separation z (diameters)",
+                ),
+            ],
+        ),
+        (
+            "displacement",
+            "correlation",
+            [
+                (
+                    "H",
+                    "H_r",
+                    "displacement correlation H(r)",
+                    "horizontal separation r (diameters)",
+                ),
+                (
+                    "G",
+                    "G_z",
+                    "displacement correlation G(z)",
+                    "vertical separation z (diameters)",
+                ),
+            ],
+        ),
+    ] {
+        match Tab::load(&analysis(table))? {
+            Some(t) => {
+                let (k, x, v) = (t.text(key)?, t.num("separation")?, t.num("value")?);
+                for (which, fig, label, x_label) in figs {
+                    let pts = (0..k.len())
+                        .filter(|&r| k[r] == which)
+                        .map(|r| (x[r], v[r]))
+                        .collect();
+                    out.figures.push(Figure {
+                        name: fig.into(),
+                        title: format!("{name}: {label}"),
+                        x_label: x_label.into(),
+                        y_label: label.into(),
+                        body: Body::Chart {
+                            series: vec![Series::line("", pts)],
+                            log_x: false,
+                            marks: Vec::new(),
+                        },
+                    });
+                }
+            }
+            None => {
+                for (_, fig, _, _) in figs {
+                    missing(&mut out, fig, table);
+                }
+            }
+        }
+    }
+    // The hole-radius distribution (Fig. 10), over the steady frames.
+    match Tab::load(&analysis("holes"))? {
+        Some(t) => {
+            let window = steady
+                .as_ref()
+                .map_or((0.0, f64::INFINITY), |s| (s.first, s.last));
+            let (c, r) = (t.num("cycle")?, t.num("radius")?);
+            let radii: Vec<f64> = (0..c.len())
+                .filter(|&k| c[k] >= window.0 && c[k] <= window.1)
+                .map(|k| r[k])
+                .collect();
+            let pts = histogram(&radii, HOLE_RADIUS_BIN);
+            let when = steady
+                .as_ref()
+                .map_or("every frame".to_string(), |s| s.window());
+            out.figures.push(Figure {
+                name: "hole_radii".into(),
+                title: format!("{name}: hole radii ({when}, {} holes)", radii.len()),
+                x_label: "hole radius (diameters)".into(),
+                y_label: format!("probability density (bin {HOLE_RADIUS_BIN})"),
+                body: Body::Chart {
+                    series: vec![Series::line("", pts)],
+                    log_x: false,
+                    marks: Vec::new(),
+                },
+            });
+        }
+        None => missing(&mut out, "hole_radii", "holes"),
+    }
+    // The steady volume profile with the bulk slab marked (issue: is the
+    // bulk homogeneous?).
+    match (
+        Tab::load(&analysis("volume_profile"))?,
+        Tab::load(&analysis("volume"))?,
+    ) {
+        (Some(p), Some(v)) => {
+            let window = steady
+                .as_ref()
+                .map_or((0.0, f64::INFINITY), |s| (s.first, s.last));
+            let inside = |c: f64| c >= window.0 && c <= window.1;
+            let (c, lo, hi, phi) = (
+                p.num("cycle")?,
+                p.num("z_lo")?,
+                p.num("z_hi")?,
+                p.num("phi")?,
+            );
+            let mut layers: BTreeMap<u64, (f64, f64, usize)> = BTreeMap::new();
+            for k in 0..c.len() {
+                if inside(c[k]) {
+                    let e =
+                        layers
+                            .entry(lo[k].to_bits())
+                            .or_insert((0.5 * (lo[k] + hi[k]), 0.0, 0));
+                    e.1 += phi[k];
+                    e.2 += 1;
+                }
+            }
+            let mut pts: Vec<(f64, f64)> = layers
+                .values()
+                .map(|&(z, s, n)| (z, s / n as f64))
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (vc, slo, shi) = (v.num("cycle")?, v.num("slab_lo")?, v.num("slab_hi")?);
+            let mean = |x: &[f64]| {
+                let s: Vec<f64> = (0..vc.len())
+                    .filter(|&k| inside(vc[k]))
+                    .map(|k| x[k])
+                    .collect();
+                s.iter().sum::<f64>() / s.len().max(1) as f64
+            };
+            let slope = steady
+                .as_ref()
+                .and_then(|s| s.values.get("phi_slope"))
+                .map_or(String::new(), |(m, e)| {
+                    format!(", slope {m:+.4} +/- {e:.4} per diameter")
+                });
+            let marks = vec![
+                (mean(&slo), format!("bulk slab{slope}")),
+                (mean(&shi), String::new()),
+            ];
+            let when = steady
+                .as_ref()
+                .map_or("every frame".to_string(), |s| s.window());
+            out.figures.push(Figure {
+                name: "volume_profile".into(),
+                title: format!("{name}: phi against height"),
+                x_label: "height z (diameters)".into(),
+                y_label: "volume fraction of the layer".into(),
+                body: Body::Chart {
+                    series: vec![Series::line(format!("mean over {when}"), pts)],
+                    log_x: false,
+                    marks,
+                },
+            });
+        }
+        _ => missing(&mut out, "volume_profile", "volume_profile"),
+    }
+    // The surface width over cycles.
+    match Tab::load(&analysis("surface"))? {
+        Some(t) => {
+            let pts = t.num("cycle")?.into_iter().zip(t.num("sigma2")?).collect();
+            out.figures.push(Figure {
+                name: "surface_width".into(),
+                title: format!("{name}: surface width against cycles"),
+                x_label: "shake cycle t".into(),
+                y_label: "surface width sigma^2 (diameters^2)".into(),
+                body: Body::Chart {
+                    series: vec![Series::line("", pts)],
+                    log_x: false,
+                    marks: Vec::new(),
+                },
+            });
+        }
+        None => missing(&mut out, "surface_width", "surface"),
+    }
+    // The bed cut by y = L/2, spheres and holes as discs (Fig. 11 kind).
+    match Tab::load(&analysis("hole_slice"))? {
+        Some(t) => {
+            let (c, kind, x, z, r) = (
+                t.num("cycle")?,
+                t.text("kind")?,
+                t.num("x")?,
+                t.num("z")?,
+                t.num("radius")?,
+            );
+            let last = c.iter().copied().fold(f64::MIN, f64::max);
+            let discs: Vec<Disc> = (0..c.len())
+                .filter(|&k| c[k] == last)
+                .map(|k| Disc {
+                    x: x[k],
+                    z: z[k],
+                    radius: r[k],
+                    hole: kind[k] == "hole",
+                })
+                .collect();
+            let holes = discs.iter().filter(|d| d.hole).count();
+            let width = box_length(run)?;
+            out.figures.push(Figure {
+                name: "bed_slice".into(),
+                title: format!(
+                    "cycle {last}, plane y = L/2: {} spheres, {holes} holes",
+                    discs.len() - holes
+                ),
+                x_label: "x (diameters)".into(),
+                y_label: "height z (diameters)".into(),
+                body: Body::Slice { width, discs },
+            });
+        }
+        None => missing(&mut out, "bed_slice", "hole_slice"),
+    }
+    Ok(out)
+}
+
+/// The box length of a run, from its manifest.
+fn box_length(run: &Path) -> Result<f64> {
+    match crate::commands::run::read_manifest(run)? {
+        Some(m) => Ok(m.scene.box_length),
+        None => bail!("{}: no manifest.json: not a run folder", run.display()),
+    }
+}
+
+/// A normalized histogram (a probability density) of `values` in bins of
+/// `width` from 0: one point per non-empty bin, at its centre.
+pub fn histogram(values: &[f64], width: f64) -> Vec<(f64, f64)> {
+    let mut counts: BTreeMap<i64, usize> = BTreeMap::new();
+    for &v in values.iter().filter(|v| v.is_finite()) {
+        *counts.entry((v / width).floor() as i64).or_insert(0) += 1;
+    }
+    let total = values.len().max(1) as f64;
+    counts
+        .into_iter()
+        .map(|(b, n)| ((b as f64 + 0.5) * width, n as f64 / (total * width)))
+        .collect()
+}

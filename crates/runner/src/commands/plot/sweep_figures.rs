@@ -1,0 +1,294 @@
+//! The figures of a sweep's dataset (docs/data-format.md, "Sweeps"), from
+//! `points.parquet`, `summary.parquet` and the points' runs: the steady
+//! phi and c against the swept parameter with error bars (the paper's Figs.
+//! 4 and 5 kind), and the per-run figures with one curve per value of it.
+//!
+//! The x axis is `eps` when the sweep varies it, else the first parameter
+//! it varies (the seed is a replica, never an axis). Each point of phi(x)
+//! averages the seeds' steady means; its error bar is the standard error
+//! of that average over the seeds when there are several, otherwise the
+//! run's block-averaging error. Other parameters the sweep varies make one
+//! curve per combination of their values.
+
+use super::figure::{Body, Figure, Series};
+use super::run_figures::{RunFigures, Tab};
+use anyhow::{Result, bail};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Sums of y and counts per x (keyed by the bits of x), for a mean curve.
+type Sums = BTreeMap<u64, (f64, f64, usize)>;
+
+/// Per key of the other varied parameters, per x: the seeds' (mean, error).
+type BySeeds<'a> = BTreeMap<&'a str, BTreeMap<u64, (f64, Vec<(f64, f64)>)>>;
+
+/// A point of the sweep as the figures need it.
+struct Point {
+    run_id: String,
+    /// The swept parameter's value.
+    x: f64,
+    /// The other varied parameters, as the legend names them.
+    key: String,
+}
+
+/// The figures of the dataset under `root`.
+pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
+    let name = root
+        .file_name()
+        .map_or("sweep".into(), |n| n.to_string_lossy().to_string());
+    let Some(points) = Tab::load(&root.join("points.parquet"))? else {
+        bail!(
+            "{}: no points.parquet: not a sweep's dataset",
+            root.display()
+        );
+    };
+    let mut out = RunFigures {
+        figures: Vec::new(),
+        skipped: Vec::new(),
+    };
+    let params: Vec<String> = points
+        .columns()
+        .into_iter()
+        .filter(|c| c.starts_with("param_"))
+        .collect();
+    let mut values: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for p in &params {
+        values.insert(p.clone(), points.display(p)?);
+    }
+    let varied: Vec<&String> = params
+        .iter()
+        .filter(|p| *p != "param_seed")
+        .filter(|p| {
+            let v = &values[*p];
+            v.iter().any(|x| x != &v[0])
+        })
+        .collect();
+    let numeric = |p: &str| {
+        points
+            .num(p)
+            .ok()
+            .filter(|v| v.iter().all(|x| x.is_finite()))
+    };
+    let Some(axis) = varied
+        .iter()
+        .find(|p| p.as_str() == "param_eps")
+        .or_else(|| varied.iter().find(|p| numeric(p).is_some()))
+        .map(|p| p.to_string())
+    else {
+        out.skipped.push((
+            "phi_<axis>".into(),
+            "the sweep varies no numeric parameter but the seed".into(),
+        ));
+        return Ok(out);
+    };
+    let axis_name = axis.trim_start_matches("param_").to_string();
+    let xs = numeric(&axis).expect("the axis is numeric");
+    let others: Vec<&String> = varied.iter().copied().filter(|p| **p != axis).collect();
+    let (run_ids, status) = (points.text("run_id")?, points.text("status")?);
+    let pts: Vec<Point> = (0..points.rows())
+        .filter(|&r| status[r] == "complete")
+        .map(|r| Point {
+            run_id: run_ids[r].clone(),
+            x: xs[r],
+            key: others
+                .iter()
+                .map(|p| format!("{} {}", p.trim_start_matches("param_"), values[*p][r]))
+                .collect::<Vec<_>>()
+                .join(", "),
+        })
+        .collect();
+    let log_x = {
+        let (lo, hi) = pts
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.x), b.max(p.x)));
+        lo > 0.0 && hi / lo >= 20.0
+    };
+    // Steady phi and c against the axis.
+    match Tab::load(&root.join("summary.parquet"))? {
+        Some(summary) => {
+            let (run, q, m, e) = (
+                summary.text("run_id")?,
+                summary.text("quantity")?,
+                summary.num("mean")?,
+                summary.num("error")?,
+            );
+            for (quantity, label) in [
+                ("phi", "steady bulk volume fraction phi"),
+                ("c", "steady bulk mean coordination c"),
+            ] {
+                let mut by_run: BTreeMap<&str, (f64, f64)> = BTreeMap::new();
+                for k in 0..q.len() {
+                    if q[k] == quantity {
+                        by_run.insert(&run[k], (m[k], e[k]));
+                    }
+                }
+                let series = curves(&pts, |p| by_run.get(p.run_id.as_str()).copied());
+                out.figures.push(Figure {
+                    name: format!("{quantity}_{axis_name}"),
+                    title: format!("{name}: {label} against {axis_name} (mean over seeds)"),
+                    x_label: axis_label(&axis_name),
+                    y_label: label.into(),
+                    body: Body::Chart {
+                        series,
+                        log_x,
+                        marks: Vec::new(),
+                    },
+                });
+            }
+        }
+        None => out.skipped.push((
+            format!("phi_{axis_name}"),
+            "no summary.parquet (the sweep did not finish)".into(),
+        )),
+    }
+    // Per-run figures, a curve per value of the axis (the other varied
+    // parameters at their first value), averaged over the seeds.
+    let first_key = pts.first().map(|p| p.key.clone()).unwrap_or_default();
+    let chosen: Vec<&Point> = pts.iter().filter(|p| p.key == first_key).collect();
+    let fixed = if first_key.is_empty() {
+        String::new()
+    } else {
+        format!(", {first_key}")
+    };
+    for (fig, table, xcol, ycol, filter, x_label, y_label) in [
+        (
+            "z_t",
+            "analysis/contacts",
+            "lag",
+            "z",
+            None,
+            "lag t (cycles)",
+            "contact autocorrelation z(t)",
+        ),
+        (
+            "phi_t",
+            "cycles",
+            "cycle",
+            "phi_bulk",
+            None,
+            "shake cycle t",
+            "bulk volume fraction phi",
+        ),
+        (
+            "h_r",
+            "analysis/pairs",
+            "separation",
+            "value",
+            Some(("distribution", "h")),
+            "horizontal separation r (diameters)",
+            "radial pair correlation h(r)",
+        ),
+    ] {
+        let mut curves: BTreeMap<u64, (f64, Sums)> = BTreeMap::new();
+        let mut any = false;
+        for p in &chosen {
+            let path = root
+                .join("runs")
+                .join(&p.run_id)
+                .join(format!("{table}.parquet"));
+            let Some(t) = Tab::load(&path)? else { continue };
+            any = true;
+            let (x, y) = (t.num(xcol)?, t.num(ycol)?);
+            let keep: Vec<bool> = match filter {
+                Some((col, v)) => t.text(col)?.iter().map(|s| s == v).collect(),
+                None => vec![true; x.len()],
+            };
+            let c = curves
+                .entry(p.x.to_bits())
+                .or_insert((p.x, BTreeMap::new()));
+            for k in 0..x.len() {
+                if keep[k] {
+                    let e = c.1.entry(x[k].to_bits()).or_insert((x[k], 0.0, 0));
+                    e.1 += y[k];
+                    e.2 += 1;
+                }
+            }
+        }
+        if !any {
+            out.skipped.push((
+                format!("{fig}_by_{axis_name}"),
+                format!("no run of the dataset has {table}.parquet"),
+            ));
+            continue;
+        }
+        // In increasing order of the axis (keys are the bits of positive
+        // floats, which sort as the floats do).
+        let series: Vec<Series> = curves
+            .into_values()
+            .map(|(xv, c)| {
+                let mut pts: Vec<(f64, f64)> =
+                    c.into_values().map(|(x, s, n)| (x, s / n as f64)).collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Series::line(format!("{axis_name} {xv}"), pts)
+            })
+            .collect();
+        out.figures.push(Figure {
+            name: format!("{fig}_by_{axis_name}"),
+            title: format!("{name}: {y_label}, a curve per {axis_name}{fixed} (mean over seeds)"),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            body: Body::Chart {
+                series,
+                log_x: false,
+                marks: Vec::new(),
+            },
+        });
+    }
+    Ok(out)
+}
+
+/// One curve per key: for each x, the mean over the points (seeds) of
+/// their values and its error (see the module doc).
+fn curves(pts: &[Point], value: impl Fn(&Point) -> Option<(f64, f64)>) -> Vec<Series> {
+    let mut by_key: BySeeds = BTreeMap::new();
+    for p in pts {
+        if let Some(v) = value(p) {
+            by_key
+                .entry(&p.key)
+                .or_default()
+                .entry(p.x.to_bits())
+                .or_insert((p.x, Vec::new()))
+                .1
+                .push(v);
+        }
+    }
+    by_key
+        .into_iter()
+        .map(|(key, at)| {
+            let mut rows: Vec<(f64, f64, f64)> = at
+                .into_values()
+                .map(|(x, v)| {
+                    let n = v.len() as f64;
+                    let mean = v.iter().map(|p| p.0).sum::<f64>() / n;
+                    let err = if v.len() >= 2 {
+                        let var = v.iter().map(|p| (p.0 - mean).powi(2)).sum::<f64>() / (n - 1.0);
+                        (var / n).sqrt()
+                    } else {
+                        v[0].1
+                    };
+                    (x, mean, err)
+                })
+                .collect();
+            rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+            Series::with_errors(
+                key,
+                rows.iter().map(|r| (r.0, r.1)).collect(),
+                rows.iter().map(|r| r.2).collect(),
+            )
+        })
+        .collect()
+}
+
+/// The axis label of a swept parameter, with its unit.
+fn axis_label(p: &str) -> String {
+    match p {
+        "eps" => "intensity of vibration eps (diameters)".into(),
+        "d" => "Monte Carlo step d (diameters)".into(),
+        "e" => "Monte Carlo efficiency threshold e".into(),
+        "batch" => "Monte Carlo batch (trials)".into(),
+        "n" => "spheres N".into(),
+        "box" => "box length L (diameters)".into(),
+        "cycles" => "cycles".into(),
+        other => other.to_string(),
+    }
+}
