@@ -124,6 +124,27 @@ pub struct Figure {
 }
 
 impl Figure {
+    /// A chart with a linear x axis and no marks.
+    pub fn chart(
+        name: impl Into<String>,
+        title: String,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+        series: Vec<Series>,
+    ) -> Self {
+        Self {
+            name: name.into(),
+            title,
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            body: Body::Chart {
+                series,
+                log_x: false,
+                marks: Vec::new(),
+            },
+        }
+    }
+
     /// The points (or discs) the figure draws.
     pub fn points(&self) -> usize {
         match &self.body {

@@ -159,17 +159,13 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
             // Not data: the mean drawn over the window, without markers.
             series.push(Series::guide(name, vec![(s.first, m), (s.last, m)]));
         }
-        out.figures.push(Figure {
-            name: fig.into(),
-            title: format!("{name}: {label} against cycles"),
-            x_label: "shake cycle t".into(),
-            y_label: label.into(),
-            body: Body::Chart {
-                series,
-                log_x: false,
-                marks: Vec::new(),
-            },
-        });
+        out.figures.push(Figure::chart(
+            fig,
+            format!("{name}: {label} against cycles"),
+            "shake cycle t",
+            label,
+            series,
+        ));
     }
     // P(n): the steady fraction of bulk spheres with n contacts.
     match &steady {
@@ -190,17 +186,13 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
                 order.iter().map(|&k| pts[k]).collect(),
                 order.iter().map(|&k| err[k]).collect(),
             );
-            out.figures.push(Figure {
-                name: "pn".into(),
-                title: format!("{name}: coordination distribution ({})", s.window()),
-                x_label: "contacts n".into(),
-                y_label: "fraction of bulk spheres P(n)".into(),
-                body: Body::Chart {
-                    series: vec![Series::with_errors("", pts, err)],
-                    log_x: false,
-                    marks: Vec::new(),
-                },
-            });
+            out.figures.push(Figure::chart(
+                "pn",
+                format!("{name}: coordination distribution ({})", s.window()),
+                "contacts n",
+                "fraction of bulk spheres P(n)",
+                vec![Series::with_errors("", pts, err)],
+            ));
         }
         None => missing(&mut out, "pn", "steady"),
     }
@@ -208,17 +200,13 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
     match Tab::load(&analysis("contacts"))? {
         Some(t) => {
             let pts = t.num("lag")?.into_iter().zip(t.num("z")?).collect();
-            out.figures.push(Figure {
-                name: "z_t".into(),
-                title: format!("{name}: contacts kept after t cycles"),
-                x_label: "lag t (cycles)".into(),
-                y_label: "contact autocorrelation z(t)".into(),
-                body: Body::Chart {
-                    series: vec![Series::line("", pts)],
-                    log_x: false,
-                    marks: Vec::new(),
-                },
-            });
+            out.figures.push(Figure::chart(
+                "z_t",
+                format!("{name}: contacts kept after t cycles"),
+                "lag t (cycles)",
+                "contact autocorrelation z(t)",
+                vec![Series::line("", pts)],
+            ));
         }
         None => missing(&mut out, "z_t", "contacts"),
     }
@@ -269,17 +257,13 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
                         .filter(|&r| k[r] == which)
                         .map(|r| (x[r], v[r]))
                         .collect();
-                    out.figures.push(Figure {
-                        name: fig.into(),
-                        title: format!("{name}: {label}"),
-                        x_label: x_label.into(),
-                        y_label: label.into(),
-                        body: Body::Chart {
-                            series: vec![Series::line("", pts)],
-                            log_x: false,
-                            marks: Vec::new(),
-                        },
-                    });
+                    out.figures.push(Figure::chart(
+                        fig,
+                        format!("{name}: {label}"),
+                        x_label,
+                        label,
+                        vec![Series::line("", pts)],
+                    ));
                 }
             }
             None => {
@@ -304,17 +288,13 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
             let when = steady
                 .as_ref()
                 .map_or("every frame".to_string(), |s| s.window());
-            out.figures.push(Figure {
-                name: "hole_radii".into(),
-                title: format!("{name}: hole radii ({when}, {} holes)", radii.len()),
-                x_label: "hole radius (diameters)".into(),
-                y_label: format!("probability density (bin {HOLE_RADIUS_BIN})"),
-                body: Body::Chart {
-                    series: vec![Series::line("", pts)],
-                    log_x: false,
-                    marks: Vec::new(),
-                },
-            });
+            out.figures.push(Figure::chart(
+                "hole_radii",
+                format!("{name}: hole radii ({when}, {} holes)", radii.len()),
+                "hole radius (diameters)",
+                format!("probability density (bin {HOLE_RADIUS_BIN})"),
+                vec![Series::line("", pts)],
+            ));
         }
         None => missing(&mut out, "hole_radii", "holes"),
     }
@@ -390,17 +370,13 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
     match Tab::load(&analysis("surface"))? {
         Some(t) => {
             let pts = t.num("cycle")?.into_iter().zip(t.num("sigma2")?).collect();
-            out.figures.push(Figure {
-                name: "surface_width".into(),
-                title: format!("{name}: surface width against cycles"),
-                x_label: "shake cycle t".into(),
-                y_label: "surface width sigma^2 (diameters^2)".into(),
-                body: Body::Chart {
-                    series: vec![Series::line("", pts)],
-                    log_x: false,
-                    marks: Vec::new(),
-                },
-            });
+            out.figures.push(Figure::chart(
+                "surface_width",
+                format!("{name}: surface width against cycles"),
+                "shake cycle t",
+                "surface width sigma^2 (diameters^2)",
+                vec![Series::line("", pts)],
+            ));
         }
         None => missing(&mut out, "surface_width", "surface"),
     }

@@ -222,17 +222,13 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
                 Series::line(format!("{axis_name} {xv}"), pts)
             })
             .collect();
-        out.figures.push(Figure {
-            name: format!("{fig}_by_{axis_name}"),
-            title: format!("{name}: {y_label}, a curve per {axis_name}{fixed} (mean over seeds)"),
-            x_label: x_label.into(),
-            y_label: y_label.into(),
-            body: Body::Chart {
-                series,
-                log_x: false,
-                marks: Vec::new(),
-            },
-        });
+        out.figures.push(Figure::chart(
+            format!("{fig}_by_{axis_name}"),
+            format!("{name}: {y_label}, a curve per {axis_name}{fixed} (mean over seeds)"),
+            x_label,
+            y_label,
+            series,
+        ));
     }
     Ok(out)
 }
