@@ -730,3 +730,78 @@ fn analyze_bad_input_gets_one_line_errors() {
         "frames.parquet",
     );
 }
+
+/// Regression: a run started by an earlier version of powder, whose
+/// `cycles` parts lack the columns added since (`phi_lower`, `phi_upper`,
+/// `phi_slope`, `stabilization_passes`, `settles_skipped`), and resumed by
+/// this one, failed after its last cycle: "columns ... differ from those
+/// of parts/cycles-000000.parquet". The old parts now get those columns
+/// as nulls, and the new cycles have them.
+#[test]
+fn issue_a_run_resumed_after_an_upgrade_joins_its_old_parts() {
+    use arrow::array::Array;
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene_in(dir.path());
+    let out = dir.path().join("old");
+    // Killed as the manifest of cycle 3 is renamed into place.
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -c 0; exec \"$0\" \"$@\"")
+        .arg(env!("CARGO_BIN_EXE_powder"))
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("POWDER_CRASH_AT", "manifest.renamed:4")
+        .output()
+        .unwrap();
+    assert!(!o.status.success(), "the run was not cut short");
+    // The parts as an earlier powder wrote them: without the later columns.
+    let later = [
+        "phi_lower",
+        "phi_upper",
+        "phi_slope",
+        "stabilization_passes",
+        "settles_skipped",
+    ];
+    let mut old = 0;
+    for e in std::fs::read_dir(out.join("parts")).unwrap() {
+        let p = e.unwrap().path();
+        if !p
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("cycles-")
+        {
+            continue;
+        }
+        let (md, batches) = store::read_table(&p).unwrap();
+        let b = &batches[0];
+        let keep: Vec<usize> = (0..b.num_columns())
+            .filter(|&k| !later.contains(&b.schema().field(k).name().as_str()))
+            .collect();
+        let b = b.project(&keep).unwrap();
+        let md: Vec<(String, String)> = md.into_iter().collect();
+        store::write_table(&p, b.schema(), &[b], &md, false).unwrap();
+        old += 1;
+    }
+    assert!(old >= 3, "only {old} cycles parts");
+    let o = run_to_end(&scene, &out, &[]);
+    assert!(
+        text(&o.stderr).contains("resuming after cycle"),
+        "{}",
+        text(&o.stderr)
+    );
+    let (_, batches) = store::read_table(&out.join("cycles.parquet")).unwrap();
+    let b = &batches[0];
+    let slope = b.column_by_name("phi_slope").unwrap();
+    let cycle = store::numeric_values(&out.join("cycles.parquet"), b, "cycle").unwrap();
+    for r in 0..b.num_rows() {
+        // Cycle 0 and the old parts' cycles have no slope; the resumed
+        // cycles have one (the small scene's bed has a bulk slab).
+        let resumed = cycle[r] as usize >= old;
+        assert_eq!(slope.is_valid(r), resumed, "cycle {}", cycle[r]);
+    }
+}

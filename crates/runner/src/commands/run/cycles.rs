@@ -128,6 +128,34 @@ const ADDED_LATER: [&str; 5] = [
     "settles_skipped",
 ];
 
+/// A `cycles` batch in the current schema: a part written by an earlier
+/// version of powder (a run started before an upgrade and resumed after
+/// it) lacks the [`ADDED_LATER`] columns, which it gets as nulls, so that
+/// its parts and the new ones join into one table. Any other difference is
+/// an error naming the file and column.
+pub(super) fn in_current_schema(path: &Path, b: &RecordBatch) -> Result<RecordBatch> {
+    let schema = Arc::new(cycles_schema());
+    if b.schema().fields() == schema.fields() {
+        return Ok(b.clone());
+    }
+    let mut columns = Vec::new();
+    for f in schema.fields() {
+        match b.column_by_name(f.name()) {
+            Some(c) if c.data_type() == f.data_type() => columns.push(c.clone()),
+            None if ADDED_LATER.contains(&f.name().as_str()) => {
+                columns.push(arrow::array::new_null_array(f.data_type(), b.num_rows()))
+            }
+            _ => bail!(
+                "{}: column `{}` is missing or is not {}",
+                path.display(),
+                f.name(),
+                f.data_type()
+            ),
+        }
+    }
+    Ok(RecordBatch::try_new(schema, columns)?)
+}
+
 /// The schema of `cycles.parquet`.
 pub fn cycles_schema() -> Schema {
     Schema::new(

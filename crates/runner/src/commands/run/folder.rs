@@ -182,7 +182,14 @@ pub(super) fn consolidate(dir: &Path, md: &dyn Fn(&str) -> Vec<(String, String)>
                 // A part becomes frames.parquet: it gets a frame file's checks.
                 store::read_frames(&path)?;
             }
-            let (_, b) = store::read_table(&path)?;
+            let (_, mut b) = store::read_table(&path)?;
+            if table == "cycles" {
+                // A part of an earlier version gets the columns added since.
+                b = b
+                    .iter()
+                    .map(|x| super::cycles::in_current_schema(&path, x))
+                    .collect::<Result<_>>()?;
+            }
             // Parts of one table are joined: their columns must agree.
             if let (Some(f), Some(fp)) = (batches.first(), &first_part)
                 && let Some(x) = b.iter().find(|x| x.schema() != f.schema())
