@@ -798,10 +798,10 @@ fn issue_a_run_resumed_after_an_upgrade_joins_its_old_parts() {
     let b = &batches[0];
     let slope = b.column_by_name("phi_slope").unwrap();
     let cycle = store::numeric_values(&out.join("cycles.parquet"), b, "cycle").unwrap();
-    for r in 0..b.num_rows() {
-        // Cycle 0 and the old parts' cycles have no slope; the resumed
-        // cycles have one (the small scene's bed has a bulk slab).
-        let resumed = cycle[r] as usize >= old;
-        assert_eq!(slope.is_valid(r), resumed, "cycle {}", cycle[r]);
+    for (r, c) in cycle.iter().enumerate() {
+        // The old parts' cycles have no slope; the resumed cycles have one
+        // (the small scene's bed has a bulk slab).
+        let resumed = *c as usize >= old;
+        assert_eq!(slope.is_valid(r), resumed, "cycle {c}");
     }
 }
