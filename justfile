@@ -40,6 +40,14 @@ figures:
 plot INPUT *ARGS:
     cargo run --release -- plot {{INPUT}} {{ARGS}}
 
+# The accuracy study (issue #12): the sweep of the Monte Carlo's knobs, the
+# same scenes without Monte Carlo, then the report (accuracy.parquet and
+# figures in data/sweeps/accuracy/).
+accuracy:
+    cargo run --release -- sweep pipelines/sweeps/accuracy.toml
+    cargo run --release -- sweep pipelines/sweeps/accuracy-nomc.toml
+    cargo run --release -- report accuracy data/sweeps/accuracy --no-mc data/sweeps/accuracy-nomc
+
 # Verify a stored configuration.
 verify FILE:
     cargo run --release -- verify {{FILE}}

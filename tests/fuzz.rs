@@ -773,7 +773,7 @@ fn cli_arguments() {
                 Command::Run(a) => prop_assert!(a.threads.is_none_or(|t| t >= 1)),
                 Command::Analyze(a) => prop_assert!(a.threads.is_none_or(|t| t >= 1)),
                 Command::Sweep(a) => prop_assert!(a.jobs.is_none_or(|t| t >= 1)),
-                Command::Plot(_) => {}
+                Command::Plot(_) | Command::Report(_) => {}
                 Command::Verify { .. } | Command::Export(_) => {}
             },
             Err(e) => {

@@ -310,6 +310,43 @@ fn a_sweep_gives_phi_and_c_against_eps_and_a_curve_per_eps() {
     let cycles = finite(&read(&run.join("cycles.parquet")), "phi_bulk");
     let s = check_svg(&figs.join("phi_t_by_eps.svg"), &["eps 0.1", "eps 0.5"]);
     assert_eq!(points(&s), 2 * cycles);
+
+    // The accuracy report over the same dataset: a setting per eps, each
+    // the mean over its two seeds of their steady phi.
+    let out = ok(&["report", "accuracy", root.to_str().unwrap()]);
+    assert!(out.contains("2 settings"), "{out}");
+    let acc = read(&root.join("accuracy.parquet"));
+    let summary = read(&root.join("summary.parquet"));
+    let (q, m, eps) = (
+        strings(&summary, "quantity"),
+        f64s(&summary, "mean"),
+        f64s(&summary, "param_eps"),
+    );
+    let (aq, am, ae, seeds) = (
+        strings(&acc, "quantity"),
+        f64s(&acc, "mean"),
+        f64s(&acc, "eps"),
+        f64s(&acc, "seeds"),
+    );
+    for e in [0.1, 0.5] {
+        let of_seeds: Vec<f64> = (0..q.len())
+            .filter(|&r| q[r] == "phi" && eps[r] == Some(e))
+            .map(|r| m[r].unwrap())
+            .collect();
+        assert_eq!(of_seeds.len(), 2);
+        let r = (0..aq.len())
+            .find(|&r| aq[r] == "phi" && ae[r] == Some(e))
+            .expect("a phi row per eps");
+        assert!((am[r].unwrap() - 0.5 * (of_seeds[0] + of_seeds[1])).abs() < 1e-12);
+        assert_eq!(seeds[r], Some(2.0));
+    }
+    check_svg(
+        &root.join("figures/accuracy_phi_nmc_eps0.5.svg"),
+        &[
+            "Monte Carlo trials per sphere per cycle N_MC/N",
+            "steady bulk phi",
+        ],
+    );
 }
 
 #[test]

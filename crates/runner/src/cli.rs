@@ -45,6 +45,9 @@ pub enum Command {
     /// Draw the figures of a run or of a sweep's dataset from its stored
     /// tables (SVG, or PNG on request) into its figures/ folder.
     Plot(commands::plot::Args),
+    /// Reports over a sweep's dataset: `powder report accuracy DATASET`
+    /// (the accuracy study: accuracy.parquet and its figures).
+    Report(commands::report::Args),
 }
 
 /// The one line `powder` prints for a bad command line: clap's first line,

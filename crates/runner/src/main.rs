@@ -58,6 +58,7 @@ fn main() -> ExitCode {
         Command::Analyze(a) => commands::analyze::run(&a),
         Command::Sweep(a) => commands::sweep::run(&a),
         Command::Plot(a) => commands::plot::run(&a),
+        Command::Report(a) => commands::report::run(&a),
     };
     match result {
         Ok(code) => code,

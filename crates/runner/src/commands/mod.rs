@@ -4,6 +4,7 @@ pub mod analyze;
 pub mod deposit;
 pub mod export;
 pub mod plot;
+pub mod report;
 pub mod run;
 pub mod sweep;
 pub mod verify;

@@ -12,14 +12,14 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// A stored table's columns, read once.
-pub(super) struct Tab {
+pub(crate) struct Tab {
     path: PathBuf,
     batches: Vec<RecordBatch>,
 }
 
 impl Tab {
     /// The table at `path`, or `None` when there is no such file.
-    pub(super) fn load(path: &Path) -> Result<Option<Tab>> {
+    pub(crate) fn load(path: &Path) -> Result<Option<Tab>> {
         if !path.exists() {
             return Ok(None);
         }
@@ -31,7 +31,7 @@ impl Tab {
     }
 
     /// A numeric column, as floats.
-    pub(super) fn num(&self, name: &str) -> Result<Vec<f64>> {
+    pub(crate) fn num(&self, name: &str) -> Result<Vec<f64>> {
         let mut v = Vec::new();
         for b in &self.batches {
             v.extend(numeric_values(&self.path, b, name)?);
@@ -40,7 +40,7 @@ impl Tab {
     }
 
     /// A text column.
-    pub(super) fn text(&self, name: &str) -> Result<Vec<String>> {
+    pub(crate) fn text(&self, name: &str) -> Result<Vec<String>> {
         let mut v = Vec::new();
         for b in &self.batches {
             let c = column::<StringArray>(&self.path, b, name)?;
@@ -50,7 +50,7 @@ impl Tab {
     }
 
     /// The column names, in the table's order.
-    pub(super) fn columns(&self) -> Vec<String> {
+    pub(crate) fn columns(&self) -> Vec<String> {
         self.batches.first().map_or(Vec::new(), |b| {
             b.schema()
                 .fields()
@@ -62,7 +62,7 @@ impl Tab {
 
     /// Any column, each value as text (nulls empty): for grouping by values
     /// of any type.
-    pub(super) fn display(&self, name: &str) -> Result<Vec<String>> {
+    pub(crate) fn display(&self, name: &str) -> Result<Vec<String>> {
         let mut v = Vec::new();
         for b in &self.batches {
             let c = b
@@ -76,7 +76,7 @@ impl Tab {
     }
 
     /// Rows.
-    pub(super) fn rows(&self) -> usize {
+    pub(crate) fn rows(&self) -> usize {
         self.batches.iter().map(|b| b.num_rows()).sum()
     }
 }

@@ -1,0 +1,460 @@
+//! `powder report accuracy DATASET [--no-mc DATASET]`: the accuracy study
+//! (issue "what accuracy costs in time") as a pass over a sweep's dataset:
+//! per setting of the Monte Carlo (eps, d, e, batch), the steady phi, c,
+//! P(n), mutual-support pairs and bulk slope over the seeds, what the
+//! consolidation cost (N_MC/N) and the seconds per cycle by phase, and a
+//! check that the transient is over; written to `accuracy.parquet` with
+//! its figures. It reads only stored tables.
+
+use crate::commands::plot::figure::{self, Body, Figure, Format, Series};
+use crate::commands::plot::run_figures::Tab;
+use crate::store::{self, batch_of, keys};
+use anyhow::{Result, bail};
+use arrow::array::{ArrayRef, Float64Array, StringArray, UInt64Array};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+
+/// Arguments of `powder report`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The report.
+    #[command(subcommand)]
+    pub report: Report,
+}
+
+/// The reports.
+#[derive(Debug, clap::Subcommand)]
+pub enum Report {
+    /// The accuracy study over a sweep of the Monte Carlo's knobs
+    /// (pipelines/sweeps/accuracy.toml): accuracy.parquet and its figures in
+    /// the dataset's root.
+    Accuracy {
+        /// The sweep's dataset (e.g. data/sweeps/accuracy).
+        dataset: PathBuf,
+        /// The dataset of the same scenes without Monte Carlo
+        /// (pipelines/sweeps/accuracy-nomc.toml), for the reference row.
+        #[arg(long)]
+        no_mc: Option<PathBuf>,
+    },
+}
+
+/// Runs `powder report`.
+pub fn run(args: &Args) -> Result<ExitCode> {
+    match &args.report {
+        Report::Accuracy { dataset, no_mc } => accuracy(dataset, no_mc.as_deref()),
+    }
+}
+
+/// The quantities of the steady summary the study keeps.
+const STEADY: [&str; 12] = [
+    "phi",
+    "c",
+    "bridge_pairs",
+    "phi_slope",
+    "phi_lower",
+    "phi_upper",
+    "P(3)",
+    "P(4)",
+    "P(5)",
+    "P(6)",
+    "P(7)",
+    "P(8)",
+];
+
+/// One run's measurements: quantity -> (value, error).
+type Measures = BTreeMap<String, (f64, f64)>;
+
+/// A setting of the study: eps, d, e, batch, as the dataset's parameter
+/// columns print them (`-` for the point without Monte Carlo).
+type Setting = (String, String, String, String);
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
+}
+
+/// The measurements of every complete run of a dataset, by setting.
+fn measure(root: &Path) -> Result<BTreeMap<Setting, Vec<Measures>>> {
+    let Some(points) = Tab::load(&root.join("points.parquet"))? else {
+        bail!(
+            "{}: no points.parquet: not a sweep's dataset",
+            root.display()
+        );
+    };
+    let Some(summary) = Tab::load(&root.join("summary.parquet"))? else {
+        bail!(
+            "{}: no summary.parquet: the sweep has not finished",
+            root.display()
+        );
+    };
+    let (run, status) = (points.text("run_id")?, points.text("status")?);
+    let col = |n: &str| points.display(n);
+    let (eps, d, e, batch) = (
+        col("param_eps")?,
+        col("param_d")?,
+        col("param_e")?,
+        col("param_batch")?,
+    );
+    let mc = col("param_monte_carlo")?;
+    let (sr, sq, sm, se) = (
+        summary.text("run_id")?,
+        summary.text("quantity")?,
+        summary.num("mean")?,
+        summary.num("error")?,
+    );
+    let (sf, sl) = (summary.num("first_cycle")?, summary.num("last_cycle")?);
+    let mut out: BTreeMap<Setting, Vec<Measures>> = BTreeMap::new();
+    for k in 0..run.len() {
+        if status[k] != "complete" {
+            continue;
+        }
+        let mut m = Measures::new();
+        let mut window = (f64::NAN, f64::NAN);
+        for r in 0..sr.len() {
+            if sr[r] == run[k] && STEADY.contains(&sq[r].as_str()) {
+                m.insert(sq[r].clone(), (sm[r], se[r]));
+                window = (sf[r], sl[r]);
+            }
+        }
+        let in_window = |c: f64| c >= window.0 && c <= window.1;
+        // The consolidation's length and the transient check, from the
+        // run's per-cycle table.
+        let cycles_path = root
+            .join("tables/cycles")
+            .join(format!("{}.parquet", run[k]));
+        if let Some(t) = Tab::load(&cycles_path)? {
+            let (c, phi, nmc) = (
+                t.num("cycle")?,
+                t.num("phi_bulk")?,
+                t.num("mc_trials_per_sphere")?,
+            );
+            let sel: Vec<usize> = (0..c.len()).filter(|&r| in_window(c[r])).collect();
+            let vals: Vec<f64> = sel
+                .iter()
+                .map(|&r| nmc[r])
+                .filter(|x| x.is_finite())
+                .collect();
+            if !vals.is_empty() {
+                let b = analysis::block_average(&vals);
+                m.insert("mc_trials_per_sphere".into(), (b.mean, b.error));
+            }
+            // The transient is over if phi's mean over the window's second
+            // half is its mean over the first half, within their errors.
+            let phis: Vec<f64> = sel
+                .iter()
+                .map(|&r| phi[r])
+                .filter(|x| x.is_finite())
+                .collect();
+            let (a, b) = phis.split_at(phis.len() / 2);
+            if a.len() >= 2 && b.len() >= 2 {
+                let (a, b) = (analysis::block_average(a), analysis::block_average(b));
+                m.insert(
+                    "phi_drift".into(),
+                    (b.mean - a.mean, a.error.hypot(b.error)),
+                );
+            }
+        }
+        let timings_path = root
+            .join("tables/timings")
+            .join(format!("{}.parquet", run[k]));
+        if let Some(t) = Tab::load(&timings_path)? {
+            let c = t.num("cycle")?;
+            for col in [
+                "seconds_total",
+                "seconds_dilation",
+                "seconds_consolidation",
+                "seconds_stabilization",
+            ] {
+                let v = t.num(col)?;
+                let mut sel: Vec<f64> = (0..c.len())
+                    .filter(|&r| in_window(c[r]) && v[r].is_finite())
+                    .map(|r| v[r])
+                    .collect();
+                let name = col
+                    .replace("seconds_", "seconds_per_cycle_")
+                    .replace("_total", "");
+                m.insert(name, (median(&mut sel), 0.0));
+            }
+        }
+        // Without Monte Carlo, d, e and batch mean nothing.
+        let key = if mc[k] == "false" {
+            (eps[k].clone(), "-".into(), "-".into(), "-".into())
+        } else {
+            (eps[k].clone(), d[k].clone(), e[k].clone(), batch[k].clone())
+        };
+        out.entry(key).or_default().push(m);
+    }
+    Ok(out)
+}
+
+/// The mean over seeds of a quantity and its error: the larger of the
+/// standard error over the seeds and the runs' block errors combined
+/// (their root mean square over the square root of the count), so that
+/// neither a lucky agreement of two seeds nor block errors that miss the
+/// seed-to-seed spread make the error small.
+fn over_seeds(runs: &[Measures], q: &str) -> Option<(f64, f64, usize)> {
+    let v: Vec<(f64, f64)> = runs.iter().filter_map(|m| m.get(q).copied()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    let n = v.len() as f64;
+    let mean = v.iter().map(|x| x.0).sum::<f64>() / n;
+    let block = (v.iter().map(|x| x.1 * x.1).sum::<f64>() / n).sqrt() / n.sqrt();
+    let spread = if v.len() >= 2 {
+        (v.iter().map(|x| (x.0 - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+    } else {
+        0.0
+    };
+    Some((mean, block.max(spread), v.len()))
+}
+
+/// The study's rows: (setting, quantity, mean, error, seeds).
+type Row = (Setting, String, f64, f64, usize);
+
+fn accuracy(root: &Path, no_mc: Option<&Path>) -> Result<ExitCode> {
+    let mut settings = measure(root)?;
+    if let Some(p) = no_mc {
+        settings.extend(measure(p)?);
+    }
+    let mut rows: Vec<Row> = Vec::new();
+    for (s, runs) in &settings {
+        let mut names: Vec<&String> = runs.iter().flat_map(|m| m.keys()).collect();
+        names.sort();
+        names.dedup();
+        for q in names {
+            if let Some((m, e, k)) = over_seeds(runs, q) {
+                rows.push((s.clone(), q.clone(), m, e, k));
+            }
+        }
+    }
+    write_table(root, &rows)?;
+    let figs = figures(&rows);
+    for f in &figs {
+        for format in [Format::Svg, Format::Png] {
+            let bytes = figure::render(f, format)?;
+            let path = root
+                .join("figures")
+                .join(format!("{}.{}", f.name, format.extension()));
+            std::fs::create_dir_all(root.join("figures"))?;
+            store::write_bytes(&path, &bytes, false)?;
+        }
+    }
+    print_table(&rows);
+    println!(
+        "{} settings, {} rows in {}; {} figures (SVG and PNG) in {}",
+        settings.len(),
+        rows.len(),
+        root.join("accuracy.parquet").display(),
+        figs.len(),
+        root.join("figures").display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_table(root: &Path, rows: &[Row]) -> Result<()> {
+    let num = |s: &str| s.parse::<f64>().ok();
+    let f = |g: &dyn Fn(&Row) -> Option<f64>| -> ArrayRef {
+        Arc::new(rows.iter().map(g).collect::<Float64Array>())
+    };
+    let batch = batch_of(
+        vec![
+            ("eps", f(&|r| num(&r.0.0))),
+            ("d", f(&|r| num(&r.0.1))),
+            ("e", f(&|r| num(&r.0.2))),
+            ("batch", f(&|r| num(&r.0.3))),
+            (
+                "quantity",
+                Arc::new(
+                    rows.iter()
+                        .map(|r| Some(r.1.as_str()))
+                        .collect::<StringArray>(),
+                ),
+            ),
+            ("mean", f(&|r| Some(r.2))),
+            ("error", f(&|r| Some(r.3))),
+            (
+                "seeds",
+                Arc::new(
+                    rows.iter()
+                        .map(|r| Some(r.4 as u64))
+                        .collect::<UInt64Array>(),
+                ),
+            ),
+        ],
+        &["d", "e", "batch"],
+    );
+    let md = vec![
+        (
+            keys::SCHEMA_VERSION.to_string(),
+            store::SCHEMA_VERSION.to_string(),
+        ),
+        (keys::KIND.to_string(), "report:accuracy".to_string()),
+        (keys::PROGRAM.to_string(), store::program()),
+    ];
+    store::write_table_atomic(
+        &root.join("accuracy.parquet"),
+        batch.schema(),
+        &[batch],
+        &md,
+    )
+}
+
+/// The value of a quantity at a setting.
+fn value(rows: &[Row], s: &Setting, q: &str) -> Option<(f64, f64)> {
+    rows.iter()
+        .find(|r| &r.0 == s && r.1 == q)
+        .map(|r| (r.2, r.3))
+}
+
+/// A point of a curve: x, y and y's error.
+type Xye = (f64, f64, f64);
+
+fn figures(rows: &[Row]) -> Vec<Figure> {
+    let mut settings: Vec<&Setting> = rows.iter().map(|r| &r.0).collect();
+    settings.dedup();
+    let mut eps: Vec<&String> = settings.iter().map(|s| &s.0).collect();
+    eps.sort();
+    eps.dedup();
+    let mut out = Vec::new();
+    for e in eps {
+        for (name, yq, y_label, xq, x_label, log_x) in [
+            (
+                "phi_nmc",
+                "phi",
+                "steady bulk phi",
+                "mc_trials_per_sphere",
+                "Monte Carlo trials per sphere per cycle N_MC/N",
+                true,
+            ),
+            (
+                "c_nmc",
+                "c",
+                "steady bulk c",
+                "mc_trials_per_sphere",
+                "Monte Carlo trials per sphere per cycle N_MC/N",
+                true,
+            ),
+            (
+                "phi_seconds",
+                "phi",
+                "steady bulk phi",
+                "seconds_per_cycle",
+                "seconds per cycle (median, one core)",
+                true,
+            ),
+            (
+                "slope_nmc",
+                "phi_slope",
+                "bulk slope d phi / dz (per diameter)",
+                "mc_trials_per_sphere",
+                "Monte Carlo trials per sphere per cycle N_MC/N",
+                true,
+            ),
+        ] {
+            // A curve per (d, batch), its points over e.
+            let mut curves: BTreeMap<(String, String), Vec<Xye>> = BTreeMap::new();
+            for s in settings.iter().filter(|s| &s.0 == e && s.1 != "-") {
+                if let (Some((x, _)), Some((y, err))) = (value(rows, s, xq), value(rows, s, yq)) {
+                    curves
+                        .entry((s.1.clone(), s.3.clone()))
+                        .or_default()
+                        .push((x, y, err));
+                }
+            }
+            let mut series: Vec<Series> = curves
+                .into_iter()
+                .map(|((d, b), mut p)| {
+                    p.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    Series::with_errors(
+                        format!("d {d}, batch {b}"),
+                        p.iter().map(|q| (q.0, q.1)).collect(),
+                        p.iter().map(|q| q.2).collect(),
+                    )
+                })
+                .collect();
+            let marks = Vec::new();
+            if let Some(s) = settings.iter().find(|s| &s.0 == e && s.1 == "-")
+                && let Some((y, err)) = value(rows, s, yq)
+            {
+                // Without Monte Carlo: a guide at its value (no x).
+                let xs: Vec<f64> = series
+                    .iter()
+                    .flat_map(|s| s.points.iter().map(|p| p.0))
+                    .collect();
+                let (lo, hi) = xs
+                    .iter()
+                    .fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(*x), b.max(*x)));
+                if lo <= hi {
+                    series.push(Series::guide(
+                        format!("no Monte Carlo: {y:.4} +/- {err:.4}"),
+                        vec![(lo, y), (hi, y)],
+                    ));
+                }
+            }
+            out.push(Figure {
+                name: format!("accuracy_{name}_eps{e}"),
+                title: format!(
+                    "accuracy study, eps = {e}: {y_label} against {}",
+                    if xq == "seconds_per_cycle" {
+                        "time"
+                    } else {
+                        "N_MC/N"
+                    }
+                ),
+                x_label: x_label.into(),
+                y_label: y_label.into(),
+                body: Body::Chart {
+                    series,
+                    log_x,
+                    marks,
+                },
+            });
+        }
+    }
+    out
+}
+
+fn print_table(rows: &[Row]) {
+    let mut settings: Vec<&Setting> = rows.iter().map(|r| &r.0).collect();
+    settings.dedup();
+    println!(
+        "{:>5} {:>6} {:>6} {:>6} {:>16} {:>14} {:>10} {:>16} {:>9} {:>18}",
+        "eps", "d", "e", "batch", "phi", "c", "N_MC/N", "s/cycle (MC)", "seeds", "drift of phi"
+    );
+    for s in settings {
+        let v = |q: &str| value(rows, s, q);
+        let pm = |x: Option<(f64, f64)>, p: usize| {
+            x.map_or("-".into(), |(m, e)| format!("{m:.p$} +/- {e:.p$}"))
+        };
+        let seeds = rows.iter().find(|r| &r.0 == s).map_or(0, |r| r.4);
+        println!(
+            "{:>5} {:>6} {:>6} {:>6} {:>16} {:>14} {:>10} {:>16} {:>9} {:>18}",
+            s.0,
+            s.1,
+            s.2,
+            s.3,
+            pm(v("phi"), 4),
+            pm(v("c"), 3),
+            v("mc_trials_per_sphere").map_or("-".into(), |x| format!("{:.0}", x.0)),
+            format!(
+                "{} ({})",
+                v("seconds_per_cycle").map_or("-".into(), |x| format!("{:.3}", x.0)),
+                v("seconds_per_cycle_consolidation")
+                    .filter(|x| x.0.is_finite())
+                    .map_or("-".into(), |x| format!("{:.3}", x.0))
+            ),
+            seeds,
+            pm(v("phi_drift"), 4)
+        );
+    }
+}
