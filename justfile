@@ -46,7 +46,8 @@ plot INPUT *ARGS:
 accuracy:
     cargo run --release -- sweep pipelines/sweeps/accuracy.toml
     cargo run --release -- sweep pipelines/sweeps/accuracy-nomc.toml
-    cargo run --release -- report accuracy data/sweeps/accuracy --no-mc data/sweeps/accuracy-nomc
+    cargo run --release -- sweep pipelines/sweeps/accuracy-size.toml
+    cargo run --release -- report accuracy data/sweeps/accuracy --no-mc data/sweeps/accuracy-nomc --size data/sweeps/accuracy-size
 
 # Verify a stored configuration.
 verify FILE:

@@ -37,13 +37,22 @@ pub enum Report {
         /// (pipelines/sweeps/accuracy-nomc.toml), for the reference row.
         #[arg(long)]
         no_mc: Option<PathBuf>,
+        /// The dataset of larger boxes at the same depth
+        /// (pipelines/sweeps/accuracy-size.toml), for the error bar of phi
+        /// against CPU time spent on a larger L.
+        #[arg(long)]
+        size: Option<PathBuf>,
     },
 }
 
 /// Runs `powder report`.
 pub fn run(args: &Args) -> Result<ExitCode> {
     match &args.report {
-        Report::Accuracy { dataset, no_mc } => accuracy(dataset, no_mc.as_deref()),
+        Report::Accuracy {
+            dataset,
+            no_mc,
+            size,
+        } => accuracy(dataset, no_mc.as_deref(), size.as_deref()),
     }
 }
 
@@ -221,7 +230,7 @@ fn over_seeds(runs: &[Measures], q: &str) -> Option<(f64, f64, usize)> {
 /// The study's rows: (setting, quantity, mean, error, seeds).
 type Row = (Setting, String, f64, f64, usize);
 
-fn accuracy(root: &Path, no_mc: Option<&Path>) -> Result<ExitCode> {
+fn accuracy(root: &Path, no_mc: Option<&Path>, size: Option<&Path>) -> Result<ExitCode> {
     let mut settings = measure(root)?;
     if let Some(p) = no_mc {
         settings.extend(measure(p)?);
@@ -238,7 +247,8 @@ fn accuracy(root: &Path, no_mc: Option<&Path>) -> Result<ExitCode> {
         }
     }
     write_table(root, &rows)?;
-    let figs = figures(&rows);
+    let mut figs = figures(&rows);
+    figs.extend(spending(root, size)?);
     for f in &figs {
         for format in [Format::Svg, Format::Png] {
             let bytes = figure::render(f, format)?;
@@ -457,4 +467,155 @@ fn print_table(rows: &[Row]) {
             pm(v("phi_drift"), 4)
         );
     }
+}
+
+/// A run's steady series: phi per cycle of the window, and the wall seconds
+/// of every cycle before the window (the transient) and in it.
+struct RunSeries {
+    phi: Vec<f64>,
+    transient_seconds: f64,
+    window_seconds: Vec<f64>,
+}
+
+fn run_series(root: &Path, run_id: &str, first: f64) -> Result<Option<RunSeries>> {
+    let cycles = Tab::load(&root.join("tables/cycles").join(format!("{run_id}.parquet")))?;
+    let timings = Tab::load(
+        &root
+            .join("tables/timings")
+            .join(format!("{run_id}.parquet")),
+    )?;
+    let (Some(c), Some(t)) = (cycles, timings) else {
+        return Ok(None);
+    };
+    let (cc, phi) = (c.num("cycle")?, c.num("phi_bulk")?);
+    let (tc, secs) = (t.num("cycle")?, t.num("seconds_total")?);
+    let phi = (0..cc.len())
+        .filter(|&r| cc[r] >= first && phi[r].is_finite())
+        .map(|r| phi[r])
+        .collect();
+    let transient_seconds = (0..tc.len())
+        .filter(|&r| tc[r] < first)
+        .map(|r| secs[r])
+        .sum();
+    let window_seconds = (0..tc.len())
+        .filter(|&r| tc[r] >= first)
+        .map(|r| secs[r])
+        .collect();
+    Ok(Some(RunSeries {
+        phi,
+        transient_seconds,
+        window_seconds,
+    }))
+}
+
+/// The paper's setting (d = e = 0.01, a batch of N) at each eps of the
+/// dataset: its runs (one per seed) and the window's first cycle.
+fn default_runs(root: &Path) -> Result<BTreeMap<String, (Vec<String>, f64)>> {
+    let (Some(points), Some(summary)) = (
+        Tab::load(&root.join("points.parquet"))?,
+        Tab::load(&root.join("summary.parquet"))?,
+    ) else {
+        return Ok(BTreeMap::new());
+    };
+    let (run, status, eps, d, e, batch, n, mc) = (
+        points.text("run_id")?,
+        points.text("status")?,
+        points.display("param_eps")?,
+        points.num("param_d")?,
+        points.num("param_e")?,
+        points.num("param_batch")?,
+        points.num("param_n")?,
+        points.display("param_monte_carlo")?,
+    );
+    let (sr, sf) = (summary.text("run_id")?, summary.num("first_cycle")?);
+    let mut out: BTreeMap<String, (Vec<String>, f64)> = BTreeMap::new();
+    for k in 0..run.len() {
+        let paper = d[k] == 0.01 && e[k] == 0.01 && (batch[k] == n[k] || batch[k].is_nan());
+        if status[k] == "complete" && paper && mc[k] == "true" {
+            let first = (0..sr.len())
+                .find(|&r| sr[r] == run[k])
+                .map_or(f64::NAN, |r| sf[r]);
+            let entry = out.entry(eps[k].clone()).or_insert((Vec::new(), first));
+            entry.0.push(run[k].clone());
+        }
+    }
+    Ok(out)
+}
+
+/// The error bar of phi against the CPU seconds spent, three ways, at the
+/// paper's setting: more cycles of one run (the block error of the first k
+/// cycles of its window, against the transient's seconds and those k
+/// cycles'), more seeds (m runs: the runs' mean block error over the root
+/// of m, against m whole runs), and a larger box at the same depth (each
+/// size's run of the size dataset, whole).
+fn spending(root: &Path, size: Option<&Path>) -> Result<Vec<Figure>> {
+    let mut figs = Vec::new();
+    let sizes = match size {
+        Some(p) => default_runs(p)?,
+        None => BTreeMap::new(),
+    };
+    for (eps, (runs, first)) in default_runs(root)? {
+        let mut series = Vec::new();
+        let all: Vec<RunSeries> = runs
+            .iter()
+            .filter_map(|r| run_series(root, r, first).transpose())
+            .collect::<Result<_>>()?;
+        if let Some(one) = all.first() {
+            let mut pts = Vec::new();
+            let mut k = 8;
+            while k <= one.phi.len() {
+                let err = analysis::block_average(&one.phi[..k]).error;
+                let cpu = one.transient_seconds + one.window_seconds.iter().take(k).sum::<f64>();
+                pts.push((cpu, err));
+                k *= 2;
+            }
+            series.push(Series::line("more cycles of one run", pts));
+            let whole = |r: &RunSeries| r.transient_seconds + r.window_seconds.iter().sum::<f64>();
+            let errs: Vec<f64> = all
+                .iter()
+                .map(|r| analysis::block_average(&r.phi).error)
+                .collect();
+            let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
+            let per_run = all.iter().map(whole).sum::<f64>() / all.len() as f64;
+            let pts = (1..=all.len())
+                .map(|m| (m as f64 * per_run, rms / (m as f64).sqrt()))
+                .collect();
+            series.push(Series::line("more seeds", pts));
+        }
+        if let Some((runs, first)) = sizes.get(&eps) {
+            let mut pts: Vec<(f64, f64)> = runs
+                .iter()
+                .filter_map(|r| {
+                    run_series(size.expect("sizes come from it"), r, *first).transpose()
+                })
+                .collect::<Result<Vec<_>>>()?
+                .iter()
+                .map(|r| {
+                    (
+                        r.transient_seconds + r.window_seconds.iter().sum::<f64>(),
+                        analysis::block_average(&r.phi).error,
+                    )
+                })
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            series.push(Series::line("a larger box at the same depth", pts));
+        }
+        if series.is_empty() {
+            continue;
+        }
+        figs.push(Figure {
+            name: format!("accuracy_error_cpu_eps{eps}"),
+            title: format!(
+                "accuracy study, eps = {eps}, d = e = 0.01: the error bar of phi against CPU time"
+            ),
+            x_label: "CPU seconds spent (one core)".into(),
+            y_label: "error bar of the steady phi".into(),
+            body: Body::Chart {
+                series,
+                log_x: true,
+                marks: Vec::new(),
+            },
+        });
+    }
+    Ok(figs)
 }
