@@ -7,6 +7,11 @@
 //! that and orders of magnitude below any physical length of the model
 //! (Monte Carlo steps of 1e-2, gaps after dilation of order eps).
 
+// The factors of the accuracy study's builds (build.rs): exactly 1 unless
+// POWDER_SCALE_CONTACT_TOL, POWDER_SCALE_MOVE_TOL or
+// POWDER_SCALE_ANGLE_WINDOW was set when the crate was built.
+include!(concat!(env!("OUT_DIR"), "/tolerance_scales.rs"));
+
 /// Two spheres touch when their centre distance is within this of 1. Three
 /// orders above accumulated round-off, and an order below [`OVERLAP_TOL`]:
 /// the kernel builds each path on its kept contacts at distance exactly 1,
@@ -14,7 +19,7 @@
 /// that move must never amount to an overlap the checks report (a Monte
 /// Carlo phase leaves gaps of every size, some far below 1e-9). A random gap
 /// left by a move of size 0.01 falls below it with probability about 1e-8.
-pub const CONTACT_TOL: f64 = 1e-10;
+pub const CONTACT_TOL: f64 = 1e-10 * CONTACT_SCALE;
 
 /// Checks report an overlap when a centre distance is below `1 - OVERLAP_TOL`
 /// (or a centre below `0.5 - OVERLAP_TOL`). The kernel keeps overlaps at
@@ -25,7 +30,7 @@ pub const OVERLAP_TOL: f64 = 1e-9;
 /// does not re-queue the spheres resting on it, so round-off (1e-15) cannot
 /// keep the queue going. Two orders below [`CONTACT_TOL`], so that the
 /// contacts of spheres left resting on it stay contacts.
-pub const MOVE_TOL: f64 = 1e-12;
+pub const MOVE_TOL: f64 = 1e-12 * MOVE_SCALE;
 
 /// A direction is "not into" a contact when its component along the contact
 /// normal is above `-DIRECTION_TOL` (unit vectors, so this is an angle).
@@ -98,7 +103,7 @@ pub const RESCUE_AFTER: usize = MAX_SETTLE_EVENTS / 10;
 /// segment's start are taken to belong to a contact already touching there.
 /// Round-off of 1e-16 in a squared distance moves a tangential root by about
 /// 1e-8; a real re-contact this close would overlap by less than 1e-12.
-pub const ANGLE_WINDOW: f64 = 1e-6;
+pub const ANGLE_WINDOW: f64 = 1e-6 * ANGLE_SCALE;
 
 /// The longest arc (radians) on which the kernel compares roots by the signs
 /// of sines rather than by angles: short of a half turn, where those signs

@@ -33,7 +33,14 @@ pub use read::*;
 
 /// The program string stored in every file.
 pub fn program() -> String {
-    format!("powder {}", env!("CARGO_PKG_VERSION"))
+    let scaled = packing_core::tolerance::SCALED;
+    if scaled.is_empty() {
+        format!("powder {}", env!("CARGO_PKG_VERSION"))
+    } else {
+        // A build of the accuracy study (packing-core's build.rs): every
+        // file it writes says which tolerances it scaled.
+        format!("powder {} (tolerances: {scaled})", env!("CARGO_PKG_VERSION"))
+    }
 }
 
 /// The frame table's schema.
