@@ -19,4 +19,4 @@ root="$(realpath "$root")"
 out="$(mktemp -d)"
 POWDER_SWEEP="$root" "$venv/bin/jupyter" nbconvert --to notebook --execute notebooks/explore.ipynb \
     --output-dir "$out" --output explore-executed.ipynb
-echo "notebook: every cell ran; figures in $root/figures, executed notebook $out/explore-executed.ipynb"
+echo "notebook: every cell ran; figures in $root/figures/notebook, executed notebook $out/explore-executed.ipynb"
