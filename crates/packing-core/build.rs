@@ -24,15 +24,25 @@ fn main() {
                 let s: f64 = v
                     .parse()
                     .unwrap_or_else(|_| panic!("{var} = {v:?}: not a number"));
-                assert!(s.is_finite() && s > 0.0, "{var} = {v:?}: must be a positive factor");
-                note.push(format!("{} x{v}", var.trim_start_matches("POWDER_SCALE_").to_lowercase()));
+                assert!(
+                    s.is_finite() && s > 0.0,
+                    "{var} = {v:?}: must be a positive factor"
+                );
+                note.push(format!(
+                    "{} x{v}",
+                    var.trim_start_matches("POWDER_SCALE_").to_lowercase()
+                ));
                 s
             }
             Err(_) => 1.0,
         };
         writeln!(code, "const {name}: f64 = {scale:?};").unwrap();
     }
-    writeln!(code, "/// The tolerances this build scales (empty in a normal build).").unwrap();
+    writeln!(
+        code,
+        "/// The tolerances this build scales (empty in a normal build)."
+    )
+    .unwrap();
     writeln!(code, "pub const SCALED: &str = {:?};", note.join(", ")).unwrap();
     let out = std::path::Path::new(&std::env::var("OUT_DIR").unwrap()).join("tolerance_scales.rs");
     std::fs::write(out, code).unwrap();

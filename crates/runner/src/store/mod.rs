@@ -39,7 +39,10 @@ pub fn program() -> String {
     } else {
         // A build of the accuracy study (packing-core's build.rs): every
         // file it writes says which tolerances it scaled.
-        format!("powder {} (tolerances: {scaled})", env!("CARGO_PKG_VERSION"))
+        format!(
+            "powder {} (tolerances: {scaled})",
+            env!("CARGO_PKG_VERSION")
+        )
     }
 }
 

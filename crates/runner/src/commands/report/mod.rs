@@ -92,45 +92,52 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
+/// The per-run steady tables of a dataset (`tables/steady/<run>.parquet`,
+/// each with its point's `param_` columns): one per complete, analyzed
+/// run. Read instead of `summary.parquet` so that a sweep still running (or
+/// killed) can be reported on as far as it has come.
+fn steady_tables(root: &Path) -> Result<Vec<Tab>> {
+    let dir = root.join("tables/steady");
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        bail!(
+            "{}: no tables/steady: not a sweep's dataset, or no point has finished",
+            root.display()
+        );
+    };
+    let mut paths: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
+        .collect();
+    paths.sort();
+    let mut out = Vec::new();
+    for p in paths {
+        if let Some(t) = Tab::load(&p)? {
+            out.push(t);
+        }
+    }
+    Ok(out)
+}
+
+/// The first value of a column of a one-run table, as text.
+fn first(t: &Tab, col: &str) -> Result<String> {
+    Ok(t.display(col)?.into_iter().next().unwrap_or_default())
+}
+
 /// The measurements of every complete run of a dataset, by setting.
 fn measure(root: &Path) -> Result<BTreeMap<Setting, Vec<Measures>>> {
-    let Some(points) = Tab::load(&root.join("points.parquet"))? else {
-        bail!(
-            "{}: no points.parquet: not a sweep's dataset",
-            root.display()
-        );
-    };
-    let Some(summary) = Tab::load(&root.join("summary.parquet"))? else {
-        bail!(
-            "{}: no summary.parquet: the sweep has not finished",
-            root.display()
-        );
-    };
-    let (run, status) = (points.text("run_id")?, points.text("status")?);
-    let col = |n: &str| points.display(n);
-    let (eps, d, e, batch) = (
-        col("param_eps")?,
-        col("param_d")?,
-        col("param_e")?,
-        col("param_batch")?,
-    );
-    let mc = col("param_monte_carlo")?;
-    let (sr, sq, sm, se) = (
-        summary.text("run_id")?,
-        summary.text("quantity")?,
-        summary.num("mean")?,
-        summary.num("error")?,
-    );
-    let (sf, sl) = (summary.num("first_cycle")?, summary.num("last_cycle")?);
     let mut out: BTreeMap<Setting, Vec<Measures>> = BTreeMap::new();
-    for k in 0..run.len() {
-        if status[k] != "complete" {
-            continue;
-        }
+    for steady in steady_tables(root)? {
+        let run_id = first(&steady, "run_id")?;
+        let (sq, sm, se) = (
+            steady.text("quantity")?,
+            steady.num("mean")?,
+            steady.num("error")?,
+        );
+        let (sf, sl) = (steady.num("first_cycle")?, steady.num("last_cycle")?);
         let mut m = Measures::new();
         let mut window = (f64::NAN, f64::NAN);
-        for r in 0..sr.len() {
-            if sr[r] == run[k] && STEADY.contains(&sq[r].as_str()) {
+        for r in 0..sq.len() {
+            if STEADY.contains(&sq[r].as_str()) {
                 m.insert(sq[r].clone(), (sm[r], se[r]));
                 window = (sf[r], sl[r]);
             }
@@ -140,7 +147,7 @@ fn measure(root: &Path) -> Result<BTreeMap<Setting, Vec<Measures>>> {
         // run's per-cycle table.
         let cycles_path = root
             .join("tables/cycles")
-            .join(format!("{}.parquet", run[k]));
+            .join(format!("{run_id}.parquet"));
         if let Some(t) = Tab::load(&cycles_path)? {
             let (c, phi, nmc) = (
                 t.num("cycle")?,
@@ -175,7 +182,7 @@ fn measure(root: &Path) -> Result<BTreeMap<Setting, Vec<Measures>>> {
         }
         let timings_path = root
             .join("tables/timings")
-            .join(format!("{}.parquet", run[k]));
+            .join(format!("{run_id}.parquet"));
         if let Some(t) = Tab::load(&timings_path)? {
             let c = t.num("cycle")?;
             for col in [
@@ -196,10 +203,16 @@ fn measure(root: &Path) -> Result<BTreeMap<Setting, Vec<Measures>>> {
             }
         }
         // Without Monte Carlo, d, e and batch mean nothing.
-        let key = if mc[k] == "false" {
-            (eps[k].clone(), "-".into(), "-".into(), "-".into())
+        let eps = first(&steady, "param_eps")?;
+        let key = if first(&steady, "param_monte_carlo")? == "false" {
+            (eps, "-".into(), "-".into(), "-".into())
         } else {
-            (eps[k].clone(), d[k].clone(), e[k].clone(), batch[k].clone())
+            (
+                eps,
+                first(&steady, "param_d")?,
+                first(&steady, "param_e")?,
+                first(&steady, "param_batch")?,
+            )
         };
         out.entry(key).or_default().push(m);
     }
@@ -511,32 +524,25 @@ fn run_series(root: &Path, run_id: &str, first: f64) -> Result<Option<RunSeries>
 /// The paper's setting (d = e = 0.01, a batch of N) at each eps of the
 /// dataset: its runs (one per seed) and the window's first cycle.
 fn default_runs(root: &Path) -> Result<BTreeMap<String, (Vec<String>, f64)>> {
-    let (Some(points), Some(summary)) = (
-        Tab::load(&root.join("points.parquet"))?,
-        Tab::load(&root.join("summary.parquet"))?,
-    ) else {
-        return Ok(BTreeMap::new());
-    };
-    let (run, status, eps, d, e, batch, n, mc) = (
-        points.text("run_id")?,
-        points.text("status")?,
-        points.display("param_eps")?,
-        points.num("param_d")?,
-        points.num("param_e")?,
-        points.num("param_batch")?,
-        points.num("param_n")?,
-        points.display("param_monte_carlo")?,
-    );
-    let (sr, sf) = (summary.text("run_id")?, summary.num("first_cycle")?);
     let mut out: BTreeMap<String, (Vec<String>, f64)> = BTreeMap::new();
-    for k in 0..run.len() {
-        let paper = d[k] == 0.01 && e[k] == 0.01 && (batch[k] == n[k] || batch[k].is_nan());
-        if status[k] == "complete" && paper && mc[k] == "true" {
-            let first = (0..sr.len())
-                .find(|&r| sr[r] == run[k])
-                .map_or(f64::NAN, |r| sf[r]);
-            let entry = out.entry(eps[k].clone()).or_insert((Vec::new(), first));
-            entry.0.push(run[k].clone());
+    let Ok(tables) = steady_tables(root) else {
+        return Ok(out);
+    };
+    for t in tables {
+        let num = |c: &str| -> Result<f64> { Ok(first(&t, c)?.parse::<f64>().unwrap_or(f64::NAN)) };
+        let (d, e, batch, n) = (
+            num("param_d")?,
+            num("param_e")?,
+            num("param_batch")?,
+            num("param_n")?,
+        );
+        let paper = d == 0.01 && e == 0.01 && (batch == n || batch.is_nan());
+        if paper && first(&t, "param_monte_carlo")? == "true" {
+            let f = t.num("first_cycle")?.first().copied().unwrap_or(f64::NAN);
+            let entry = out
+                .entry(first(&t, "param_eps")?)
+                .or_insert((Vec::new(), f));
+            entry.0.push(first(&t, "run_id")?);
         }
     }
     Ok(out)
