@@ -145,9 +145,7 @@ fn measure(root: &Path) -> Result<BTreeMap<Setting, Vec<Measures>>> {
         let in_window = |c: f64| c >= window.0 && c <= window.1;
         // The consolidation's length and the transient check, from the
         // run's per-cycle table.
-        let cycles_path = root
-            .join("tables/cycles")
-            .join(format!("{run_id}.parquet"));
+        let cycles_path = root.join("tables/cycles").join(format!("{run_id}.parquet"));
         if let Some(t) = Tab::load(&cycles_path)? {
             let (c, phi, nmc) = (
                 t.num("cycle")?,
@@ -568,12 +566,16 @@ fn spending(root: &Path, size: Option<&Path>) -> Result<Vec<Figure>> {
             .collect::<Result<_>>()?;
         if let Some(one) = all.first() {
             let mut pts = Vec::new();
-            let mut k = 8;
-            while k <= one.phi.len() {
+            // Windows of 8, 16, 32, ... cycles, and the whole window.
+            let mut lengths: Vec<usize> = (3..)
+                .map(|p| 1 << p)
+                .take_while(|&k| k < one.phi.len())
+                .collect();
+            lengths.push(one.phi.len());
+            for k in lengths.into_iter().filter(|&k| k >= 2) {
                 let err = analysis::block_average(&one.phi[..k]).error;
                 let cpu = one.transient_seconds + one.window_seconds.iter().take(k).sum::<f64>();
                 pts.push((cpu, err));
-                k *= 2;
             }
             series.push(Series::line("more cycles of one run", pts));
             let whole = |r: &RunSeries| r.transient_seconds + r.window_seconds.iter().sum::<f64>();
