@@ -37,6 +37,12 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
         .file_name()
         .map_or("sweep".into(), |n| n.to_string_lossy().to_string());
     let Some(points) = Tab::load(&root.join("points.parquet"))? else {
+        if root.join("sweep.toml").is_file() {
+            bail!(
+                "{}: no points.parquet yet: the sweep has not finished (give `powder sweep` again to finish it)",
+                root.display()
+            );
+        }
         bail!(
             "{}: no points.parquet: not a sweep's dataset",
             root.display()
