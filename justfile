@@ -47,7 +47,8 @@ accuracy:
     cargo run --release -- sweep pipelines/sweeps/accuracy.toml
     cargo run --release -- sweep pipelines/sweeps/accuracy-nomc.toml
     cargo run --release -- sweep pipelines/sweeps/accuracy-size.toml
-    cargo run --release -- report accuracy data/sweeps/accuracy --no-mc data/sweeps/accuracy-nomc --size data/sweeps/accuracy-size
+    cargo run --release -- sweep pipelines/sweeps/accuracy-extend.toml
+    cargo run --release -- report accuracy data/sweeps/accuracy --no-mc data/sweeps/accuracy-nomc --size data/sweeps/accuracy-size --also data/sweeps/accuracy-extend
 
 # Verify a stored configuration.
 verify FILE:

@@ -42,6 +42,10 @@ pub enum Report {
         /// against CPU time spent on a larger L.
         #[arg(long)]
         size: Option<PathBuf>,
+        /// More datasets of the same study whose settings join the table
+        /// (e.g. pipelines/sweeps/accuracy-extend.toml's); repeatable.
+        #[arg(long)]
+        also: Vec<PathBuf>,
     },
 }
 
@@ -52,7 +56,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             dataset,
             no_mc,
             size,
-        } => accuracy(dataset, no_mc.as_deref(), size.as_deref()),
+            also,
+        } => {
+            let extra: Vec<&Path> = no_mc.iter().chain(also).map(PathBuf::as_path).collect();
+            accuracy(dataset, &extra, size.as_deref())
+        }
     }
 }
 
@@ -241,10 +249,13 @@ fn over_seeds(runs: &[Measures], q: &str) -> Option<(f64, f64, usize)> {
 /// The study's rows: (setting, quantity, mean, error, seeds).
 type Row = (Setting, String, f64, f64, usize);
 
-fn accuracy(root: &Path, no_mc: Option<&Path>, size: Option<&Path>) -> Result<ExitCode> {
+fn accuracy(root: &Path, extra: &[&Path], size: Option<&Path>) -> Result<ExitCode> {
     let mut settings = measure(root)?;
-    if let Some(p) = no_mc {
-        settings.extend(measure(p)?);
+    for p in extra {
+        // Runs of a setting found in two datasets are pooled.
+        for (k, runs) in measure(p)? {
+            settings.entry(k).or_default().extend(runs);
+        }
     }
     let mut rows: Vec<Row> = Vec::new();
     for (s, runs) in &settings {
