@@ -49,6 +49,8 @@ accuracy:
     cargo run --release -- sweep pipelines/sweeps/accuracy-size.toml
     cargo run --release -- sweep pipelines/sweeps/accuracy-extend.toml
     cargo run --release -- report accuracy data/sweeps/accuracy --no-mc data/sweeps/accuracy-nomc --size data/sweeps/accuracy-size --also data/sweeps/accuracy-extend
+    cargo run --release -- sweep pipelines/sweeps/accuracy-long.toml
+    cargo run --release -- report accuracy data/sweeps/accuracy-long
 
 # Verify a stored configuration.
 verify FILE:
