@@ -12,6 +12,7 @@ use anyhow::{Result, anyhow};
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::prelude::*;
+use plotters::style::register_font as register_font_plotters;
 use std::sync::OnceLock;
 
 /// The bundled font (DejaVu Sans, assets/DejaVuSans-LICENSE.txt): text is
@@ -144,18 +145,6 @@ impl Figure {
             },
         }
     }
-
-    /// The points (or discs) the figure draws.
-    pub fn points(&self) -> usize {
-        match &self.body {
-            Body::Chart { series, .. } => series
-                .iter()
-                .filter(|s| s.dots)
-                .map(|s| s.points.len())
-                .sum(),
-            Body::Slice { discs, .. } => discs.len(),
-        }
-    }
 }
 
 /// The output format.
@@ -220,8 +209,6 @@ fn register_font() -> Result<()> {
         Err(anyhow!("the bundled font cannot be read"))
     }
 }
-
-use plotters::style::register_font as register_font_plotters;
 
 /// The pixel size of a figure.
 fn size(fig: &Figure) -> (u32, u32) {

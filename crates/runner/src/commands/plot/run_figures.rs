@@ -133,6 +133,13 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
         skipped: Vec::new(),
     };
     let steady = Steady::load(run)?;
+    // The steady window (every frame without a steady table) and its name.
+    let window = steady
+        .as_ref()
+        .map_or((0.0, f64::INFINITY), |s| (s.first, s.last));
+    let when = steady
+        .as_ref()
+        .map_or("every frame".to_string(), |s| s.window());
     let analysis = |t: &str| run.join("analysis").join(format!("{t}.parquet"));
     let missing = |out: &mut RunFigures, fig: &str, table: &str| {
         out.skipped.push((
@@ -170,22 +177,17 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
     // P(n): the steady fraction of bulk spheres with n contacts.
     match &steady {
         Some(s) => {
-            let mut pts = Vec::new();
-            let mut err = Vec::new();
-            for (q, &(m, e)) in &s.values {
-                if let Some(n) = q.strip_prefix("P(").and_then(|r| r.strip_suffix(')'))
-                    && let Ok(n) = n.parse::<f64>()
-                {
-                    pts.push((n, m));
-                    err.push(e);
-                }
-            }
-            let mut order: Vec<usize> = (0..pts.len()).collect();
-            order.sort_by(|&a, &b| pts[a].0.total_cmp(&pts[b].0));
-            let (pts, err) = (
-                order.iter().map(|&k| pts[k]).collect(),
-                order.iter().map(|&k| err[k]).collect(),
-            );
+            let mut pn: Vec<(f64, f64, f64)> = s
+                .values
+                .iter()
+                .filter_map(|(q, &(m, e))| {
+                    let n = q.strip_prefix("P(")?.strip_suffix(')')?.parse().ok()?;
+                    Some((n, m, e))
+                })
+                .collect();
+            pn.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let pts = pn.iter().map(|p| (p.0, p.1)).collect();
+            let err = pn.iter().map(|p| p.2).collect();
             out.figures.push(Figure::chart(
                 "pn",
                 format!("{name}: coordination distribution ({})", s.window()),
@@ -276,18 +278,12 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
     // The hole-radius distribution (Fig. 10), over the steady frames.
     match Tab::load(&analysis("holes"))? {
         Some(t) => {
-            let window = steady
-                .as_ref()
-                .map_or((0.0, f64::INFINITY), |s| (s.first, s.last));
             let (c, r) = (t.num("cycle")?, t.num("radius")?);
             let radii: Vec<f64> = (0..c.len())
                 .filter(|&k| c[k] >= window.0 && c[k] <= window.1)
                 .map(|k| r[k])
                 .collect();
             let pts = histogram(&radii, HOLE_RADIUS_BIN);
-            let when = steady
-                .as_ref()
-                .map_or("every frame".to_string(), |s| s.window());
             out.figures.push(Figure::chart(
                 "hole_radii",
                 format!("{name}: hole radii ({when}, {} holes)", radii.len()),
@@ -305,9 +301,6 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
         Tab::load(&analysis("volume"))?,
     ) {
         (Some(p), Some(v)) => {
-            let window = steady
-                .as_ref()
-                .map_or((0.0, f64::INFINITY), |s| (s.first, s.last));
             let inside = |c: f64| c >= window.0 && c <= window.1;
             let (c, lo, hi, phi) = (
                 p.num("cycle")?,
@@ -349,9 +342,6 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
                 (mean(&slo), format!("bulk slab{slope}")),
                 (mean(&shi), String::new()),
             ];
-            let when = steady
-                .as_ref()
-                .map_or("every frame".to_string(), |s| s.window());
             out.figures.push(Figure {
                 name: "volume_profile".into(),
                 title: format!("{name}: phi against height"),

@@ -191,21 +191,18 @@ fn measure(root: &Path) -> Result<BTreeMap<Setting, Vec<Measures>>> {
             .join(format!("{run_id}.parquet"));
         if let Some(t) = Tab::load(&timings_path)? {
             let c = t.num("cycle")?;
-            for col in [
-                "seconds_total",
-                "seconds_dilation",
-                "seconds_consolidation",
-                "seconds_stabilization",
+            for (col, name) in [
+                ("seconds_total", "seconds_per_cycle"),
+                ("seconds_dilation", "seconds_per_cycle_dilation"),
+                ("seconds_consolidation", "seconds_per_cycle_consolidation"),
+                ("seconds_stabilization", "seconds_per_cycle_stabilization"),
             ] {
                 let v = t.num(col)?;
                 let mut sel: Vec<f64> = (0..c.len())
                     .filter(|&r| in_window(c[r]) && v[r].is_finite())
                     .map(|r| v[r])
                     .collect();
-                let name = col
-                    .replace("seconds_", "seconds_per_cycle_")
-                    .replace("_total", "");
-                m.insert(name, (median(&mut sel), 0.0));
+                m.insert(name.into(), (median(&mut sel), 0.0));
             }
         }
         // Without Monte Carlo, d, e and batch mean nothing.
@@ -359,14 +356,13 @@ fn figures(rows: &[Row]) -> Vec<Figure> {
     eps.dedup();
     let mut out = Vec::new();
     for e in eps {
-        for (name, yq, y_label, xq, x_label, log_x) in [
+        for (name, yq, y_label, xq, x_label) in [
             (
                 "phi_nmc",
                 "phi",
                 "steady bulk phi",
                 "mc_trials_per_sphere",
                 "Monte Carlo trials per sphere per cycle N_MC/N",
-                true,
             ),
             (
                 "c_nmc",
@@ -374,7 +370,6 @@ fn figures(rows: &[Row]) -> Vec<Figure> {
                 "steady bulk c",
                 "mc_trials_per_sphere",
                 "Monte Carlo trials per sphere per cycle N_MC/N",
-                true,
             ),
             (
                 "phi_seconds",
@@ -382,7 +377,6 @@ fn figures(rows: &[Row]) -> Vec<Figure> {
                 "steady bulk phi",
                 "seconds_per_cycle",
                 "seconds per cycle (median, one core)",
-                true,
             ),
             (
                 "slope_nmc",
@@ -390,7 +384,6 @@ fn figures(rows: &[Row]) -> Vec<Figure> {
                 "bulk slope d phi / dz (per diameter)",
                 "mc_trials_per_sphere",
                 "Monte Carlo trials per sphere per cycle N_MC/N",
-                true,
             ),
         ] {
             // A curve per (d, batch), its points over e.
@@ -414,7 +407,6 @@ fn figures(rows: &[Row]) -> Vec<Figure> {
                     )
                 })
                 .collect();
-            let marks = Vec::new();
             if let Some(s) = settings.iter().find(|s| &s.0 == e && s.1 == "-")
                 && let Some((y, err)) = value(rows, s, yq)
             {
@@ -447,8 +439,8 @@ fn figures(rows: &[Row]) -> Vec<Figure> {
                 y_label: y_label.into(),
                 body: Body::Chart {
                     series,
-                    log_x,
-                    marks,
+                    log_x: true,
+                    marks: Vec::new(),
                 },
             });
         }
