@@ -54,6 +54,17 @@ pub fn skin_for(d: f64) -> f64 {
     }
 }
 
+/// Trials drawn ahead of their decisions, whose memory is touched together
+/// (see the phase's loop): enough to keep a core's misses in flight at
+/// once, few enough that what they touch is still cached when they run.
+const AHEAD: u64 = 32;
+
+/// Spheres above which the trials' memory is touched ahead: below, the
+/// lists and positions (some 200 bytes a sphere) stay in a core's 1 MiB
+/// cache and the touching is pure overhead (1.55e7 against 1.78e7 trials/s
+/// at N = 1300, this machine).
+const TOUCH_ABOVE: usize = 5000;
+
 /// Widening of every neighbour search radius beyond what the exactness
 /// argument of [`Neighbours`] needs, so that the round-off of the squared
 /// distances it compares (1e-15) can never make a listed-or-found sphere
@@ -192,6 +203,29 @@ impl Neighbours {
         self.lists[i] = found;
     }
 
+    /// Reads what the trials `ahead` will read (each sphere's position,
+    /// reference and list, then its neighbours' positions), level by level,
+    /// so that the loads of one level are in flight together. Changes
+    /// nothing; only warms the cache.
+    fn touch(&self, ahead: &[(u64, usize, Vec3)], upos: &[Vec3]) {
+        let mut sum = 0.0;
+        for &(_, i, _) in ahead {
+            sum += upos[i].z + self.refs[i].z + self.lists[i].len() as f64;
+        }
+        std::hint::black_box(sum);
+        let mut ids = 0u32;
+        for &(_, i, _) in ahead {
+            ids ^= self.lists[i].first().map_or(0, |e| e.0);
+        }
+        std::hint::black_box(ids);
+        for &(_, i, _) in ahead {
+            for &(j, _) in &self.lists[i] {
+                sum += upos[j as usize].z;
+            }
+        }
+        std::hint::black_box(sum);
+    }
+
     /// Whether sphere i at `r` overlaps a sphere on its list: exact when `r`
     /// is within half the skin of i's reference.
     #[inline]
@@ -244,54 +278,72 @@ impl Consolidation {
         // of where it starts (every d up to 0.5, see `skin_for`).
         let short_steps = 3.0 * self.d * self.d <= half_skin2;
         let (mut trials, mut accepted_total) = (0u64, 0u64);
+        let mut ahead: Vec<(u64, usize, Vec3)> = Vec::with_capacity(AHEAD as usize);
         let last_acceptance = loop {
             let mut accepted = 0u64;
-            for t in 0..batch {
-                let i = rng.random_range(0..n);
-                // The vertical component first: a trial that cannot go down
-                // is rejected before the other two are drawn.
-                let az = 2.0 * rng.random::<f64>() - 1.0;
-                if az >= 0.0 {
-                    continue;
+            let mut start = 0u64;
+            while start < batch {
+                // The next trials of the batch are drawn first (the draws do
+                // not depend on the decisions, and never reach past the
+                // batch, after which the phase may stop) and the memory
+                // they will read is touched all at once, so that its cache
+                // misses overlap instead of coming one trial after another.
+                ahead.clear();
+                let end = batch.min(start + AHEAD);
+                for t in start..end {
+                    let i = rng.random_range(0..n);
+                    // The vertical component first: a trial that cannot go
+                    // down is rejected before the other two are drawn.
+                    let az = 2.0 * rng.random::<f64>() - 1.0;
+                    if az >= 0.0 {
+                        continue;
+                    }
+                    let (ax, ay) = (
+                        2.0 * rng.random::<f64>() - 1.0,
+                        2.0 * rng.random::<f64>() - 1.0,
+                    );
+                    ahead.push((t, i, Vec3::new(ax * self.d, ay * self.d, az * self.d)));
                 }
-                let (ax, ay) = (
-                    2.0 * rng.random::<f64>() - 1.0,
-                    2.0 * rng.random::<f64>() - 1.0,
-                );
-                let r = upos[i] + Vec3::new(ax * self.d, ay * self.d, az * self.d);
-                // The base first: a trial below it needs no neighbour work.
-                let mut within_skin = true;
-                let ok = r.z >= 0.5 && {
-                    within_skin = (r - nb.refs[i]).norm_squared() <= half_skin2;
-                    if !within_skin && short_steps {
-                        // The list cannot vouch for this trial, but a list
-                        // made where the sphere is can (moving a reference
-                        // changes no decision). Cheaper than asking the
-                        // grid: a sphere jammed at the edge of its skin would
-                        // send every outward trial there (15 % of the phase
-                        // at d = 0.01).
-                        nb.refresh(i, upos[i]);
+                start = end;
+                if n > TOUCH_ABOVE {
+                    nb.touch(&ahead, &upos);
+                }
+                for &(t, i, step) in &ahead {
+                    let r = upos[i] + step;
+                    // The base first: a trial below it needs no neighbour work.
+                    let mut within_skin = true;
+                    let ok = r.z >= 0.5 && {
                         within_skin = (r - nb.refs[i]).norm_squared() <= half_skin2;
+                        if !within_skin && short_steps {
+                            // The list cannot vouch for this trial, but a list
+                            // made where the sphere is can (moving a reference
+                            // changes no decision). Cheaper than asking the
+                            // grid: a sphere jammed at the edge of its skin would
+                            // send every outward trial there (15 % of the phase
+                            // at d = 0.01).
+                            nb.refresh(i, upos[i]);
+                            within_skin = (r - nb.refs[i]).norm_squared() <= half_skin2;
+                        }
+                        !if within_skin {
+                            nb.overlaps_listed(i, &r, &upos)
+                        } else {
+                            nb.overlaps_any(i, &r, &upos)
+                        }
+                    };
+                    observe(Trial {
+                        index: trials + t,
+                        sphere: i as u32,
+                        to: r,
+                        accepted: ok,
+                    });
+                    if !ok {
+                        continue;
                     }
-                    !if within_skin {
-                        nb.overlaps_listed(i, &r, &upos)
-                    } else {
-                        nb.overlaps_any(i, &r, &upos)
+                    upos[i] = r;
+                    accepted += 1;
+                    if !within_skin {
+                        nb.refresh(i, r);
                     }
-                };
-                observe(Trial {
-                    index: trials + t,
-                    sphere: i as u32,
-                    to: r,
-                    accepted: ok,
-                });
-                if !ok {
-                    continue;
-                }
-                upos[i] = r;
-                accepted += 1;
-                if !within_skin {
-                    nb.refresh(i, r);
                 }
             }
             trials += batch;

@@ -186,6 +186,29 @@ fn every_decision_matches_a_check_against_every_sphere() {
     }
 }
 
+/// A bed above the size from which the phase touches the memory of its
+/// next trials ahead of deciding them (6,000 spheres, the paper's depth):
+/// the decisions are still those of the check against every sphere.
+#[test]
+fn a_bed_whose_trials_are_touched_ahead_is_decided_the_same() {
+    let bed = dilated_bed(6000, 17.2, 0.5, 3);
+    for (k, d) in [0.01, 0.2].into_iter().enumerate() {
+        let (checked, accepted) = compare(
+            &bed,
+            Consolidation {
+                d,
+                e: 1.1,
+                batch: Some(5 * 6000),
+            },
+            200 + k as u64,
+        );
+        assert!(
+            accepted > 500 && checked - accepted > 500,
+            "d = {d}: {accepted} of {checked} accepted"
+        );
+    }
+}
+
 /// The scene that broke: the paper's bed at eps = 0.5 with d = 0.2 broke its
 /// invariants at cycle 28 (two spheres 0.106 deep) before the fix. Forty
 /// cycles must now complete with no overlap and every sphere stable.
