@@ -52,6 +52,14 @@ accuracy:
     cargo run --release -- sweep pipelines/sweeps/accuracy-long.toml
     cargo run --release -- report accuracy data/sweeps/accuracy-long
 
+# The shake cycle against the bed's size (issue #14, docs/scale.md): per N
+# (default 1300 20000 100000), the deposit, the dilation, the consolidation's
+# trials per second serial and by the checkerboard, the stabilization, a
+# cycle's seconds at the paper's setting and the peak memory. Add
+# `--paper-stop` for consolidations to the paper's stop, `--threads T`.
+scale *ARGS:
+    cargo run --release -p shake-sim --example scale -- {{ARGS}}
+
 # Verify a stored configuration.
 verify FILE:
     cargo run --release -- verify {{FILE}}

@@ -48,9 +48,14 @@ fn main() {
             q.z = squeeze(q.z);
         }
         let after_dil = slope(&back, slab);
-        Consolidation { d, e, batch: None }
-            .apply(&mut bed, &mut rng)
-            .unwrap();
+        Consolidation {
+            d,
+            e,
+            batch: None,
+            scheme: shake_sim::consolidate::Scheme::Serial,
+        }
+        .apply(&mut bed, &mut rng)
+        .unwrap();
         let after_mc = slope(&bed, Slab::bulk(&bed.packing, BULK_MARGIN).unwrap_or(slab));
         Stabilization {
             rule: StabilizationRule::Passes,

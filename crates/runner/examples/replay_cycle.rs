@@ -70,7 +70,16 @@ fn main() {
     };
     run(&mut Dilation { eps, lateral: true }, &mut bed, &mut rng);
     report("dilation", &bed);
-    run(&mut Consolidation { d, e, batch: None }, &mut bed, &mut rng);
+    run(
+        &mut Consolidation {
+            d,
+            e,
+            batch: None,
+            scheme: shake_sim::consolidate::Scheme::Serial,
+        },
+        &mut bed,
+        &mut rng,
+    );
     report("consolidation", &bed);
     if a.get(8).map(String::as_str) == Some("trace") {
         trace_passes(&mut bed, &mut rng);

@@ -22,6 +22,8 @@
 //! monte_carlo = true        # the consolidation phase
 //! stabilization = "passes"  # or "queue": the reading of the stabilization
 //!                           # rule (docs/model.md section 5.3)
+//! mc = "serial"             # or "checkerboard": the consolidation on every
+//!                           # core, by domains (needs box >= 4; docs/scale.md)
 //!
 //! [output]
 //! store_every = 1           # store every k-th cycle's configuration
@@ -69,6 +71,7 @@ struct RawStage {
     lateral: Option<bool>,
     monte_carlo: Option<bool>,
     stabilization: Option<String>,
+    mc: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -115,6 +118,42 @@ pub struct Stage {
     /// the rule was a choice holds none and ran the queue.
     #[serde(default = "queue", with = "rule_name")]
     pub stabilization: shake_sim::StabilizationRule,
+    /// How the consolidation makes its trials. Left out of the manifest
+    /// (and so of a sweep point's id) when serial, the default, so that the
+    /// runs of scenes written before the choice keep their ids.
+    #[serde(default, skip_serializing_if = "is_serial", with = "scheme_name")]
+    pub mc: shake_sim::consolidate::Scheme,
+}
+
+fn is_serial(s: &shake_sim::consolidate::Scheme) -> bool {
+    *s == shake_sim::consolidate::Scheme::Serial
+}
+
+/// The consolidation scheme by its name, as scenes spell it.
+mod scheme_name {
+    use serde::{Deserialize, Deserializer, Serializer};
+    use shake_sim::consolidate::Scheme;
+
+    pub fn serialize<S: Serializer>(m: &Scheme, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(m.name())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Scheme, D::Error> {
+        let name = String::deserialize(d)?;
+        super::scheme_of(&name).ok_or_else(|| {
+            serde::de::Error::custom(format!(
+                "mc = {name:?}: must be \"serial\" or \"checkerboard\""
+            ))
+        })
+    }
+}
+
+/// A consolidation scheme by name.
+fn scheme_of(name: &str) -> Option<shake_sim::consolidate::Scheme> {
+    use shake_sim::consolidate::Scheme::*;
+    [Serial, Checkerboard]
+        .into_iter()
+        .find(|m| m.name() == name)
 }
 
 fn queue() -> shake_sim::StabilizationRule {
@@ -236,6 +275,7 @@ impl Scene {
                         batch: Some(s.batch),
                         lateral: s.lateral,
                         monte_carlo: s.monte_carlo,
+                        scheme: s.mc,
                         stabilization: s.stabilization,
                     },
                     cycles: s.cycles,
@@ -354,6 +394,25 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
                 )
             })?,
         };
+        let mc = match r.mc.as_deref() {
+            None => shake_sim::consolidate::Scheme::Serial,
+            Some(name) => scheme_of(name).ok_or_else(|| {
+                anyhow!(
+                    "{} = {name:?}: must be \"serial\" or \"checkerboard\"",
+                    key("mc")
+                )
+            })?,
+        };
+        if mc == shake_sim::consolidate::Scheme::Checkerboard
+            && s.box_length < shake_sim::checkerboard::MIN_BOX
+        {
+            bail!(
+                "{} = \"checkerboard\": needs system.box >= {} (two domains of width 2 a side), not {}",
+                key("mc"),
+                shake_sim::checkerboard::MIN_BOX,
+                s.box_length
+            );
+        }
         stages.push(Stage {
             name: r.name.unwrap_or_else(|| format!("stage{k}")),
             eps: r.eps,
@@ -364,6 +423,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
             lateral: r.lateral.unwrap_or(true),
             monte_carlo: r.monte_carlo.unwrap_or(true),
             stabilization,
+            mc,
         });
     }
     if stages
@@ -449,5 +509,30 @@ mod tests {
         assert!(typed.contains("line 2"), "{typed}");
         assert!(err("[system]\nn = 10\nbox = 5\n").contains("[[stage]]"));
         assert!(!unknown.contains('\n') && !typed.contains('\n'));
+        assert!(err(&format!("{OK}mc = \"gpu\"\n")).contains("stage[0].mc = \"gpu\""));
+        let small = err(&format!("{OK}mc = \"checkerboard\"\n").replace("box = 5", "box = 3.5"));
+        assert!(
+            small.contains("stage[0].mc") && small.contains("system.box >= 4"),
+            "{small}"
+        );
+    }
+
+    /// The consolidation scheme: serial unless asked, and left out of the
+    /// manifest when serial, so that the ids of runs made before the choice
+    /// (the hash of the scene's JSON) stay as they were.
+    #[test]
+    fn the_scheme_is_a_stage_choice_that_keeps_old_ids() {
+        use shake_sim::consolidate::Scheme;
+        let s = parse(OK, Path::new("s.toml")).unwrap();
+        assert_eq!(s.stages[0].mc, Scheme::Serial);
+        let json = serde_json::to_string(&s).unwrap();
+        assert!(!json.contains("\"mc\""), "{json}");
+        let c = parse(&format!("{OK}mc = \"checkerboard\"\n"), Path::new("c.toml")).unwrap();
+        assert_eq!(c.stages[0].mc, Scheme::Checkerboard);
+        assert_eq!(c.schedule().stages[0].params.scheme, Scheme::Checkerboard);
+        let json = serde_json::to_string(&c).unwrap();
+        assert!(json.contains("\"mc\":\"checkerboard\""), "{json}");
+        let back: Scene = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, c);
     }
 }

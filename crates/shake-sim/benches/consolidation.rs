@@ -3,7 +3,7 @@
 //! a dilation at eps = 0.5; and of the stabilization that follows.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
-use shake_sim::consolidate::Consolidation;
+use shake_sim::consolidate::{Consolidation, Scheme};
 use shake_sim::dilate::Dilation;
 use shake_sim::rng::cycle_stream;
 use shake_sim::stabilize::{Stabilization, StabilizationRule};
@@ -11,10 +11,16 @@ use shake_sim::{Bed, Phase};
 use shake_sim::{DepositParams, deposit};
 
 fn dilated_bed() -> Bed {
+    dilated_bed_of(1300)
+}
+
+/// A bed of `n` spheres at the paper's depth (N / L^2 = 1300 / 64) right
+/// after a dilation at eps = 0.5.
+fn dilated_bed_of(n: usize) -> Bed {
     let p = deposit(
         &DepositParams {
-            n: 1300,
-            box_length: 8.0,
+            n,
+            box_length: (n as f64 * 64.0 / 1300.0).sqrt(),
             seed: 1,
         },
         |_| {},
@@ -52,6 +58,7 @@ fn bench(c: &mut Criterion) {
                         d,
                         e: 1.1,
                         batch: Some(trials),
+                        scheme: Scheme::Serial,
                     }
                     .apply(&mut bed, &mut cycle_stream(1, 2))
                     .unwrap();
@@ -86,5 +93,41 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// The consolidation against the bed's size (issue #14), serial and by the
+/// checkerboard on the default thread pool (every core; `RAYON_NUM_THREADS=1`
+/// for one): 20 trials per sphere in one batch at d = 0.01. (One batch of 20
+/// sweeps is the checkerboard's cheapest case, its domains binned once per
+/// colour for 20 sweeps; `examples/scale.rs --paper-stop` times batches of
+/// one sweep.)
+fn bench_scale(c: &mut Criterion) {
+    let mut g = c.benchmark_group("shake_sim::consolidation_scale");
+    g.sample_size(10);
+    for n in [1300usize, 20_000, 100_000] {
+        let bed = dilated_bed_of(n);
+        let trials = 20 * n as u64;
+        g.throughput(Throughput::Elements(trials));
+        for scheme in [Scheme::Serial, Scheme::Checkerboard] {
+            g.bench_function(format!("n{n}_{}", scheme.name()), |b| {
+                b.iter_batched(
+                    || bed.clone(),
+                    |mut bed| {
+                        Consolidation {
+                            d: 0.01,
+                            e: 1.1,
+                            batch: Some(trials),
+                            scheme,
+                        }
+                        .apply(&mut bed, &mut cycle_stream(1, 2))
+                        .unwrap();
+                        bed
+                    },
+                    BatchSize::LargeInput,
+                )
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_scale);
 criterion_main!(benches);

@@ -4,7 +4,7 @@
 //! per second of the phase alone. The criterion bench
 //! `shake-sim/benches/consolidation.rs` is the reference figure; this one
 //! times whole processes against each other (A/B of two builds).
-use shake_sim::consolidate::Consolidation;
+use shake_sim::consolidate::{Consolidation, Scheme};
 use shake_sim::dilate::Dilation;
 use shake_sim::rng::cycle_stream;
 use shake_sim::{Bed, Phase};
@@ -35,6 +35,7 @@ fn main() {
         d,
         e: 1.1,
         batch: Some(trials),
+        scheme: Scheme::Serial,
     }
     .apply_observed(&mut bed, &mut cycle_stream(1, 2), |_| {})
     .unwrap();

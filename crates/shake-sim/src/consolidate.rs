@@ -29,6 +29,32 @@ pub struct Consolidation {
     /// Trials per batch; `None` is one sweep (N trials), the default: the
     /// natural unit in which every sphere gets one trial on average.
     pub batch: Option<u64>,
+    /// How the trials are made: one stream over the bed, or domains on
+    /// several cores.
+    pub scheme: Scheme,
+}
+
+/// How the consolidation makes its trials.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Scheme {
+    /// One stream of trials over the whole bed, each picking a sphere of
+    /// the bed uniformly (docs/model.md section 5): the paper's, the default.
+    #[default]
+    Serial,
+    /// The checkerboard of domains consolidated in parallel
+    /// ([`crate::checkerboard`]): the batch is rounded up to whole sweeps,
+    /// and needs a box of at least [`crate::checkerboard::MIN_BOX`].
+    Checkerboard,
+}
+
+impl Scheme {
+    /// The scene's name of the scheme.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::Serial => "serial",
+            Scheme::Checkerboard => "checkerboard",
+        }
+    }
 }
 
 /// Skin of the neighbour lists at small steps (see `Neighbours` and
@@ -256,10 +282,11 @@ impl Neighbours {
 }
 
 impl Consolidation {
-    /// The phase, calling `observe` with every trial that reached the
-    /// overlap check, in order: what tests compare against a check against
-    /// every sphere. [`Phase::apply`] is this with an observer that does
-    /// nothing (compiled away).
+    /// The phase by the serial scheme (whatever `scheme` says), calling
+    /// `observe` with every trial that reached the overlap check, in order:
+    /// what tests compare against a check against every sphere.
+    /// [`Phase::apply`] of the serial scheme is this with an observer that
+    /// does nothing (compiled away).
     pub fn apply_observed(
         &self,
         bed: &mut Bed,
@@ -370,13 +397,16 @@ impl Phase for Consolidation {
     }
 
     fn apply(&mut self, bed: &mut Bed, rng: &mut Stream) -> Result<PhaseReport, CycleError> {
-        self.apply_observed(bed, rng, |_| {})
-            .map(PhaseReport::Consolidation)
+        match self.scheme {
+            Scheme::Serial => self.apply_observed(bed, rng, |_| {}),
+            Scheme::Checkerboard => Ok(crate::checkerboard::consolidate(self, bed, rng)),
+        }
+        .map(PhaseReport::Consolidation)
     }
 }
 
 /// Puts unwrapped positions back into the packing (wrapped, with images).
-fn write_back(bed: &mut Bed, upos: &[Vec3]) {
+pub(crate) fn write_back(bed: &mut Bed, upos: &[Vec3]) {
     for (i, u) in upos.iter().enumerate() {
         let (x, ix) = bed.packing.bbox.wrap_coord(u.x);
         let (y, iy) = bed.packing.bbox.wrap_coord(u.y);

@@ -6,7 +6,7 @@
 //! in the list and costs nothing, and its report is `None`.
 
 use crate::bed::Bed;
-use crate::consolidate::Consolidation;
+use crate::consolidate::{Consolidation, Scheme};
 use crate::dilate::Dilation;
 use crate::phase::{
     ConsolidationReport, CycleError, DilationReport, Phase, PhaseKind, PhaseReport,
@@ -70,6 +70,8 @@ pub struct StageParams {
     pub lateral: bool,
     /// Whether the cycle includes the Monte Carlo consolidation.
     pub monte_carlo: bool,
+    /// How the consolidation makes its trials (serial by default).
+    pub scheme: Scheme,
     /// The reading of the stabilization rule.
     pub stabilization: StabilizationRule,
 }
@@ -85,6 +87,7 @@ impl Default for StageParams {
             batch: None,
             lateral: true,
             monte_carlo: true,
+            scheme: Scheme::Serial,
             stabilization: StabilizationRule::Passes,
         }
     }
@@ -108,6 +111,7 @@ impl ShakeCycle {
                 d: p.d,
                 e: p.e,
                 batch: p.batch,
+                scheme: p.scheme,
             }));
         }
         phases.push(Box::new(Stabilization {

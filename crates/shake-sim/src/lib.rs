@@ -10,6 +10,7 @@
 #![warn(missing_docs)]
 
 pub mod bed;
+pub mod checkerboard;
 pub mod consolidate;
 pub mod cycle;
 pub mod deposit;

@@ -155,6 +155,7 @@ fn every_decision_matches_a_check_against_every_sphere() {
                     d,
                     e: 1.1,
                     batch: Some(20 * n),
+                    scheme: shake_sim::consolidate::Scheme::Serial,
                 },
                 10 * b as u64 + k as u64,
             );
@@ -169,6 +170,7 @@ fn every_decision_matches_a_check_against_every_sphere() {
                         d,
                         e: 0.05,
                         batch: None,
+                        scheme: shake_sim::consolidate::Scheme::Serial,
                     },
                     100 + 10 * b as u64 + k as u64,
                 );
@@ -199,6 +201,7 @@ fn a_bed_whose_trials_are_touched_ahead_is_decided_the_same() {
                 d,
                 e: 1.1,
                 batch: Some(5 * 6000),
+                scheme: shake_sim::consolidate::Scheme::Serial,
             },
             200 + k as u64,
         );
@@ -232,6 +235,7 @@ fn issue_mc_large_step_paper_bed_completes_40_cycles() {
         batch: Some(1300),
         lateral: true,
         monte_carlo: true,
+        scheme: shake_sim::consolidate::Scheme::Serial,
         // The reading the failing runs were made with.
         stabilization: shake_sim::StabilizationRule::Queue,
     });

@@ -75,6 +75,7 @@ fn checked_cycle(p: &StageParams) -> ShakeCycle {
                 d: p.d,
                 e: p.e,
                 batch: p.batch,
+                scheme: p.scheme,
             },
             stable_after: false,
         }));
@@ -156,6 +157,7 @@ fn the_cycle_has_only_the_phases_asked_for() {
     );
     let no_mc = ShakeCycle::new(&StageParams {
         monte_carlo: false,
+        scheme: shake_sim::consolidate::Scheme::Serial,
         ..StageParams::default()
     });
     assert_eq!(

@@ -31,6 +31,7 @@ fn same_as_the_plain_loop(n: usize, l: f64, eps: f64, lateral: bool, seed: u64, 
             d: 0.01,
             e: 0.01,
             batch: None,
+            scheme: shake_sim::consolidate::Scheme::Serial,
         }
         .apply(&mut bed, &mut rng)
         .unwrap();

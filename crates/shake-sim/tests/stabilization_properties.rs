@@ -51,7 +51,7 @@ proptest! {
         let mut rng = cycle_stream(s, 1);
         Dilation { eps, lateral }.apply(&mut bed, &mut rng).unwrap();
         if let Some(d) = mc_step {
-            Consolidation { d, e: 0.05, batch: None }.apply(&mut bed, &mut rng).unwrap();
+            Consolidation { d, e: 0.05, batch: None, scheme: shake_sim::consolidate::Scheme::Serial }.apply(&mut bed, &mut rng).unwrap();
         }
         let before = total_height(&bed);
         let report = Stabilization { rule }.apply(&mut bed, &mut rng).unwrap();
