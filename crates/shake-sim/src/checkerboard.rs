@@ -104,16 +104,16 @@ pub(crate) fn consolidate(
                 .par_iter()
                 .map(|&k| {
                     let mut s = stream(key, 4 * k as u64 + colour as u64);
-                    (k, board.run_domain(k, &upos, c.d, sweeps, &mut s))
+                    (k, board.run_domain(k, c.d, sweeps, &mut s))
                 })
                 .collect();
             for (k, mv) in moved {
-                for (&i, dv) in board.own(k).iter().zip(&mv.displacement) {
-                    upos[i as usize] += dv;
-                }
-                board.reband(k, &mv);
+                board.apply(k, &mv);
                 accepted += mv.accepted;
             }
+        }
+        for (&i, p) in board.ids.iter().zip(&board.pos) {
+            upos[i as usize] = *p;
         }
         let batch = sweeps * n as u64;
         trials += batch;
@@ -144,6 +144,10 @@ struct Board {
     offset: [f64; 2],
     /// Sphere ids, domain by domain, band by band.
     ids: Vec<u32>,
+    /// Their unwrapped positions, in the same order: a domain reads its
+    /// own spheres and its neighbours' bands as contiguous runs (read
+    /// through the ids, at N = 1e5, they cost more than the trials).
+    pos: Vec<Vec3>,
     /// Where each (domain, band) run starts in `ids`: `start[9 k + b]`
     /// (9 m^2 + 1 entries).
     start: Vec<usize>,
@@ -172,6 +176,7 @@ impl Board {
             w,
             offset,
             ids: Vec::new(),
+            pos: Vec::new(),
             start: vec![0; 9 * m * m + 1],
         };
         let run: Vec<usize> = upos
@@ -193,6 +198,7 @@ impl Board {
             board.ids[fill[r]] = i as u32;
             fill[r] += 1;
         }
+        board.pos = board.ids.iter().map(|&i| upos[i as usize]).collect();
         board
     }
 
@@ -234,27 +240,24 @@ impl Board {
         )
     }
 
-    /// The spheres of domain `k`.
-    fn own(&self, k: usize) -> &[u32] {
-        &self.ids[self.start[9 * k]..self.start[9 * k + 9]]
+    /// The positions of the spheres of domain `k`.
+    fn own(&self, k: usize) -> &[Vec3] {
+        &self.pos[self.start[9 * k]..self.start[9 * k + 9]]
     }
 
-    /// The spheres of band (bx, by) of domain `k`.
-    fn band_of(&self, k: usize, bx: usize, by: usize) -> &[u32] {
+    /// The positions of the spheres of band (bx, by) of domain `k`.
+    fn band_of(&self, k: usize, bx: usize, by: usize) -> &[Vec3] {
         let r = 9 * k + 3 * by + bx;
-        &self.ids[self.start[r]..self.start[r + 1]]
+        &self.pos[self.start[r]..self.start[r + 1]]
     }
 
     /// The Monte Carlo of domain `k`: `sweeps` trials per sphere of the
     /// domain, against the frozen spheres around it.
-    fn run_domain(&self, k: usize, upos: &[Vec3], d: f64, sweeps: u64, rng: &mut Stream) -> Moved {
+    fn run_domain(&self, k: usize, d: f64, sweeps: u64, rng: &mut Stream) -> Moved {
         let own = self.own(k);
         let m = self.m;
         let (cx, cy) = (k % m, k / m);
-        let mut local: Vec<Vec3> = own
-            .iter()
-            .map(|&i| self.locate(&upos[i as usize]).1)
-            .collect();
+        let mut local: Vec<Vec3> = own.iter().map(|u| self.locate(u).1).collect();
         let start: Vec<Vec3> = local.clone();
         // The frozen spheres that can touch the domain: the bands of the
         // domains around it that face it, each band once (with m = 2 the
@@ -284,8 +287,8 @@ impl Board {
                             continue;
                         }
                         seen.push((j, bx, by));
-                        for &i in self.band_of(j, bx, by) {
-                            let p = self.in_frame(k, &upos[i as usize]);
+                        for u in self.band_of(j, bx, by) {
+                            let p = self.in_frame(k, u);
                             if p.x >= -1.0
                                 && p.x < self.w + 1.0
                                 && p.y >= -1.0
@@ -333,9 +336,9 @@ impl Board {
         for b in 1..9 {
             at[b] = at[b - 1] + counts[b - 1];
         }
-        let mut ids = vec![0u32; n_own];
+        let mut order = vec![0u32; n_own];
         for (q, &b) in bands.iter().enumerate() {
-            ids[at[b]] = own[q];
+            order[at[b]] = q as u32;
             at[b] += 1;
         }
         Moved {
@@ -345,15 +348,26 @@ impl Board {
                 .map(|(a, b)| a - b)
                 .collect(),
             accepted,
-            ids,
+            order,
             counts,
         }
     }
 
-    /// Applies a domain's new order by band (after its displacements).
-    fn reband(&mut self, k: usize, mv: &Moved) {
+    /// Applies what domain `k` did: its spheres' displacements, and their
+    /// new order by band.
+    fn apply(&mut self, k: usize, mv: &Moved) {
         let base = self.start[9 * k];
-        self.ids[base..base + mv.ids.len()].copy_from_slice(&mv.ids);
+        let n_own = mv.order.len();
+        let (ids, pos): (Vec<u32>, Vec<Vec3>) = mv
+            .order
+            .iter()
+            .map(|&q| {
+                let q = q as usize;
+                (self.ids[base + q], self.pos[base + q] + mv.displacement[q])
+            })
+            .unzip();
+        self.ids[base..base + n_own].copy_from_slice(&ids);
+        self.pos[base..base + n_own].copy_from_slice(&pos);
         for b in 0..9 {
             self.start[9 * k + b + 1] = self.start[9 * k + b] + mv.counts[b];
         }
@@ -361,12 +375,13 @@ impl Board {
 }
 
 /// What a domain's Monte Carlo did: each own sphere's displacement (in the
-/// order of `Board::own` before it), the trials accepted, and the domain's
-/// spheres by band where they ended, with the count of each band.
+/// order of `Board::own`), the trials accepted, and the new order of the
+/// domain's spheres (indices into `Board::own`) by band where they ended,
+/// with the count of each band.
 struct Moved {
     displacement: Vec<Vec3>,
     accepted: u64,
-    ids: Vec<u32>,
+    order: Vec<u32>,
     counts: [usize; 9],
 }
 
