@@ -31,7 +31,7 @@
 //! Measured against the serial scheme on the paper's bed in docs/scale.md.
 
 use crate::bed::Bed;
-use crate::consolidate::Consolidation;
+use crate::consolidate::{Consolidation, draw_trial};
 use crate::phase::ConsolidationReport;
 use crate::rng::{Stream, stream};
 use packing_core::geometry::Vec3;
@@ -305,16 +305,10 @@ impl Board {
         let n_own = own.len();
         let mut accepted = 0u64;
         for _ in 0..sweeps * n_own as u64 {
-            let s = rng.random_range(0..n_own);
-            let az = 2.0 * rng.random::<f64>() - 1.0;
-            if az >= 0.0 {
+            let Some((s, step)) = draw_trial(rng, n_own, d) else {
                 continue;
-            }
-            let (ax, ay) = (
-                2.0 * rng.random::<f64>() - 1.0,
-                2.0 * rng.random::<f64>() - 1.0,
-            );
-            let r = local[s] + Vec3::new(ax * d, ay * d, az * d);
+            };
+            let r = local[s] + step;
             let inside = r.z >= 0.5 && r.x >= 0.0 && r.x < self.w && r.y >= 0.0 && r.y < self.w;
             if inside && !cells.overlaps(s, &r) {
                 local[s] = r;

@@ -318,18 +318,9 @@ impl Consolidation {
                 ahead.clear();
                 let end = batch.min(start + AHEAD);
                 for t in start..end {
-                    let i = rng.random_range(0..n);
-                    // The vertical component first: a trial that cannot go
-                    // down is rejected before the other two are drawn.
-                    let az = 2.0 * rng.random::<f64>() - 1.0;
-                    if az >= 0.0 {
-                        continue;
+                    if let Some((i, step)) = draw_trial(rng, n, self.d) {
+                        ahead.push((t, i, step));
                     }
-                    let (ax, ay) = (
-                        2.0 * rng.random::<f64>() - 1.0,
-                        2.0 * rng.random::<f64>() - 1.0,
-                    );
-                    ahead.push((t, i, Vec3::new(ax * self.d, ay * self.d, az * self.d)));
                 }
                 start = end;
                 if n > TOUCH_ABOVE {
@@ -403,6 +394,24 @@ impl Phase for Consolidation {
         }
         .map(PhaseReport::Consolidation)
     }
+}
+
+/// One trial's draws (docs/model.md section 5, phase 2): a sphere among
+/// `n`, then a_z, and a_x and a_y only if a_z < 0; `None` for a trial that
+/// cannot go down (rejected before the other two are drawn), else the sphere
+/// and its step `d a`. Both schemes draw their trials with it.
+#[inline]
+pub(crate) fn draw_trial(rng: &mut Stream, n: usize, d: f64) -> Option<(usize, Vec3)> {
+    let i = rng.random_range(0..n);
+    let az = 2.0 * rng.random::<f64>() - 1.0;
+    if az >= 0.0 {
+        return None;
+    }
+    let (ax, ay) = (
+        2.0 * rng.random::<f64>() - 1.0,
+        2.0 * rng.random::<f64>() - 1.0,
+    );
+    Some((i, Vec3::new(ax * d, ay * d, az * d)))
 }
 
 /// Puts unwrapped positions back into the packing (wrapped, with images).
