@@ -148,9 +148,29 @@ struct Board {
     /// own spheres and its neighbours' bands as contiguous runs (read
     /// through the ids, at N = 1e5, they cost more than the trials).
     pos: Vec<Vec3>,
-    /// Where each (domain, band) run starts in `ids`: `start[9 k + b]`
-    /// (9 m^2 + 1 entries).
+    /// Where each (domain, band) run starts in `ids` and `pos`:
+    /// `start[9 k + b]` (9 m^2 + 1 entries).
     start: Vec<usize>,
+}
+
+/// A counting sort: the indices of `keys` ordered by key (ties in index
+/// order), and where each key's run starts in that order (`bins + 1`
+/// entries). What the board, a domain's bands and its cells are sorted by.
+fn counting_order(keys: &[usize], bins: usize) -> (Vec<u32>, Vec<usize>) {
+    let mut start = vec![0usize; bins + 1];
+    for &k in keys {
+        start[k + 1] += 1;
+    }
+    for b in 0..bins {
+        start[b + 1] += start[b];
+    }
+    let mut fill = start.clone();
+    let mut order = vec![0u32; keys.len()];
+    for (i, &k) in keys.iter().enumerate() {
+        order[fill[k]] = i as u32;
+        fill[k] += 1;
+    }
+    (order, start)
 }
 
 /// The band of a coordinate `t` of a domain's frame (in `[0, w)`): 0 within
@@ -177,7 +197,7 @@ impl Board {
             offset,
             ids: Vec::new(),
             pos: Vec::new(),
-            start: vec![0; 9 * m * m + 1],
+            start: Vec::new(),
         };
         let run: Vec<usize> = upos
             .par_iter()
@@ -186,18 +206,7 @@ impl Board {
                 9 * k + 3 * band(p.y, w) + band(p.x, w)
             })
             .collect();
-        for &r in &run {
-            board.start[r + 1] += 1;
-        }
-        for r in 0..9 * m * m {
-            board.start[r + 1] += board.start[r];
-        }
-        let mut fill = board.start.clone();
-        board.ids = vec![0; upos.len()];
-        for (i, &r) in run.iter().enumerate() {
-            board.ids[fill[r]] = i as u32;
-            fill[r] += 1;
-        }
+        (board.ids, board.start) = counting_order(&run, 9 * m * m);
         board.pos = board.ids.iter().map(|&i| upos[i as usize]).collect();
         board
     }
@@ -262,9 +271,8 @@ impl Board {
         // The frozen spheres that can touch the domain: the bands of the
         // domains around it that face it, each band once (with m = 2 the
         // neighbours on either side are one domain, which faces the domain
-        // with both its edges).
-        // Spheres of a neighbour `s` domains over (-1, 0, 1) facing this
-        // one: within 1 of its high edge, anywhere, within 1 of its low edge.
+        // with both its edges). Of a neighbour `s` domains over (-1, 0, 1),
+        // the bands within 1 of its high edge, all, within 1 of its low edge.
         let facing = |s: isize| -> &'static [usize] {
             match s {
                 -1 => &[2],
@@ -318,23 +326,11 @@ impl Board {
         }
         // The domain's spheres by band again, where they are now: the next
         // colours read the bands of this domain that face them.
-        let mut counts = [0usize; 9];
         let bands: Vec<usize> = local[..n_own]
             .iter()
             .map(|p| 3 * band(p.y, self.w) + band(p.x, self.w))
             .collect();
-        for &b in &bands {
-            counts[b] += 1;
-        }
-        let mut at = [0usize; 9];
-        for b in 1..9 {
-            at[b] = at[b - 1] + counts[b - 1];
-        }
-        let mut order = vec![0u32; n_own];
-        for (q, &b) in bands.iter().enumerate() {
-            order[at[b]] = q as u32;
-            at[b] += 1;
-        }
+        let (order, band_start) = counting_order(&bands, 9);
         Moved {
             displacement: local[..n_own]
                 .iter()
@@ -343,7 +339,7 @@ impl Board {
                 .collect(),
             accepted,
             order,
-            counts,
+            band_start,
         }
     }
 
@@ -362,8 +358,8 @@ impl Board {
             .unzip();
         self.ids[base..base + n_own].copy_from_slice(&ids);
         self.pos[base..base + n_own].copy_from_slice(&pos);
-        for b in 0..9 {
-            self.start[9 * k + b + 1] = self.start[9 * k + b] + mv.counts[b];
+        for b in 1..9 {
+            self.start[9 * k + b] = base + mv.band_start[b];
         }
     }
 }
@@ -371,12 +367,12 @@ impl Board {
 /// What a domain's Monte Carlo did: each own sphere's displacement (in the
 /// order of `Board::own`), the trials accepted, and the new order of the
 /// domain's spheres (indices into `Board::own`) by band where they ended,
-/// with the count of each band.
+/// with where each band starts in it (10 entries).
 struct Moved {
     displacement: Vec<Vec3>,
     accepted: u64,
     order: Vec<u32>,
-    counts: [usize; 9],
+    band_start: Vec<usize>,
 }
 
 /// A domain's spheres binned into cells over its frame (x and y in
@@ -391,7 +387,7 @@ struct Cells {
     side: f64,
     slack: f64,
     /// `start[c]..start[c + 1]`: cell c's entries in `pos`.
-    start: Vec<u32>,
+    start: Vec<usize>,
     pos: Vec<Vec3>,
     /// Where each own sphere's entry is, and where it was binned.
     slot: Vec<u32>,
@@ -424,22 +420,12 @@ impl Cells {
 
     fn bin(&mut self, pos: &[Vec3]) {
         let cell: Vec<usize> = pos.iter().map(|p| self.cell(p)).collect();
-        self.start.clear();
-        self.start.resize(self.n * self.n * self.nz + 1, 0);
-        for &c in &cell {
-            self.start[c + 1] += 1;
-        }
-        for c in 1..self.start.len() {
-            self.start[c] += self.start[c - 1];
-        }
-        let mut fill: Vec<u32> = self.start.clone();
-        self.pos.resize(pos.len(), Vec3::zeros());
-        for (i, (&c, p)) in cell.iter().zip(pos).enumerate() {
-            let q = fill[c] as usize;
-            fill[c] += 1;
-            self.pos[q] = *p;
-            if i < self.slot.len() {
-                self.slot[i] = q as u32;
+        let (order, start) = counting_order(&cell, self.n * self.n * self.nz);
+        self.start = start;
+        self.pos = order.iter().map(|&i| pos[i as usize]).collect();
+        for (q, &i) in order.iter().enumerate() {
+            if let Some(slot) = self.slot.get_mut(i as usize) {
+                *slot = q as u32;
             }
         }
         self.binned = pos[..self.slot.len()].to_vec();
@@ -478,8 +464,7 @@ impl Cells {
         for cz in z.saturating_sub(1)..(z + 2).min(self.nz) {
             for cy in y.saturating_sub(1)..(y + 2).min(self.n) {
                 let row = (cz * self.n + cy) * self.n;
-                let (a, b) = (self.start[row + x0] as usize, self.start[row + x1] as usize);
-                for q in a..b {
+                for q in self.start[row + x0]..self.start[row + x1] {
                     if q != me && (r - self.pos[q]).norm_squared() < 1.0 {
                         return true;
                     }
