@@ -55,7 +55,9 @@ mod path;
 
 /// Newton's stop in [`project_onto`]: residuals of the distance equations at
 /// the round-off of a unit distance (a few ulps of 1), which further steps
-/// cannot reduce. A stopping rule of the iteration, not a tolerance of the
+/// cannot reduce near the origin. Far from it the doubles are too coarse to
+/// meet it (2.8e-14 apart from 128 on), and the iteration stops instead at
+/// the first step that does not lower the residual. A stopping rule of the iteration, not a tolerance of the
 /// physics: whether the projection is taken is decided by [`CONTACT_TOL`].
 const NEWTON_RESIDUAL: f64 = 1e-15;
 
@@ -74,12 +76,29 @@ const NEWTON_RESIDUAL: f64 = 1e-15;
 /// anything by more than that.
 fn project_onto(p: &mut Vec3, c: [Vec3; 3]) {
     let start = *p;
-    let mut q = *p;
-    for _ in 0..4 {
+    let residual = |q: Vec3| {
         let w = c.map(|ck| q - ck);
         let d = w.map(|wk| wk.norm());
-        let r = nalgebra::Vector3::new(d[0] - 1.0, d[1] - 1.0, d[2] - 1.0);
-        if r.amax() < NEWTON_RESIDUAL {
+        (
+            w,
+            d,
+            nalgebra::Vector3::new(d[0] - 1.0, d[1] - 1.0, d[2] - 1.0),
+        )
+    };
+    // The iterate with the smallest residual so far, the start first: a
+    // step is kept only where it strictly lowers the residual, so that a
+    // centre already projected stays where it is to the bit. Far from the
+    // origin the grid of doubles is coarser than NEWTON_RESIDUAL (spacing
+    // 2.8e-14 from 128 on), no point meets it, and on a nearly flat tripod
+    // a step from one grid point near the solution to another is 1e-11
+    // long: taking the last step anyway made the passes reading move such
+    // a sphere back and forth by more than MOVE_TOL for ever (1e6 spheres,
+    // L = 222, docs/scale.md).
+    let mut best = start;
+    let (mut w, mut d, mut r) = residual(start);
+    let mut best_r = r.amax();
+    for _ in 0..4 {
+        if best_r < NEWTON_RESIDUAL {
             break;
         }
         let j = nalgebra::Matrix3::from_rows(&[
@@ -87,13 +106,16 @@ fn project_onto(p: &mut Vec3, c: [Vec3; 3]) {
             (w[1] / d[1]).transpose(),
             (w[2] / d[2]).transpose(),
         ]);
-        match j.try_inverse() {
-            Some(inv) => q -= inv * r,
-            None => break,
+        let Some(inv) = j.try_inverse() else { break };
+        let q = best - inv * r;
+        (w, d, r) = residual(q);
+        if r.amax() >= best_r {
+            break;
         }
+        (best, best_r) = (q, r.amax());
     }
-    if (q - start).norm() <= CONTACT_TOL {
-        *p = q;
+    if (best - start).norm() <= CONTACT_TOL {
+        *p = best;
     }
 }
 
@@ -518,5 +540,41 @@ mod projection_tests {
         let mut p = Vec3::zeros();
         project_onto(&mut p, c);
         assert!(p.norm() <= CONTACT_TOL, "moved by {}", p.norm());
+    }
+
+    /// Far from the origin (x = 200.3, where doubles are 2.8e-14 apart, so
+    /// no point has residuals below NEWTON_RESIDUAL) on a nearly flat
+    /// tripod (normals coplanar to 1e-3), projecting a projected centre
+    /// again leaves it where it is, to the bit, for every start tried. The
+    /// code before this test took the last Newton step even when it did not
+    /// lower the residual: the centre hopped between grid points by up to
+    /// 1e-11, above MOVE_TOL, and the passes reading of a 1e6-sphere bed
+    /// (L = 222) never ended.
+    #[test]
+    fn projecting_far_from_the_origin_is_idempotent_on_a_flat_tripod() {
+        let flat = [
+            Vec3::new(0.8, 0.0, -0.6e-3).normalize(),
+            Vec3::new(-0.4, 0.7, -0.1e-3).normalize(),
+            Vec3::new(-0.4, -0.7, -1.6e-3).normalize(),
+        ];
+        let mut hops = 0;
+        for k in 0..200 {
+            let centre = Vec3::new(200.3 + 0.01 * k as f64, 150.7 - 0.003 * k as f64, 5.2);
+            let c = flat.map(|n| centre - n);
+            let t = k as f64 * 0.37;
+            let mut p = centre + Vec3::new(t.sin(), t.cos(), (2.0 * t).sin()) * 3e-14;
+            project_onto(&mut p, c);
+            for ck in c {
+                assert!(((p - ck).norm() - 1.0).abs() < 1e-12);
+            }
+            let mut q = p;
+            for _ in 0..5 {
+                project_onto(&mut q, c);
+                if q != p {
+                    hops += 1;
+                }
+            }
+        }
+        assert_eq!(hops, 0, "projected centres that moved when projected again");
     }
 }
