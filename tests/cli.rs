@@ -296,6 +296,7 @@ monte_carlo = false
 
 [output]
 store_every = 2
+store_pairs = false
 "#;
 
 fn scene_in(dir: &Path) -> PathBuf {
@@ -345,7 +346,7 @@ fn a_run_stores_frames_and_cycles_and_prints_its_table() {
     assert_eq!(
         cycles,
         vec![0, 2, 4, 6, 8, 10, 12, 14, 16],
-        "every 2nd cycle and the initial one"
+        "every 2nd cycle and the initial one (store_pairs = false)"
     );
     for (_, c, p) in &frames.frames {
         let rep = packing_core::check::check_packing(p);
@@ -661,11 +662,29 @@ fn analyze_recomputes_only_what_changed() {
     assert!(changed.contains("steady        input changed"), "{changed}");
 }
 
-/// A run that stores every 2nd cycle: the passes that need consecutive
-/// cycles say so and are skipped; the others run.
+/// The numbers of a column of an analysis table of `run`.
+fn analysis_column(run: &Path, table: &str, name: &str) -> Vec<f64> {
+    let path = run.join("analysis").join(format!("{table}.parquet"));
+    let (_, batches) = store::read_table(&path).unwrap();
+    batches
+        .iter()
+        .flat_map(|b| store::numeric_values(&path, b, name).unwrap())
+        .collect()
+}
+
+/// A run that stores every 3rd cycle of 9 and, by default, the cycle
+/// before each: frames 0, 2, 3, 5, 6, 8, 9. Every pass runs: the
+/// displacements over the consecutive pairs in the steady window, z(t) at
+/// every lag between two stored cycles. Without the pairs, frames 0, 3, 6,
+/// 9: the displacements say why they are skipped, z(t) has lags 3 and 6
+/// only.
 #[test]
-fn analyze_skips_what_sparse_frames_cannot_give() {
+fn analyze_uses_the_pairs_that_sparse_frames_store() {
     let dir = tempfile::tempdir().unwrap();
+    let cycles_of = |run: &Path| -> Vec<u64> {
+        let f = store::read_frames(&run.join("frames.parquet")).unwrap();
+        f.frames.iter().map(|(_, c, _)| *c).collect()
+    };
     let scene = dir.path().join("sparse.toml");
     std::fs::write(
         &scene,
@@ -674,14 +693,43 @@ fn analyze_skips_what_sparse_frames_cannot_give() {
     .unwrap();
     let run = dir.path().join("sparse");
     run_to_end(&scene, &run, &[]);
-    let s = analyze(&run, &[]);
-    for p in ["contacts", "displacement"] {
-        assert!(
-            s.contains(&format!("{p:<13} skipped: needs every cycle stored")),
-            "{p}: {s}"
-        );
-        assert!(!run.join("analysis").join(format!("{p}.parquet")).exists());
+    assert_eq!(cycles_of(&run), [0, 2, 3, 5, 6, 8, 9]);
+    let s = analyze(&run, &["--from-cycle", "2"]);
+    assert!(!s.contains("skipped"), "{s}");
+    assert!(
+        s.contains("displacement") && s.contains(" 3 cycles;"),
+        "{s}"
+    );
+    let terms = analysis_column(&run, "contacts", "terms");
+    let z = analysis_column(&run, "contacts", "z");
+    // Lags between stored cycles from 2 on: 1 (2-3, 5-6, 8-9), 2 (3-5,
+    // 6-8), 3, 4, 5, 6, 7: all of them up to 7, none beyond.
+    for t in 1..=7 {
+        assert!(terms[t] > 0.0 && z[t] > 0.0 && z[t] < 1.0, "lag {t}: {z:?}");
     }
+    assert!(terms[8..].iter().all(|&n| n == 0.0), "{terms:?}");
+
+    let scene = dir.path().join("bare.toml");
+    std::fs::write(
+        &scene,
+        format!("{ANALYSIS_SCENE}[output]\nstore_every = 3\nstore_pairs = false\n"),
+    )
+    .unwrap();
+    let run = dir.path().join("bare");
+    run_to_end(&scene, &run, &[]);
+    assert_eq!(cycles_of(&run), [0, 3, 6, 9]);
+    let s = analyze(&run, &[]);
+    assert!(
+        s.contains("displacement  skipped: needs consecutive cycles"),
+        "{s}"
+    );
+    assert!(!run.join("analysis/displacement.parquet").exists());
+    let terms = analysis_column(&run, "contacts", "terms");
+    let with_terms: Vec<usize> = (1..terms.len()).filter(|&t| terms[t] > 0.0).collect();
+    assert!(
+        !with_terms.is_empty() && with_terms.iter().all(|t| t % 3 == 0),
+        "{terms:?}"
+    );
     assert!(run.join("analysis/holes.parquet").exists(), "{s}");
 }
 

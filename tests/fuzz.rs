@@ -92,7 +92,7 @@ fn toml_value() -> impl Strategy<Value = String> {
     ]
 }
 
-const SCENE_KEYS: [(&str, &str); 16] = [
+const SCENE_KEYS: [(&str, &str); 17] = [
     ("system", "n"),
     ("system", "box"),
     ("system", "seed"),
@@ -108,6 +108,7 @@ const SCENE_KEYS: [(&str, &str); 16] = [
     ("stage", "lateral"),
     ("stage", "monte_carlo"),
     ("output", "store_every"),
+    ("output", "store_pairs"),
     ("system", "colour"),
 ];
 

@@ -8,6 +8,11 @@
 //! A sphere without sphere contacts at either time has no direction and is
 //! left out of that term. Sphere identities are stable across cycles, which
 //! is what makes the vectors comparable.
+//!
+//! The frames need not be consecutive: a run that stores every k-th cycle
+//! (and the one before it, `output.store_pairs`) gives z(t) at the lags
+//! between two stored cycles, each over the pairs of stored frames that far
+//! apart; the other lags are NaN with no terms.
 
 use crate::slab::{Slab, SlabError};
 use packing_core::{CellGrid, Packing};
@@ -106,7 +111,7 @@ pub struct Autocorrelation {
     pub terms: Vec<u64>,
 }
 
-/// The z(t) pass: frames must come in consecutive cycles.
+/// The z(t) pass: frames come in increasing cycles, with or without gaps.
 #[derive(Debug, Clone)]
 pub struct ContactAutocorrelation {
     params: ContactParams,
@@ -115,8 +120,8 @@ pub struct ContactAutocorrelation {
 
 /// A frame out of order.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("z(t) needs consecutive cycles: cycle {got} after {previous}")]
-pub struct NotConsecutive {
+#[error("z(t) needs frames in increasing cycles: cycle {got} after {previous}")]
+pub struct OutOfOrder {
     /// The cycle before.
     pub previous: u64,
     /// The cycle given.
@@ -133,11 +138,11 @@ impl ContactAutocorrelation {
     }
 
     /// Adds the next frame's contacts.
-    pub fn accumulate(&mut self, frame: ContactFrame) -> Result<(), NotConsecutive> {
+    pub fn accumulate(&mut self, frame: ContactFrame) -> Result<(), OutOfOrder> {
         if let Some(last) = self.frames.last()
-            && frame.cycle != last.cycle + 1
+            && frame.cycle <= last.cycle
         {
-            return Err(NotConsecutive {
+            return Err(OutOfOrder {
                 previous: last.cycle,
                 got: frame.cycle,
             });
@@ -154,8 +159,15 @@ impl ContactAutocorrelation {
             .into_par_iter()
             .map(|t| {
                 let (mut sum, mut terms) = (0.0, 0u64);
-                for s in 0..f.len().saturating_sub(t) {
-                    let (a, b) = (&f[s], &f[s + t]);
+                // Every pair of frames t cycles apart, in order of the
+                // first (so the sum has the same bits on any threads).
+                let pairs = f.iter().filter_map(|a| {
+                    let at = a.cycle + t as u64;
+                    f.binary_search_by_key(&at, |b| b.cycle)
+                        .ok()
+                        .map(|k| (a, &f[k]))
+                });
+                for (a, b) in pairs {
                     for i in 0..a.bulk.len().min(b.bulk.len()) {
                         if !a.bulk[i] {
                             continue;
@@ -232,16 +244,43 @@ mod tests {
     }
 
     #[test]
-    fn gaps_in_the_cycles_are_an_error() {
+    fn frames_out_of_order_are_an_error() {
         let mut p = ContactAutocorrelation::new(ContactParams::default());
-        p.accumulate(frame(1, &[&[]])).unwrap();
-        assert_eq!(
-            p.accumulate(frame(3, &[&[]])),
-            Err(NotConsecutive {
-                previous: 1,
-                got: 3
-            })
-        );
+        p.accumulate(frame(3, &[&[]])).unwrap();
+        for got in [3, 2] {
+            assert_eq!(
+                p.accumulate(frame(got, &[&[]])),
+                Err(OutOfOrder { previous: 3, got })
+            );
+        }
+    }
+
+    /// Frames of cycles 9, 10, 19, 20 (every 10th and the one before it):
+    /// z(t) at lags 1, 9, 10 and 11 from the pairs that far apart, the
+    /// other lags NaN with no terms; each lag is the mean of exact cosines.
+    #[test]
+    fn sparse_frames_give_the_lags_between_stored_cycles() {
+        let mut p = ContactAutocorrelation::new(ContactParams {
+            max_lag: 12,
+            margin: 0.0,
+        });
+        let lists: [&[u32]; 4] = [&[1, 2, 3, 4], &[1, 2, 3, 5], &[1, 2, 6, 7], &[1, 8, 9, 10]];
+        for (c, l) in [9, 10, 19, 20].into_iter().zip(lists) {
+            p.accumulate(frame(c, &[l])).unwrap();
+        }
+        let z = p.finish();
+        let mut terms = vec![0u64; 13];
+        for (t, n) in [(0, 4), (1, 2), (9, 1), (10, 2), (11, 1)] {
+            terms[t] = n;
+        }
+        assert_eq!(z.terms, terms);
+        // Contacts in common, of 4: lag 1 (9,10) 3 and (19,20) 1; lag 9
+        // (10,19) 2; lag 10 (9,19) 2 and (10,20) 1; lag 11 (9,20) 1.
+        let want = [(0, 1.0), (1, 0.5), (9, 0.5), (10, 0.375), (11, 0.25)];
+        for (t, v) in want {
+            assert_eq!(z.z[t], v, "lag {t}: {:?}", z.z);
+        }
+        assert!(z.z[2..9].iter().all(|v| v.is_nan()), "{:?}", z.z);
     }
 
     /// The contacts of a simple cubic lattice across the periodic boundary:

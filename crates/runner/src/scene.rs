@@ -27,6 +27,10 @@
 //!
 //! [output]
 //! store_every = 1           # store every k-th cycle's configuration
+//!                           # (default 1 up to n = 20000, 10 above)
+//! store_pairs = true        # with store_every > 1, also the cycle before
+//!                           # each stored one (default), so that z(1) and
+//!                           # the displacements have their pairs
 //! ```
 
 use anyhow::{Result, anyhow, bail};
@@ -78,7 +82,19 @@ struct RawStage {
 #[serde(deny_unknown_fields)]
 struct RawOutput {
     store_every: Option<i64>,
+    store_pairs: Option<bool>,
 }
+
+/// Beds up to this many spheres store every cycle by default; larger ones
+/// every [`LARGE_BED_STORE_EVERY`]-th. A frame costs about 40 bytes a
+/// sphere on disk and some 100 in memory when analysed: 150 frames of
+/// 1e5 spheres are 0.6 GB on disk, of 1e6 six; at 2e4 and above a cycle
+/// of the paper's setting takes ten seconds or more (docs/scale.md), so
+/// the frames the default keeps are still many an hour.
+pub const STORE_ALL_UP_TO: usize = 20_000;
+
+/// The default `store_every` of beds above [`STORE_ALL_UP_TO`] spheres.
+pub const LARGE_BED_STORE_EVERY: u64 = 10;
 
 /// Where the first configuration comes from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -202,9 +218,24 @@ pub struct Scene {
     pub stages: Vec<Stage>,
     /// Store every k-th cycle (the last cycle is always stored).
     pub store_every: u64,
+    /// With `store_every` > 1, also store the cycle before each stored
+    /// one (false when every cycle is stored; left out of the manifest
+    /// then, so that earlier runs keep their manifests).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub store_pairs: bool,
 }
 
 impl Scene {
+    /// Whether the configuration after `cycle` is stored: the initial one,
+    /// every `store_every`-th, the one before each of those with
+    /// `store_pairs`, and the last (`total`).
+    pub fn stores(&self, cycle: u64, total: u64) -> bool {
+        let k = self.store_every;
+        cycle.is_multiple_of(k)
+            || (self.store_pairs && (cycle + 1).is_multiple_of(k))
+            || cycle == total
+    }
+
     /// Total cycles over all stages.
     pub fn total_cycles(&self) -> u64 {
         self.stages.iter().map(|s| s.cycles).sum()
@@ -433,10 +464,19 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
     {
         bail!("{f}: stage[].cycles: the stages' cycles add up past 2^64");
     }
-    let store_every = raw.output.and_then(|o| o.store_every).unwrap_or(1);
+    let (store_every, store_pairs) = raw
+        .output
+        .map_or((None, None), |o| (o.store_every, o.store_pairs));
+    let default_every = if n > STORE_ALL_UP_TO {
+        LARGE_BED_STORE_EVERY as i64
+    } else {
+        1
+    };
+    let store_every = store_every.unwrap_or(default_every);
     if store_every < 1 {
         bail!("{f}: output.store_every = {store_every}: must be a whole number >= 1");
     }
+    let store_pairs = store_every > 1 && store_pairs.unwrap_or(true);
     Ok(Scene {
         name,
         n,
@@ -445,6 +485,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
         initial,
         stages,
         store_every: store_every as u64,
+        store_pairs,
     })
 }
 
@@ -457,6 +498,47 @@ mod tests {
     }
 
     const OK: &str = "[system]\nn = 100\nbox = 5\n[[stage]]\neps = 0.5\ncycles = 3\n";
+
+    /// Beds above STORE_ALL_UP_TO spheres store every 10th cycle and the
+    /// one before it by default; a scene may say otherwise. Storing every
+    /// cycle leaves no pairs to add, and the manifest of such a scene has
+    /// no `store_pairs` key (so that it reads as it did before the key).
+    #[test]
+    fn large_beds_store_every_tenth_cycle_and_its_pair_by_default() {
+        let at = |n: usize, output: &str| {
+            let text =
+                format!("[system]\nn = {n}\nbox = 40\n[[stage]]\neps = 0.5\ncycles = 30\n{output}");
+            let s = parse(&text, Path::new("big.toml")).unwrap();
+            (s.store_every, s.store_pairs)
+        };
+        assert_eq!(at(STORE_ALL_UP_TO, ""), (1, false));
+        assert_eq!(at(STORE_ALL_UP_TO + 1, ""), (LARGE_BED_STORE_EVERY, true));
+        assert_eq!(at(30_000, "[output]\nstore_every = 1\n"), (1, false));
+        assert_eq!(at(30_000, "[output]\nstore_pairs = false\n"), (10, false));
+        assert_eq!(at(100, "[output]\nstore_every = 4\n"), (4, true));
+        assert_eq!(
+            at(100, "[output]\nstore_every = 1\nstore_pairs = true\n"),
+            (1, false)
+        );
+        let big = parse(
+            "[system]\nn = 30000\nbox = 40\n[[stage]]\neps = 0.5\ncycles = 30\n",
+            Path::new("big.toml"),
+        )
+        .unwrap();
+        let stored: Vec<u64> = (0..=30).filter(|&c| big.stores(c, 30)).collect();
+        assert_eq!(stored, [0, 9, 10, 19, 20, 29, 30]);
+        let small = parse(OK, Path::new("x.toml")).unwrap();
+        assert!(
+            !serde_json::to_string(&small)
+                .unwrap()
+                .contains("store_pairs")
+        );
+        assert!(
+            serde_json::to_string(&big)
+                .unwrap()
+                .contains("\"store_pairs\":true")
+        );
+    }
 
     #[test]
     fn defaults_are_filled_in() {

@@ -150,13 +150,23 @@ fn plan_of(op: &Opened, pass: PassName, force: bool) -> Result<(Key, PassPlan)> 
         params: params_of(pass, &op.ctx)?,
         input: input_of(pass, &op.ctx)?,
     };
-    let every_cycle = op.manifest.scene.store_every == 1;
+    let scene = &op.manifest.scene;
     let plan = match stale_reason(&op.ctx.dir, pass, &key) {
         None if !force => PassPlan::UpToDate,
-        _ if matches!(pass, PassName::Contacts | PassName::Displacement) && !every_cycle => {
+        _ if pass == PassName::Displacement && scene.store_every > 1 && !scene.store_pairs => {
             PassPlan::Skipped(format!(
-                "needs every cycle stored (the scene stores every {})",
-                op.manifest.scene.store_every
+                "needs consecutive cycles (the scene stores every {} without output.store_pairs)",
+                scene.store_every
+            ))
+        }
+        _ if pass == PassName::Contacts
+            && scene.store_every > 1
+            && !scene.store_pairs
+            && scene.store_every as usize > op.ctx.params.contacts.max_lag =>
+        {
+            PassPlan::Skipped(format!(
+                "no lag up to {} between stored cycles (the scene stores every {} without output.store_pairs)",
+                op.ctx.params.contacts.max_lag, scene.store_every
             ))
         }
         _ if force => PassPlan::Stale("forced".into()),

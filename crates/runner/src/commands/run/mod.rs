@@ -326,9 +326,8 @@ pub fn execute(
                 dir.display()
             );
         }
-        let last = cyc == total;
         let frame = store::frame_batch(run_id, cyc, packing);
-        if cyc % scene.store_every == 0 || last {
+        if scene.stores(cyc, total) {
             write_part(dir, "frames", cyc, frame.clone(), &md("frames"))?;
         }
         let cb = cycles_batch(run_id, scene.n, std::slice::from_ref(&row));
