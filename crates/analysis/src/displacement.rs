@@ -25,6 +25,9 @@ pub struct DisplacementParams {
     pub bin: f64,
     /// Largest vertical separation for G(z).
     pub z_max: f64,
+    /// Largest horizontal separation for H(r), at most L / 2
+    /// ([`crate::pairs::R_MAX`] by default, as h(r)).
+    pub r_max: f64,
     /// Margin of the bulk slab.
     pub margin: f64,
 }
@@ -39,6 +42,7 @@ impl Default for DisplacementParams {
         Self {
             bin: 0.1,
             z_max: 5.0,
+            r_max: crate::pairs::R_MAX,
             margin: crate::BULK_MARGIN,
         }
     }
@@ -127,7 +131,7 @@ impl Displacements {
         let slab = Slab::bulk(before, self.params.margin)?;
         let l = before.bbox.length();
         let bin = self.params.bin;
-        let nr = (0.5 * l / bin).floor() as usize;
+        let nr = (self.params.r_max.min(0.5 * l) / bin).floor() as usize;
         if self.h_sum.len() < nr {
             self.h_sum.resize(nr, 0.0);
             self.h_pairs.resize(nr, 0);

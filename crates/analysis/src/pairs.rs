@@ -9,7 +9,8 @@
 //! profile would give, so they tend to 1 at large separation: for h, sphere
 //! i's partners in the height window spread uniformly over the box's area;
 //! for g, the spheres at height z_i +/- z spread uniformly over it. Minimum
-//! image in x and y; r goes up to L / 2.
+//! image in x and y; r goes up to `r_max` ([`R_MAX`] = 10 by default) or
+//! L / 2, whichever is smaller.
 
 use crate::slab::{Slab, SlabError};
 use packing_core::Packing;
@@ -34,10 +35,95 @@ pub(crate) struct PairBin {
     pub(crate) cylinder: Option<usize>,
 }
 
+/// The spheres of a packing binned into columns of the x-y cross-section
+/// (m x m columns of width L / m >= 1), each column's spheres in order of
+/// height: the partners a pair loop needs, in a slab one diameter thick out
+/// to some radius or in a cylinder of radius 1/2, are height ranges of a
+/// few columns, found by binary search.
+struct Columns {
+    m: usize,
+    width: f64,
+    /// `ids[start[c]..start[c + 1]]`: column c's spheres, by height.
+    start: Vec<usize>,
+    ids: Vec<u32>,
+    z: Vec<f64>,
+}
+
+impl Columns {
+    fn of(p: &Packing) -> Self {
+        let l = p.bbox.length();
+        let m = (l.floor() as usize).max(1);
+        let width = l / m as f64;
+        let cell = |v: f64| ((v / width) as usize).min(m - 1);
+        let column: Vec<usize> = p.pos.iter().map(|r| cell(r.x) * m + cell(r.y)).collect();
+        let mut start = vec![0usize; m * m + 1];
+        for &c in &column {
+            start[c + 1] += 1;
+        }
+        for c in 0..m * m {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut ids = vec![0u32; p.len()];
+        for (i, &c) in column.iter().enumerate() {
+            ids[fill[c]] = i as u32;
+            fill[c] += 1;
+        }
+        for c in 0..m * m {
+            ids[start[c]..start[c + 1]]
+                .sort_unstable_by(|&a, &b| p.pos[a as usize].z.total_cmp(&p.pos[b as usize].z));
+        }
+        let z = ids.iter().map(|&i| p.pos[i as usize].z).collect();
+        Self {
+            m,
+            width,
+            start,
+            ids,
+            z,
+        }
+    }
+
+    /// Pushes onto `out` every sphere of every column that may hold a
+    /// centre within horizontal distance `reach` of `r` (minimum image;
+    /// each column once), whose height is within `dz` of `r.z`. A superset:
+    /// a cell of slack on each side and 1e-9 in height, so that round-off in
+    /// the binning never loses a partner; the caller decides each pair.
+    fn gather(&self, r: &packing_core::geometry::Vec3, reach: f64, dz: f64, out: &mut Vec<u32>) {
+        let m = self.m as isize;
+        let cells = (reach / self.width).ceil() as isize + 1;
+        let span = |v: f64| -> Vec<usize> {
+            let c = ((v / self.width) as isize).min(m - 1);
+            if 2 * cells + 1 >= m {
+                (0..self.m).collect()
+            } else {
+                (c - cells..=c + cells)
+                    .map(|k| k.rem_euclid(m) as usize)
+                    .collect()
+            }
+        };
+        let (lo, hi) = (r.z - dz - 1e-9, r.z + dz + 1e-9);
+        let ys = span(r.y);
+        for cx in span(r.x) {
+            for &cy in &ys {
+                let c = cx * self.m + cy;
+                let z = &self.z[self.start[c]..self.start[c + 1]];
+                let (a, b) = (
+                    z.partition_point(|&v| v < lo),
+                    z.partition_point(|&v| v <= hi),
+                );
+                out.extend_from_slice(&self.ids[self.start[c] + a..self.start[c] + b]);
+            }
+        }
+    }
+}
+
 /// The pair loop of h(r), g(z) (this pass) and H(r), G(z)
 /// ([`crate::displacement`]): for every bulk sphere i of `p`, in index order,
-/// `first(i)`, then `pair(i, j, bins)` for every other sphere j, in index
-/// order, with the bins of `r_ij` under the minimum image.
+/// `first(i)`, then `pair(i, j, bins)` for every other sphere j that falls
+/// in a bin of the slab or of the cylinder, in index order, with the bins
+/// of `r_ij` under the minimum image. The partners come from [`Columns`]
+/// and are sorted by index, so the calls (and any sum over them) are those
+/// of a loop over every j, which the tests check.
 pub(crate) fn for_each_bulk_pair(
     p: &Packing,
     slab: &Slab,
@@ -45,37 +131,128 @@ pub(crate) fn for_each_bulk_pair(
     mut first: impl FnMut(usize),
     mut pair_of: impl FnMut(usize, usize, PairBin),
 ) {
-    let none = PairBin {
+    let columns = Columns::of(p);
+    let mut partners: Vec<u32> = Vec::new();
+    for (i, ri) in p.pos.iter().enumerate() {
+        if !slab.contains(ri.z) {
+            continue;
+        }
+        first(i);
+        partners.clear();
+        columns.gather(ri, bins.nr as f64 * bins.bin, 0.5, &mut partners);
+        columns.gather(ri, 0.5, bins.nz as f64 * bins.bin, &mut partners);
+        partners.sort_unstable();
+        partners.dedup();
+        for &j in &partners {
+            let j = j as usize;
+            if i == j {
+                continue;
+            }
+            if let Some(pair) = bin_of(p, ri, &p.pos[j], bins) {
+                pair_of(i, j, pair);
+            }
+        }
+    }
+}
+
+/// The bins of the pair of centres `ri`, `rj`, or None when it is in none.
+fn bin_of(
+    p: &Packing,
+    ri: &packing_core::geometry::Vec3,
+    rj: &packing_core::geometry::Vec3,
+    bins: PairBins,
+) -> Option<PairBin> {
+    let d = p.bbox.separation(ri, rj);
+    let t = (d.x * d.x + d.y * d.y).sqrt();
+    let mut pair = PairBin {
         slab: None,
         cylinder: None,
     };
+    if d.z.abs() < 0.5 {
+        let k = (t / bins.bin) as usize;
+        if k < bins.nr {
+            pair.slab = Some(k);
+        }
+    }
+    if t < 0.5 {
+        let k = (d.z.abs() / bins.bin) as usize;
+        if k < bins.nz {
+            pair.cylinder = Some(k);
+        }
+    }
+    (pair.slab.is_some() || pair.cylinder.is_some()).then_some(pair)
+}
+
+/// The loop [`for_each_bulk_pair`] must equal: every bulk i against every
+/// other sphere, in index order.
+#[cfg(test)]
+pub(crate) fn every_bulk_pair(
+    p: &Packing,
+    slab: &Slab,
+    bins: PairBins,
+    mut first: impl FnMut(usize),
+    mut pair_of: impl FnMut(usize, usize, PairBin),
+) {
     for (i, ri) in p.pos.iter().enumerate() {
         if !slab.contains(ri.z) {
             continue;
         }
         first(i);
         for (j, rj) in p.pos.iter().enumerate() {
-            if i == j {
-                continue;
+            if i != j
+                && let Some(pair) = bin_of(p, ri, rj, bins)
+            {
+                pair_of(i, j, pair);
             }
-            let d = p.bbox.separation(ri, rj);
-            let t = (d.x * d.x + d.y * d.y).sqrt();
-            let mut pair = none;
-            if d.z.abs() < 0.5 {
-                let k = (t / bins.bin) as usize;
-                if k < bins.nr {
-                    pair.slab = Some(k);
-                }
-            }
-            if t < 0.5 {
-                let k = (d.z.abs() / bins.bin) as usize;
-                if k < bins.nz {
-                    pair.cylinder = Some(k);
-                }
-            }
-            pair_of(i, j, pair);
         }
     }
+}
+
+/// The totals over the bulk spheres i of `p` behind the ideal-gas
+/// expectations: the spheres j != i with z_j in [z_i - 1/2, z_i + 1/2),
+/// and, for each of `nz` bins [a, b) = [k bin, (k + 1) bin), the spheres
+/// j != i with z_j in [z_i + a, z_i + b) or in (z_i - b, z_i - a] (how
+/// |z_j - z_i| falls into [a, b) on either side). Each is a sum over i of
+/// a count below a threshold z_i + delta, and the thresholds grow with
+/// z_i: one merge of the sorted heights a threshold, O(N) each, in place
+/// of a binary search per sphere and bin (2e10 steps a frame at 1e6
+/// spheres). The thresholds are the sums a per-sphere count would form,
+/// so the totals are its counts added up (the tests check).
+fn ideal_totals(p: &Packing, slab: &Slab, bin: f64, nz: usize) -> (u64, Vec<u64>) {
+    let mut all: Vec<f64> = p.pos.iter().map(|q| q.z).collect();
+    all.sort_by(f64::total_cmp);
+    let bulk: Vec<f64> = all.iter().copied().filter(|&z| slab.contains(z)).collect();
+    // Sum over bulk z of #{w < z + delta}, or with `upper` #{w <= z - delta}.
+    let below = |delta: f64, upper: bool| -> u64 {
+        let (mut at, mut sum) = (0usize, 0u64);
+        for &z in &bulk {
+            if upper {
+                let t = z - delta;
+                while at < all.len() && all[at] <= t {
+                    at += 1;
+                }
+            } else {
+                let t = z + delta;
+                while at < all.len() && all[at] < t {
+                    at += 1;
+                }
+            }
+            sum += at as u64;
+        }
+        sum
+    };
+    let n_bulk = bulk.len() as u64;
+    let window = below(0.5, false) - below(-0.5, false) - n_bulk;
+    let lower: Vec<u64> = (0..=nz).map(|k| below(k as f64 * bin, false)).collect();
+    let upper: Vec<u64> = (0..=nz).map(|k| below(k as f64 * bin, true)).collect();
+    let at_height = (0..nz)
+        .map(|k| {
+            // Sphere i itself sits in the first bin of both sides.
+            let self_in = if k == 0 { 2 * n_bulk } else { 0 };
+            lower[k + 1] - lower[k] + upper[k] - upper[k + 1] - self_in
+        })
+        .collect();
+    (window, at_height)
 }
 
 /// Parameters of the pair-distribution pass.
@@ -86,6 +263,8 @@ pub struct PairParams {
     pub bin: f64,
     /// Largest vertical separation for g(z).
     pub z_max: f64,
+    /// Largest horizontal separation for h(r), at most L / 2.
+    pub r_max: f64,
     /// Margin of the bulk slab (see [`crate::BULK_MARGIN`]).
     pub margin: f64,
 }
@@ -97,14 +276,24 @@ impl Default for PairParams {
         Self {
             bin: 0.02,
             z_max: 5.0,
+            r_max: R_MAX,
             margin: crate::BULK_MARGIN,
         }
     }
 }
 
+/// The default largest horizontal separation of h(r) and H(r): L / 2 in
+/// the paper's box (L = 8), 10 diameters in larger ones. Order in a random
+/// packing is gone within a few diameters (h is 1 to the noise from about
+/// 4 on in the paper's bed), and out to L / 2 a sphere's partners in the
+/// slab grow as L^2: 4e4 a sphere at L = 222 (1e6 spheres), hours a frame.
+pub const R_MAX: f64 = 10.0;
+
 /// Version of what this pass computes (see [`crate::pass`]). 2: the
-/// `contact_bin` column marks the bin of h(1) and g(1).
-pub const VERSION: u32 = 2;
+/// `contact_bin` column marks the bin of h(1) and g(1). 3: the expectations
+/// are exact integer totals times one factor a bin, no longer a sum of
+/// each sphere's rounded terms (the last bits of h and g change).
+pub const VERSION: u32 = 3;
 
 /// h(r) and g(z) accumulated over frames.
 #[derive(Debug, Clone, PartialEq)]
@@ -155,7 +344,7 @@ impl Pairs {
         let slab = Slab::bulk(p, self.params.margin)?;
         let l = p.bbox.length();
         let bin = self.params.bin;
-        let r_max = *self.r_max.get_or_insert(0.5 * l);
+        let r_max = *self.r_max.get_or_insert(self.params.r_max.min(0.5 * l));
         let nr = (r_max / bin).floor() as usize;
         if self.h_count.len() < nr {
             self.h_count.resize(nr, 0.0);
@@ -164,37 +353,20 @@ impl Pairs {
         let nz = self.g_count.len();
         let area = l * l;
         let cyl = PI * 0.25 / area; // cross-section of the cylinder over the box area
-        // Spheres sorted by height, for the windows of the expectations.
-        let mut zs: Vec<f64> = p.pos.iter().map(|q| q.z).collect();
-        zs.sort_by(f64::total_cmp);
-        // Heights in [lo, hi), and in (lo, hi] for the mirror side, so that
-        // both match how |z_j - z_i| falls into [a, b).
-        let count_between = |lo: f64, hi: f64| -> f64 {
-            (zs.partition_point(|&z| z < hi) - zs.partition_point(|&z| z < lo)) as f64
-        };
-        let count_between_upper = |lo: f64, hi: f64| -> f64 {
-            (zs.partition_point(|&z| z <= hi) - zs.partition_point(|&z| z <= lo)) as f64
-        };
         let bins = PairBins { bin, nr, nz };
-        // The expectations of sphere i before its pair counts (the two are
-        // separate sums, so the order does not change a bit).
-        let first = |i: usize| {
-            let ri = &p.pos[i];
-            // Partners in i's height window, spread over the box's area.
-            let window = count_between(ri.z - 0.5, ri.z + 0.5) - 1.0;
-            for k in 0..nr {
-                let (a, b) = (k as f64 * bin, (k + 1) as f64 * bin);
-                self.h_ideal[k] += window * PI * (b * b - a * a) / area;
-            }
-            // Spheres at heights z_i +/- [a, b), over the box's area.
-            for k in 0..nz {
-                let (a, b) = (k as f64 * bin, (k + 1) as f64 * bin);
-                let n = count_between(ri.z + a, ri.z + b) + count_between_upper(ri.z - b, ri.z - a);
-                // Sphere i itself sits in the first bin of both sides.
-                let self_in = if k == 0 { 2.0 } else { 0.0 };
-                self.g_ideal[k] += (n - self_in) * cyl;
-            }
-        };
+        // The expectations, as exact integer totals over the bulk spheres
+        // times one factor a bin (so the order of the spheres does not
+        // change a bit): for h, each sphere's partners in its height
+        // window spread over the box's area; for g, the spheres at heights
+        // z_i +/- [a, b) over the box's area.
+        let (window, at_height) = ideal_totals(p, &slab, bin, nz);
+        for k in 0..nr {
+            let (a, b) = (k as f64 * bin, (k + 1) as f64 * bin);
+            self.h_ideal[k] += window as f64 * PI * (b * b - a * a) / area;
+        }
+        for (k, n) in at_height.iter().enumerate() {
+            self.g_ideal[k] += *n as f64 * cyl;
+        }
         let pair = |_, _, bin: PairBin| {
             if let Some(k) = bin.slab {
                 self.h_count[k] += 1.0;
@@ -203,7 +375,7 @@ impl Pairs {
                 self.g_count[k] += 1.0;
             }
         };
-        for_each_bulk_pair(p, &slab, bins, first, pair);
+        for_each_bulk_pair(p, &slab, bins, |_| {}, pair);
         self.frames += 1;
         Ok(())
     }
@@ -268,6 +440,96 @@ mod tests {
 
     use packing_core::test_util::lcg;
 
+    /// The column loop makes the calls of the loop over every pair, in
+    /// the same order with the same bins: random centres in boxes of 3 to
+    /// 31 (one column a side to 31, reaches wider and narrower than the
+    /// box), with points on the cell edges and at the slab's height
+    /// bounds.
+    #[test]
+    fn the_column_loop_makes_the_calls_of_the_loop_over_every_pair() {
+        let mut u = lcg(11);
+        for (l, n, bin, nr, nz) in [
+            (3.0, 60, 0.1, 15, 30),
+            (8.0, 900, 0.02, 200, 250),
+            (12.5, 700, 0.1, 30, 50),
+            (31.0, 1500, 0.02, 500, 250),
+        ] {
+            let mut pk = Packing::new(PeriodicBox::new(l).unwrap());
+            for k in 0..n {
+                let mut at = Vec3::new(l * u(), l * u(), 6.0 * u());
+                if k % 7 == 0 {
+                    // On a column's edge, and half a diameter above another.
+                    at.x = (at.x.floor()).min(l - 1.0);
+                    at.z = pk.pos.last().map_or(at.z, |r| r.z + 0.5);
+                }
+                pk.push(at, Support::None);
+            }
+            let slab = Slab { lo: 1.0, hi: 5.0 };
+            let bins = PairBins { bin, nr, nz };
+            let calls = [(); 2].map(|_| std::cell::RefCell::new(Vec::new()));
+            for_each_bulk_pair(
+                &pk,
+                &slab,
+                bins,
+                |i| calls[0].borrow_mut().push((i, usize::MAX, None, None)),
+                |i, j, b| calls[0].borrow_mut().push((i, j, b.slab, b.cylinder)),
+            );
+            every_bulk_pair(
+                &pk,
+                &slab,
+                bins,
+                |i| calls[1].borrow_mut().push((i, usize::MAX, None, None)),
+                |i, j, b| calls[1].borrow_mut().push((i, j, b.slab, b.cylinder)),
+            );
+            let [fast, all] = calls.map(|c| c.into_inner());
+            assert!(all.len() > 2 * n, "L = {l}: too few pairs to test");
+            assert!(fast == all, "L = {l}: the loops differ");
+        }
+    }
+
+    /// The merged totals are the per-sphere counts of a binary search in
+    /// the sorted heights, added up: random heights, and heights on a grid
+    /// of the bin (thresholds that fall on heights).
+    #[test]
+    fn the_expectations_totals_are_the_per_sphere_counts() {
+        let mut u = lcg(5);
+        for grid in [false, true] {
+            let l = 5.0;
+            let mut pk = Packing::new(PeriodicBox::new(l).unwrap());
+            for _ in 0..800 {
+                let z = if grid {
+                    0.5 + (400.0 * u()).floor() * 0.02
+                } else {
+                    0.5 + 8.0 * u()
+                };
+                pk.push(Vec3::new(l * u(), l * u(), z), Support::None);
+            }
+            let slab = Slab { lo: 2.0, hi: 6.5 };
+            let (bin, nz) = (0.02, 250);
+            let mut zs: Vec<f64> = pk.pos.iter().map(|q| q.z).collect();
+            zs.sort_by(f64::total_cmp);
+            let lt = |x: f64| zs.partition_point(|&z| z < x) as u64;
+            let le = |x: f64| zs.partition_point(|&z| z <= x) as u64;
+            let (mut window, mut at_height) = (0u64, vec![0u64; nz]);
+            for r in pk.pos.iter().filter(|r| slab.contains(r.z)) {
+                window += lt(r.z + 0.5) - lt(r.z - 0.5) - 1;
+                for (k, n) in at_height.iter_mut().enumerate() {
+                    let (a, b) = (k as f64 * bin, (k + 1) as f64 * bin);
+                    *n += lt(r.z + b) - lt(r.z + a) + le(r.z - a) - le(r.z - b);
+                    if k == 0 {
+                        *n -= 2;
+                    }
+                }
+            }
+            assert!(window > 0 && at_height.iter().all(|&n| n > 0));
+            assert_eq!(
+                ideal_totals(&pk, &slab, bin, nz),
+                (window, at_height),
+                "grid {grid}"
+            );
+        }
+    }
+
     /// Uncorrelated points: h and g are 1 within the noise, at every
     /// separation, across the periodic boundary.
     #[test]
@@ -282,6 +544,7 @@ mod tests {
             bin: 0.25,
             z_max: 4.0,
             margin: 5.0,
+            ..PairParams::default()
         });
         pass.accumulate(&pk).unwrap();
         let d = pass.finish();
@@ -313,6 +576,7 @@ mod tests {
             bin: 0.05,
             z_max: 3.0,
             margin: 5.0,
+            ..PairParams::default()
         });
         pass.accumulate(&pk).unwrap();
         let d = pass.finish();

@@ -370,17 +370,19 @@ mod tests {
         struct PairParamsWithMore {
             bin: f64,
             z_max: f64,
+            r_max: f64,
             margin: f64,
             smoothing: f64,
         }
         let p = PairParams::default();
         let now = key_json(&p, None).unwrap();
         let keys: Vec<&String> = now.as_object().unwrap().keys().collect();
-        assert_eq!(keys, ["bin", "margin", "z_max"]);
+        assert_eq!(keys, ["bin", "margin", "r_max", "z_max"]);
         let more = key_json(
             &PairParamsWithMore {
                 bin: p.bin,
                 z_max: p.z_max,
+                r_max: p.r_max,
                 margin: p.margin,
                 smoothing: 0.0,
             },
