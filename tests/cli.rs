@@ -708,6 +708,22 @@ fn analyze_uses_the_pairs_that_sparse_frames_store() {
         assert!(terms[t] > 0.0 && z[t] > 0.0 && z[t] < 1.0, "lag {t}: {z:?}");
     }
     assert!(terms[8..].iter().all(|&n| n == 0.0), "{terms:?}");
+    // A window of one stored frame: both passes say why they are skipped,
+    // and analyze does not fail.
+    let s = analyze(
+        &run,
+        &[
+            "--from-cycle",
+            "9",
+            "--pass",
+            "contacts",
+            "--pass",
+            "displacement",
+        ],
+    );
+    for p in ["contacts", "displacement"] {
+        assert!(s.contains(&format!("{p:<13} skipped: no two")), "{p}: {s}");
+    }
 
     let scene = dir.path().join("bare.toml");
     std::fs::write(
@@ -720,7 +736,7 @@ fn analyze_uses_the_pairs_that_sparse_frames_store() {
     assert_eq!(cycles_of(&run), [0, 3, 6, 9]);
     let s = analyze(&run, &[]);
     assert!(
-        s.contains("displacement  skipped: needs consecutive cycles"),
+        s.contains("displacement  skipped: no two consecutive cycles stored"),
         "{s}"
     );
     assert!(!run.join("analysis/displacement.parquet").exists());

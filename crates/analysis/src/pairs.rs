@@ -211,9 +211,10 @@ pub(crate) fn every_bulk_pair(
 /// The totals over the bulk spheres i of `p` behind the ideal-gas
 /// expectations: the spheres j != i with z_j in [z_i - 1/2, z_i + 1/2),
 /// and, for each of `nz` bins [a, b) = [k bin, (k + 1) bin), the spheres
-/// j != i with z_j in [z_i + a, z_i + b) or in (z_i - b, z_i - a] (how
-/// |z_j - z_i| falls into [a, b) on either side). Each is a sum over i of
-/// a count below a threshold z_i + delta, and the thresholds grow with
+/// j != i with z_j in [z_i + a, z_i + b) plus those in (z_i - b, z_i - a]
+/// (how |z_j - z_i| falls into [a, b) on either side; a j at exactly z_i
+/// counts on both sides, as it always has). Each is a sum over i of a
+/// count below a threshold z_i + delta, and the thresholds grow with
 /// z_i: one merge of the sorted heights a threshold, O(N) each, in place
 /// of a binary search per sphere and bin (2e10 steps a frame at 1e6
 /// spheres). The thresholds are the sums a per-sphere count would form,

@@ -227,13 +227,12 @@ pub struct Scene {
 
 impl Scene {
     /// Whether the configuration after `cycle` is stored: the initial one,
-    /// every `store_every`-th, the one before each of those with
-    /// `store_pairs`, and the last (`total`).
+    /// every `store_every`-th and the last (`total`), and with
+    /// `store_pairs` the one before each of those.
     pub fn stores(&self, cycle: u64, total: u64) -> bool {
         let k = self.store_every;
-        cycle.is_multiple_of(k)
-            || (self.store_pairs && (cycle + 1).is_multiple_of(k))
-            || cycle == total
+        let kept = |c: u64| c.is_multiple_of(k) || c == total;
+        kept(cycle) || (self.store_pairs && kept(cycle + 1))
     }
 
     /// Total cycles over all stages.
@@ -527,6 +526,9 @@ mod tests {
         .unwrap();
         let stored: Vec<u64> = (0..=30).filter(|&c| big.stores(c, 30)).collect();
         assert_eq!(stored, [0, 9, 10, 19, 20, 29, 30]);
+        // A last cycle off the grid has its pair too.
+        let stored: Vec<u64> = (0..=24).filter(|&c| big.stores(c, 24)).collect();
+        assert_eq!(stored, [0, 9, 10, 19, 20, 23, 24]);
         let small = parse(OK, Path::new("x.toml")).unwrap();
         assert!(
             !serde_json::to_string(&small)

@@ -87,7 +87,9 @@ fn project_onto(p: &mut Vec3, c: [Vec3; 3]) {
     };
     // The iterate with the smallest residual so far, the start first: a
     // step is kept only where it strictly lowers the residual, so that a
-    // centre already projected stays where it is to the bit. Far from the
+    // centre projected again moves only to a point of lower residual (in
+    // practice it stays where it is, to the bit), and repeated projections
+    // end. Far from the
     // origin the grid of doubles is coarser than NEWTON_RESIDUAL (spacing
     // 2.8e-14 from 128 on), no point meets it, and on a nearly flat tripod
     // a step from one grid point near the solution to another is 1e-11

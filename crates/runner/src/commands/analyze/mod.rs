@@ -151,22 +151,43 @@ fn plan_of(op: &Opened, pass: PassName, force: bool) -> Result<(Key, PassPlan)> 
         input: input_of(pass, &op.ctx)?,
     };
     let scene = &op.manifest.scene;
+    // Sparse frames: the cycles stored from the window's start on, by the
+    // rule the run wrote them with, and the gaps between them.
+    let sparse = scene.store_every > 1;
+    let gaps: Vec<u64> = if sparse {
+        let stored: Vec<u64> = (op.ctx.from_cycle..=op.manifest.cycles_done)
+            .filter(|&c| scene.stores(c, scene.total_cycles()))
+            .collect();
+        stored.windows(2).map(|w| w[1] - w[0]).collect()
+    } else {
+        Vec::new()
+    };
+    let stores = || {
+        format!(
+            "the scene stores every {}{}",
+            scene.store_every,
+            if scene.store_pairs {
+                " and the cycle before it"
+            } else {
+                " without output.store_pairs"
+            }
+        )
+    };
+    let max_lag = op.ctx.params.contacts.max_lag as u64;
     let plan = match stale_reason(&op.ctx.dir, pass, &key) {
         None if !force => PassPlan::UpToDate,
-        _ if pass == PassName::Displacement && scene.store_every > 1 && !scene.store_pairs => {
+        _ if sparse && pass == PassName::Displacement && !gaps.contains(&1) => {
             PassPlan::Skipped(format!(
-                "needs consecutive cycles (the scene stores every {} without output.store_pairs)",
-                scene.store_every
+                "no two consecutive cycles stored from cycle {} on ({})",
+                op.ctx.from_cycle,
+                stores()
             ))
         }
-        _ if pass == PassName::Contacts
-            && scene.store_every > 1
-            && !scene.store_pairs
-            && scene.store_every as usize > op.ctx.params.contacts.max_lag =>
-        {
+        _ if sparse && pass == PassName::Contacts && !gaps.iter().any(|&g| g <= max_lag) => {
             PassPlan::Skipped(format!(
-                "no lag up to {} between stored cycles (the scene stores every {} without output.store_pairs)",
-                op.ctx.params.contacts.max_lag, scene.store_every
+                "no two stored cycles within {max_lag} of each other from cycle {} on ({})",
+                op.ctx.from_cycle,
+                stores()
             ))
         }
         _ if force => PassPlan::Stale("forced".into()),
