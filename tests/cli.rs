@@ -685,14 +685,15 @@ fn analyze_uses_the_pairs_that_sparse_frames_store() {
         let f = store::read_frames(&run.join("frames.parquet")).unwrap();
         f.frames.iter().map(|(_, c, _)| *c).collect()
     };
-    let scene = dir.path().join("sparse.toml");
-    std::fs::write(
-        &scene,
-        format!("{ANALYSIS_SCENE}[output]\nstore_every = 3\n"),
-    )
-    .unwrap();
-    let run = dir.path().join("sparse");
-    run_to_end(&scene, &run, &[]);
+    // The analysis scene run with these output keys, in its own folder.
+    let run_with = |name: &str, output: &str| -> PathBuf {
+        let scene = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&scene, format!("{ANALYSIS_SCENE}[output]\n{output}")).unwrap();
+        let run = dir.path().join(name);
+        run_to_end(&scene, &run, &[]);
+        run
+    };
+    let run = run_with("sparse", "store_every = 3\n");
     assert_eq!(cycles_of(&run), [0, 2, 3, 5, 6, 8, 9]);
     let s = analyze(&run, &["--from-cycle", "2"]);
     assert!(!s.contains("skipped"), "{s}");
@@ -725,14 +726,7 @@ fn analyze_uses_the_pairs_that_sparse_frames_store() {
         assert!(s.contains(&format!("{p:<13} skipped: no two")), "{p}: {s}");
     }
 
-    let scene = dir.path().join("bare.toml");
-    std::fs::write(
-        &scene,
-        format!("{ANALYSIS_SCENE}[output]\nstore_every = 3\nstore_pairs = false\n"),
-    )
-    .unwrap();
-    let run = dir.path().join("bare");
-    run_to_end(&scene, &run, &[]);
+    let run = run_with("bare", "store_every = 3\nstore_pairs = false\n");
     assert_eq!(cycles_of(&run), [0, 3, 6, 9]);
     let s = analyze(&run, &[]);
     assert!(

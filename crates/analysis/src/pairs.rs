@@ -56,19 +56,7 @@ impl Columns {
         let width = l / m as f64;
         let cell = |v: f64| ((v / width) as usize).min(m - 1);
         let column: Vec<usize> = p.pos.iter().map(|r| cell(r.x) * m + cell(r.y)).collect();
-        let mut start = vec![0usize; m * m + 1];
-        for &c in &column {
-            start[c + 1] += 1;
-        }
-        for c in 0..m * m {
-            start[c + 1] += start[c];
-        }
-        let mut fill = start.clone();
-        let mut ids = vec![0u32; p.len()];
-        for (i, &c) in column.iter().enumerate() {
-            ids[fill[c]] = i as u32;
-            fill[c] += 1;
-        }
+        let (mut ids, start) = packing_core::grid::counting_order(&column, m * m);
         for c in 0..m * m {
             ids[start[c]..start[c + 1]]
                 .sort_unstable_by(|&a, &b| p.pos[a as usize].z.total_cmp(&p.pos[b as usize].z));
@@ -91,20 +79,21 @@ impl Columns {
     fn gather(&self, r: &packing_core::geometry::Vec3, reach: f64, dz: f64, out: &mut Vec<u32>) {
         let m = self.m as isize;
         let cells = (reach / self.width).ceil() as isize + 1;
-        let span = |v: f64| -> Vec<usize> {
+        // The columns along one axis: all of them when the reach wraps
+        // round the box, else those within `cells` of the point's.
+        let span = |v: f64| {
             let c = ((v / self.width) as isize).min(m - 1);
-            if 2 * cells + 1 >= m {
-                (0..self.m).collect()
+            let (first, count) = if 2 * cells + 1 >= m {
+                (0, m)
             } else {
-                (c - cells..=c + cells)
-                    .map(|k| k.rem_euclid(m) as usize)
-                    .collect()
-            }
+                (c - cells, 2 * cells + 1)
+            };
+            (0..count).map(move |k| (first + k).rem_euclid(m) as usize)
         };
         let (lo, hi) = (r.z - dz - 1e-9, r.z + dz + 1e-9);
         let ys = span(r.y);
         for cx in span(r.x) {
-            for &cy in &ys {
+            for cy in ys.clone() {
                 let c = cx * self.m + cy;
                 let z = &self.z[self.start[c]..self.start[c + 1]];
                 let (a, b) = (
@@ -287,7 +276,8 @@ impl Default for PairParams {
 /// the paper's box (L = 8), 10 diameters in larger ones. Order in a random
 /// packing is gone within a few diameters (h is 1 to the noise from about
 /// 4 on in the paper's bed), and out to L / 2 a sphere's partners in the
-/// slab grow as L^2: 4e4 a sphere at L = 222 (1e6 spheres), hours a frame.
+/// slab grow as L^2: 4e4 a sphere at L = 222 (1e6 spheres), 4e10 pairs a
+/// frame.
 pub const R_MAX: f64 = 10.0;
 
 /// Version of what this pass computes (see [`crate::pass`]). 2: the

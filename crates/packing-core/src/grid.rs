@@ -514,6 +514,27 @@ impl CellGrid {
     }
 }
 
+/// A counting sort: the indices of `keys` (each below `bins`) ordered by
+/// key, ties in index order, and where each key's run starts in that order
+/// (`bins + 1` entries). How spheres are binned into columns, domains,
+/// bands or cells by the passes and schemes that lay them out afresh.
+pub fn counting_order(keys: &[usize], bins: usize) -> (Vec<u32>, Vec<usize>) {
+    let mut start = vec![0usize; bins + 1];
+    for &k in keys {
+        start[k + 1] += 1;
+    }
+    for b in 0..bins {
+        start[b + 1] += start[b];
+    }
+    let mut fill = start.clone();
+    let mut order = vec![0u32; keys.len()];
+    for (i, &k) in keys.iter().enumerate() {
+        order[fill[k]] = i as u32;
+        fill[k] += 1;
+    }
+    (order, start)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

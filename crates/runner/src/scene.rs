@@ -132,12 +132,12 @@ pub struct Stage {
     pub monte_carlo: bool,
     /// The reading of the stabilization rule. A manifest written before
     /// the rule was a choice holds none and ran the queue.
-    #[serde(default = "queue", with = "rule_name")]
+    #[serde(default = "queue", with = "named")]
     pub stabilization: shake_sim::StabilizationRule,
     /// How the consolidation makes its trials. Left out of the manifest
     /// (and so of a sweep point's id) when serial, the default, so that the
     /// runs of scenes written before the choice keep their ids.
-    #[serde(default, skip_serializing_if = "is_serial", with = "scheme_name")]
+    #[serde(default, skip_serializing_if = "is_serial", with = "named")]
     pub mc: shake_sim::consolidate::Scheme,
 }
 
@@ -145,60 +145,61 @@ fn is_serial(s: &shake_sim::consolidate::Scheme) -> bool {
     *s == shake_sim::consolidate::Scheme::Serial
 }
 
-/// The consolidation scheme by its name, as scenes spell it.
-mod scheme_name {
-    use serde::{Deserialize, Deserializer, Serializer};
-    use shake_sim::consolidate::Scheme;
-
-    pub fn serialize<S: Serializer>(m: &Scheme, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(m.name())
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Scheme, D::Error> {
-        let name = String::deserialize(d)?;
-        super::scheme_of(&name).ok_or_else(|| {
-            serde::de::Error::custom(format!(
-                "mc = {name:?}: must be \"serial\" or \"checkerboard\""
-            ))
-        })
-    }
-}
-
-/// A consolidation scheme by name.
-fn scheme_of(name: &str) -> Option<shake_sim::consolidate::Scheme> {
-    use shake_sim::consolidate::Scheme::*;
-    [Serial, Checkerboard]
-        .into_iter()
-        .find(|m| m.name() == name)
-}
-
 fn queue() -> shake_sim::StabilizationRule {
     shake_sim::StabilizationRule::Queue
 }
 
-/// The rule by its name in manifests, as scenes spell it.
-mod rule_name {
-    use serde::{Deserialize, Deserializer, Serializer};
-    use shake_sim::StabilizationRule;
+/// A stage choice that scenes and manifests spell by name: the
+/// stabilization rule and the consolidation scheme.
+trait Named: Copy + 'static {
+    /// The stage key it is given by.
+    const KEY: &'static str;
+    /// Every choice, in the order the errors list them.
+    const ALL: &'static [Self];
+    /// The choice's name, as scenes spell it.
+    fn name(self) -> &'static str;
+}
 
-    pub fn serialize<S: Serializer>(r: &StabilizationRule, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(r.name())
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<StabilizationRule, D::Error> {
-        let name = String::deserialize(d)?;
-        super::rule_of(&name).ok_or_else(|| {
-            serde::de::Error::custom(format!(
-                "stabilization = {name:?}: must be \"passes\" or \"queue\""
-            ))
-        })
+impl Named for shake_sim::StabilizationRule {
+    const KEY: &'static str = "stabilization";
+    const ALL: &'static [Self] = &[Self::Passes, Self::Queue];
+    fn name(self) -> &'static str {
+        self.name()
     }
 }
 
-/// A stabilization rule by name.
-fn rule_of(name: &str) -> Option<shake_sim::StabilizationRule> {
-    use shake_sim::StabilizationRule::*;
-    [Passes, Queue].into_iter().find(|r| r.name() == name)
+impl Named for shake_sim::consolidate::Scheme {
+    const KEY: &'static str = "mc";
+    const ALL: &'static [Self] = &[Self::Serial, Self::Checkerboard];
+    fn name(self) -> &'static str {
+        self.name()
+    }
+}
+
+/// The choice of that name.
+fn by_name<T: Named>(name: &str) -> Option<T> {
+    T::ALL.iter().copied().find(|c| c.name() == name)
+}
+
+/// The error of a name that is none of the choices, for `key`.
+fn not_a_choice<T: Named>(key: &str, name: &str) -> String {
+    let names: Vec<String> = T::ALL.iter().map(|c| format!("{:?}", c.name())).collect();
+    format!("{key} = {name:?}: must be {}", names.join(" or "))
+}
+
+/// A [`Named`] choice in manifests, by its name.
+mod named {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<T: super::Named, S: Serializer>(c: &T, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(c.name())
+    }
+
+    pub fn deserialize<'de, T: super::Named, D: Deserializer<'de>>(d: D) -> Result<T, D::Error> {
+        let name = String::deserialize(d)?;
+        super::by_name(&name)
+            .ok_or_else(|| serde::de::Error::custom(super::not_a_choice::<T>(T::KEY, &name)))
+    }
 }
 
 /// A validated scene.
@@ -417,20 +418,20 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
         }
         let stabilization = match r.stabilization.as_deref() {
             None => shake_sim::StabilizationRule::Passes,
-            Some(name) => rule_of(name).ok_or_else(|| {
-                anyhow!(
-                    "{} = {name:?}: must be \"passes\" or \"queue\"",
-                    key("stabilization")
-                )
+            Some(name) => by_name(name).ok_or_else(|| {
+                anyhow!(not_a_choice::<shake_sim::StabilizationRule>(
+                    &key("stabilization"),
+                    name
+                ))
             })?,
         };
         let mc = match r.mc.as_deref() {
             None => shake_sim::consolidate::Scheme::Serial,
-            Some(name) => scheme_of(name).ok_or_else(|| {
-                anyhow!(
-                    "{} = {name:?}: must be \"serial\" or \"checkerboard\"",
-                    key("mc")
-                )
+            Some(name) => by_name(name).ok_or_else(|| {
+                anyhow!(not_a_choice::<shake_sim::consolidate::Scheme>(
+                    &key("mc"),
+                    name
+                ))
             })?,
         };
         if mc == shake_sim::consolidate::Scheme::Checkerboard

@@ -35,6 +35,7 @@ use crate::consolidate::{Consolidation, draw_trial};
 use crate::phase::ConsolidationReport;
 use crate::rng::{Stream, stream};
 use packing_core::geometry::Vec3;
+use packing_core::grid::counting_order;
 use rand::RngExt;
 use rayon::prelude::*;
 
@@ -151,26 +152,6 @@ struct Board {
     /// Where each (domain, band) run starts in `ids` and `pos`:
     /// `start[9 k + b]` (9 m^2 + 1 entries).
     start: Vec<usize>,
-}
-
-/// A counting sort: the indices of `keys` ordered by key (ties in index
-/// order), and where each key's run starts in that order (`bins + 1`
-/// entries). What the board, a domain's bands and its cells are sorted by.
-fn counting_order(keys: &[usize], bins: usize) -> (Vec<u32>, Vec<usize>) {
-    let mut start = vec![0usize; bins + 1];
-    for &k in keys {
-        start[k + 1] += 1;
-    }
-    for b in 0..bins {
-        start[b + 1] += start[b];
-    }
-    let mut fill = start.clone();
-    let mut order = vec![0u32; keys.len()];
-    for (i, &k) in keys.iter().enumerate() {
-        order[fill[k]] = i as u32;
-        fill[k] += 1;
-    }
-    (order, start)
 }
 
 /// The band of a coordinate `t` of a domain's frame (in `[0, w)`): 0 within
