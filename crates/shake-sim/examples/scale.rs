@@ -1,6 +1,7 @@
 //! The shake cycle against the bed's size (issue #14): `cargo run --release
 //! -p shake-sim --example scale -- [N ...] [--trials-per-sphere K]
-//! [--threads T]` (default N = 1300 20000 100000, K = 200).
+//! [--threads T] [--only serial|checkerboard]` (default N = 1300 20000
+//! 100000, K = 200; `--only` runs one scheme, for a profile).
 //!
 //! For each N, a bed at the paper's depth (N / L^2 = 1300 / 64, so L = 8,
 //! 31.4, 70.2 for the defaults) is deposited, dilated at eps = 0.5, then
@@ -40,6 +41,7 @@ fn main() {
     let mut per_sphere = 200u64;
     let mut threads = 0usize;
     let mut paper_stop = false;
+    let mut only: Option<Scheme> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -50,6 +52,13 @@ fn main() {
                     .expect("--trials-per-sphere K")
             }
             "--paper-stop" => paper_stop = true,
+            "--only" => {
+                only = match args.next().as_deref() {
+                    Some("serial") => Some(Scheme::Serial),
+                    Some("checkerboard") => Some(Scheme::Checkerboard),
+                    _ => panic!("--only serial|checkerboard"),
+                }
+            }
             "--threads" => {
                 threads = args
                     .next()
@@ -141,9 +150,21 @@ fn main() {
             );
             (rate, b)
         };
-        let (serial, after) = rate(Scheme::Serial);
-        let (checker, _) = rate(Scheme::Checkerboard);
-        bed = after;
+        // A scheme left out by `--only` shows as NaN.
+        let run = |scheme: Scheme| {
+            if only.is_none_or(|o| o == scheme) {
+                rate(scheme)
+            } else {
+                (f64::NAN, bed.clone())
+            }
+        };
+        let (serial, after) = run(Scheme::Serial);
+        let (checker, after_checker) = run(Scheme::Checkerboard);
+        bed = if only == Some(Scheme::Checkerboard) {
+            after_checker
+        } else {
+            after
+        };
         let t = Instant::now();
         Stabilization {
             rule: StabilizationRule::Passes,

@@ -136,17 +136,42 @@ pub struct Trial {
 /// a trial by the old list, as this phase once did, can miss a sphere as
 /// close as `1 - sqrt(3) d`: at d = 0.2 the paper's bed broke at cycle 28.)
 ///
-/// Each list entry carries the periodic shift (a multiple of L in x and y)
-/// that brings the neighbour's unwrapped position next to the sphere's.
+/// **Layout.** At large N every trial picks a sphere the cache does not
+/// hold, so what a trial reads is laid out to cost as few misses as
+/// possible (issue #14): one record per sphere of whole 64-byte lines in one
+/// flat array, holding the list's length, the reference (as `f32`: any
+/// point serves as a reference so long as the lists and the grid are made
+/// from that same point, and the record stays one line) and the list. A
+/// list entry is the neighbour's number alone where the box is more than
+/// twice as wide as the reach of a list (`1 + 2 s`, see [`Neighbours::narrow`]):
+/// the periodic shift (a multiple of L in x and y) that brings the
+/// neighbour's unwrapped position next to the sphere's is then the one that
+/// rounds their separation to the nearest period, computed when it is
+/// needed. In a narrower box a neighbour can be listed at two images, and an
+/// entry carries its shift in a second slot.
 struct Neighbours {
     bbox: packing_core::PeriodicBox,
     /// The skin of these lists (see [`skin_for`]).
     skin: f64,
-    /// Per sphere: (neighbour, periods to add to its unwrapped x and y).
-    lists: Vec<Vec<(u32, [i16; 2])>>,
-    refs: Vec<Vec3>,
+    /// Whether entries carry their shifts (two slots an entry, see the
+    /// layout above).
+    wide: bool,
+    /// The records: sphere i's starts at `base + i * stride`, on a line.
+    slots: Vec<u32>,
+    base: usize,
+    /// Slots per record, a multiple of [`LINE`]; grown when a list outgrows it.
+    stride: usize,
     grid: packing_core::CellGrid,
+    /// A list being made (kept to save an allocation per refresh).
+    scratch: Vec<u32>,
 }
+
+/// `u32` slots in a 64-byte cache line.
+const LINE: usize = 16;
+
+/// Slots of a record before its entries: the list's length in slots, then
+/// the reference's x, y and z as `f32` bits.
+const HEAD: usize = 4;
 
 /// Whether a sphere at `r` overlaps the sphere at unwrapped `q` shifted by
 /// `shift` periods in x and y: the one pair test of the phase, so that the
@@ -161,7 +186,37 @@ fn overlaps_at(r: &Vec3, q: &Vec3, shift: [f64; 2], l: f64) -> bool {
     dx * dx + dy * dy + dz * dz < 1.0
 }
 
+/// The nearest whole number to `t`, for `t` at least 0.01 from a half
+/// (where it is used, see [`Neighbours::narrow`]): a truncating conversion,
+/// which the baseline x86-64 has as one instruction and `f64::round` does
+/// not. (A zero may come out as +0 where `round` gives -0: the pair test
+/// squares what it subtracts from, so its decision is the same.)
+#[inline]
+fn nearest_period(t: f64) -> f64 {
+    (t + 0.5f64.copysign(t)) as i64 as f64
+}
+
+/// A shift of whole periods in x and y in one slot.
+#[inline]
+fn pack_shift(s: [i16; 2]) -> u32 {
+    (s[0] as u16 as u32) | ((s[1] as u16 as u32) << 16)
+}
+
+#[inline]
+fn unpack_shift(v: u32) -> [f64; 2] {
+    [(v as u16 as i16) as f64, ((v >> 16) as u16 as i16) as f64]
+}
+
 impl Neighbours {
+    /// Whether a box of side `l` is too narrow for entries without shifts
+    /// under skin `s`: a listed neighbour of a sphere within `s / 2` of its
+    /// reference is within `1 + 2 s` of it, so where that is below half the
+    /// box (with 0.01 to spare for round-off) there is one image in reach and
+    /// the nearest period is its shift.
+    fn narrow(l: f64, s: f64) -> bool {
+        2.0 * (1.0 + 2.0 * s + SEARCH_MARGIN) + 0.02 >= l
+    }
+
     fn wrapped(&self, u: &Vec3) -> Vec3 {
         Vec3::new(
             self.bbox.wrap_coord(u.x).0,
@@ -170,8 +225,14 @@ impl Neighbours {
         )
     }
 
+    /// The reference that stands for a sphere at `u` (see the layout).
+    fn reference_at(u: &Vec3) -> Vec3 {
+        Vec3::new(u.x as f32 as f64, u.y as f32 as f64, u.z as f32 as f64)
+    }
+
     fn build(bbox: packing_core::PeriodicBox, upos: &[Vec3], skin: f64) -> Self {
-        let wrapped: Vec<Vec3> = upos
+        let refs: Vec<Vec3> = upos.iter().map(Self::reference_at).collect();
+        let wrapped: Vec<Vec3> = refs
             .iter()
             .map(|u| Vec3::new(bbox.wrap_coord(u.x).0, bbox.wrap_coord(u.y).0, u.z))
             .collect();
@@ -179,74 +240,208 @@ impl Neighbours {
         let mut nb = Self {
             bbox,
             skin,
-            lists: vec![Vec::new(); upos.len()],
-            refs: upos.to_vec(),
+            wide: Self::narrow(bbox.length(), skin),
+            slots: Vec::new(),
+            base: 0,
+            stride: 0,
             grid,
+            scratch: Vec::new(),
         };
-        for i in 0..upos.len() {
-            let found = nb.query(i);
-            nb.lists[i] = found;
+        // The lists first (flat, with their ends), to size the records.
+        let (mut flat, mut ends) = (Vec::new(), Vec::with_capacity(upos.len()));
+        for (i, r) in refs.iter().enumerate() {
+            nb.query(i, r, &refs, &mut flat);
+            ends.push(flat.len());
+        }
+        let longest = (0..upos.len())
+            .map(|i| ends[i] - if i == 0 { 0 } else { ends[i - 1] })
+            .max()
+            .unwrap_or(0);
+        nb.lay_out(upos.len(), longest);
+        for (i, r) in refs.iter().enumerate() {
+            let from = if i == 0 { 0 } else { ends[i - 1] };
+            nb.set_reference(i, r);
+            nb.set_list(i, &flat[from..ends[i]]);
         }
         nb
+    }
+
+    /// Allocates empty records for `n` spheres with room for `slots` entry
+    /// slots each and a little more (a list grows as the bed compacts).
+    fn lay_out(&mut self, n: usize, slots: usize) {
+        self.stride = (HEAD + slots + slots / 4).div_ceil(LINE).max(1) * LINE;
+        self.slots = vec![0; n * self.stride + LINE];
+        self.base = self.slots.as_ptr().align_offset(64).min(LINE - 1);
+    }
+
+    /// Lays the records out again with room for at least `slots` entry slots.
+    fn grow(&mut self, slots: usize) {
+        let n = self.len();
+        let old: Vec<(Vec3, Vec<u32>)> = (0..n)
+            .map(|i| (self.reference(i), self.entries(i).to_vec()))
+            .collect();
+        self.lay_out(n, slots.max(self.stride - HEAD));
+        for (i, (r, e)) in old.iter().enumerate() {
+            self.set_reference(i, r);
+            self.set_list(i, e);
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.slots
+            .len()
+            .saturating_sub(LINE)
+            .checked_div(self.stride)
+            .unwrap_or(0)
+    }
+
+    #[inline]
+    fn start(&self, i: usize) -> usize {
+        self.base + i * self.stride
+    }
+
+    #[inline]
+    fn reference(&self, i: usize) -> Vec3 {
+        let s = &self.slots[self.start(i)..];
+        Vec3::new(
+            f32::from_bits(s[1]) as f64,
+            f32::from_bits(s[2]) as f64,
+            f32::from_bits(s[3]) as f64,
+        )
+    }
+
+    /// Sets sphere i's reference to `r`, which must be one of
+    /// [`Self::reference_at`] (exactly an `f32` in each coordinate).
+    fn set_reference(&mut self, i: usize, r: &Vec3) {
+        let s = self.start(i);
+        self.slots[s + 1] = (r.x as f32).to_bits();
+        self.slots[s + 2] = (r.y as f32).to_bits();
+        self.slots[s + 3] = (r.z as f32).to_bits();
+    }
+
+    /// Sphere i's list: neighbours, or (neighbour, shift) pairs where `wide`.
+    #[inline]
+    fn entries(&self, i: usize) -> &[u32] {
+        let s = self.start(i);
+        &self.slots[s + HEAD..s + HEAD + self.slots[s] as usize]
+    }
+
+    fn set_list(&mut self, i: usize, e: &[u32]) {
+        if HEAD + e.len() > self.stride {
+            self.grow(e.len());
+        }
+        let s = self.start(i);
+        self.slots[s] = e.len() as u32;
+        self.slots[s + HEAD..s + HEAD + e.len()].copy_from_slice(e);
+    }
+
+    /// Adds the entry `e` (one slot, or two where `wide`) to sphere i's list.
+    fn push(&mut self, i: usize, e: &[u32]) {
+        let s = self.start(i);
+        let len = self.slots[s] as usize;
+        if HEAD + len + e.len() > self.stride {
+            self.grow(len + e.len());
+            return self.push(i, e);
+        }
+        self.slots[s + HEAD + len..s + HEAD + len + e.len()].copy_from_slice(e);
+        self.slots[s] = (len + e.len()) as u32;
+    }
+
+    /// Takes every entry of sphere j out of sphere i's list (where `wide`,
+    /// j may be listed at two images).
+    fn remove(&mut self, i: usize, j: u32) {
+        let w = if self.wide { 2 } else { 1 };
+        let s = self.start(i) + HEAD;
+        let mut len = self.slots[s - HEAD] as usize;
+        let mut k = 0;
+        while k < len {
+            if self.slots[s + k] == j {
+                // The last entry takes its place (the order of a list
+                // changes no decision).
+                len -= w;
+                self.slots.copy_within(s + len..s + len + w, s + k);
+            } else {
+                k += w;
+            }
+        }
+        self.slots[s - HEAD] = len as u32;
     }
 
     /// The periods to add to sphere j's unwrapped position to bring it next
     /// to the image of its reference found at `q`, relative to the point `c`
     /// (unwrapped) whose wrapped copy `wc` the query was centred on.
     #[inline]
-    fn shift_of(&self, j: usize, q: Vec3, wc: Vec3, c: Vec3) -> [i16; 2] {
+    fn shift_of(&self, rj: Vec3, q: Vec3, wc: Vec3, c: Vec3) -> [i16; 2] {
         let l = self.bbox.length();
-        let s = (q - wc) + c - self.refs[j];
+        let s = (q - wc) + c - rj;
         [(s.x / l).round() as i16, (s.y / l).round() as i16]
     }
 
-    /// The spheres whose references are within `1 + skin` of `refs[i]`, with shifts.
-    fn query(&self, i: usize) -> Vec<(u32, [i16; 2])> {
-        let ri = self.refs[i];
-        let wi = self.wrapped(&ri);
-        let mut out = Vec::with_capacity(16);
+    /// Appends to `out` the entries of the spheres whose references (`refs`
+    /// while building, else the records') are within `1 + skin` of sphere
+    /// i's reference `ri`.
+    fn query(&self, i: usize, ri: &Vec3, refs: &[Vec3], out: &mut Vec<u32>) {
+        let wi = self.wrapped(ri);
         self.grid
             .for_each_within(wi, 1.0 + self.skin + SEARCH_MARGIN, |j, q, _| {
                 if j as usize != i {
-                    out.push((j, self.shift_of(j as usize, q, wi, ri)));
+                    out.push(j);
+                    if self.wide {
+                        let rj = refs
+                            .get(j as usize)
+                            .copied()
+                            .unwrap_or_else(|| self.reference(j as usize));
+                        out.push(pack_shift(self.shift_of(rj, q, wi, *ri)));
+                    }
                 }
             });
-        out
     }
 
-    /// Moves sphere i's reference to `u` and recomputes its neighbours.
+    /// Moves sphere i's reference to stand for `u` and recomputes its
+    /// neighbours.
     fn refresh(&mut self, i: usize, u: Vec3) {
-        for (j, _) in std::mem::take(&mut self.lists[i]) {
-            self.lists[j as usize].retain(|e| e.0 as usize != i);
+        let w = if self.wide { 2 } else { 1 };
+        let mut list = std::mem::take(&mut self.scratch);
+        list.clear();
+        list.extend_from_slice(self.entries(i));
+        for e in list.chunks_exact(w) {
+            self.remove(e[0] as usize, i as u32);
         }
-        self.refs[i] = u;
-        let w = self.wrapped(&u);
-        self.grid.update(i as u32, &w);
-        let found = self.query(i);
-        for &(j, s) in &found {
-            self.lists[j as usize].push((i as u32, [-s[0], -s[1]]));
+        let r = Self::reference_at(&u);
+        self.set_reference(i, &r);
+        let wr = self.wrapped(&r);
+        self.grid.update(i as u32, &wr);
+        list.clear();
+        self.query(i, &r, &[], &mut list);
+        for e in list.chunks_exact(w) {
+            if self.wide {
+                let [sx, sy] = unpack_shift(e[1]);
+                let back = pack_shift([-(sx as i16), -(sy as i16)]);
+                self.push(e[0] as usize, &[i as u32, back]);
+            } else {
+                self.push(e[0] as usize, &[i as u32]);
+            }
         }
-        self.lists[i] = found;
+        self.set_list(i, &list);
+        self.scratch = list;
     }
 
-    /// Reads what the trials `ahead` will read (each sphere's position,
-    /// reference and list, then its neighbours' positions), level by level,
-    /// so that the loads of one level are in flight together. Changes
-    /// nothing; only warms the cache.
+    /// Reads what the trials `ahead` will read (each sphere's position and
+    /// record, then its neighbours' positions), level by level, so that the
+    /// loads of one level are in flight together. Changes nothing; only
+    /// warms the cache.
     fn touch(&self, ahead: &[(u64, usize, Vec3)], upos: &[Vec3]) {
         let mut sum = 0.0;
+        let mut len = 0u32;
         for &(_, i, _) in ahead {
-            sum += upos[i].z + self.refs[i].z + self.lists[i].len() as f64;
+            sum += upos[i].z;
+            len = len.wrapping_add(self.slots[self.start(i)]);
         }
-        std::hint::black_box(sum);
-        let mut ids = 0u32;
+        std::hint::black_box((sum, len));
+        let w = if self.wide { 2 } else { 1 };
         for &(_, i, _) in ahead {
-            ids ^= self.lists[i].first().map_or(0, |e| e.0);
-        }
-        std::hint::black_box(ids);
-        for &(_, i, _) in ahead {
-            for &(j, _) in &self.lists[i] {
-                sum += upos[j as usize].z;
+            for e in self.entries(i).chunks_exact(w) {
+                sum += upos[e[0] as usize].z;
             }
         }
         std::hint::black_box(sum);
@@ -257,9 +452,21 @@ impl Neighbours {
     #[inline]
     fn overlaps_listed(&self, i: usize, r: &Vec3, upos: &[Vec3]) -> bool {
         let l = self.bbox.length();
-        self.lists[i]
-            .iter()
-            .any(|&(j, s)| overlaps_at(r, &upos[j as usize], [s[0] as f64, s[1] as f64], l))
+        let e = self.entries(i);
+        if self.wide {
+            e.chunks_exact(2)
+                .any(|e| overlaps_at(r, &upos[e[0] as usize], unpack_shift(e[1]), l))
+        } else {
+            let inv_l = 1.0 / l;
+            e.iter().any(|&j| {
+                let q = &upos[j as usize];
+                let shift = [
+                    nearest_period((r.x - q.x) * inv_l),
+                    nearest_period((r.y - q.y) * inv_l),
+                ];
+                overlaps_at(r, q, shift, l)
+            })
+        }
     }
 
     /// Whether sphere i at `r` overlaps any other sphere: the grid of
@@ -274,7 +481,7 @@ impl Neighbours {
         self.grid.find_in_box(wr - half, wr + half, |j, q| {
             let j = j as usize;
             j != i && {
-                let s = self.shift_of(j, q, wr, *r);
+                let s = self.shift_of(self.reference(j), q, wr, *r);
                 overlaps_at(r, &upos[j], [s[0] as f64, s[1] as f64], l)
             }
         })
@@ -331,7 +538,7 @@ impl Consolidation {
                     // The base first: a trial below it needs no neighbour work.
                     let mut within_skin = true;
                     let ok = r.z >= 0.5 && {
-                        within_skin = (r - nb.refs[i]).norm_squared() <= half_skin2;
+                        within_skin = (r - nb.reference(i)).norm_squared() <= half_skin2;
                         if !within_skin && short_steps {
                             // The list cannot vouch for this trial, but a list
                             // made where the sphere is can (moving a reference
@@ -340,7 +547,7 @@ impl Consolidation {
                             // send every outward trial there (15 % of the phase
                             // at d = 0.01).
                             nb.refresh(i, upos[i]);
-                            within_skin = (r - nb.refs[i]).norm_squared() <= half_skin2;
+                            within_skin = (r - nb.reference(i)).norm_squared() <= half_skin2;
                         }
                         !if within_skin {
                             nb.overlaps_listed(i, &r, &upos)
@@ -421,5 +628,37 @@ pub(crate) fn write_back(bed: &mut Bed, upos: &[Vec3]) {
         let (y, iy) = bed.packing.bbox.wrap_coord(u.y);
         bed.packing.pos[i] = Vec3::new(x, y, u.z);
         bed.packing.image[i] = [ix, iy];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_nearest_period_rounds_half_away_from_zero_like_round() {
+        for t in [
+            0.0, 0.3, 0.49, 0.51, 1.2, 1.7, -0.3, -0.49, -0.51, -1.2, -2.7, 12.4,
+        ] {
+            assert_eq!(nearest_period(t), f64::round(t), "t = {t}");
+        }
+        // Only the sign of a zero may differ from `round`'s, which the
+        // squares of the pair test cannot see.
+    }
+
+    #[test]
+    fn a_shift_survives_its_slot() {
+        for s in [[0, 0], [1, -1], [-1, 1], [-3, 2], [i16::MIN, i16::MAX]] {
+            assert_eq!(unpack_shift(pack_shift(s)), [s[0] as f64, s[1] as f64]);
+        }
+    }
+
+    #[test]
+    fn a_box_is_narrow_where_a_list_could_reach_half_of_it() {
+        assert!(!Neighbours::narrow(8.0, SKIN));
+        assert!(Neighbours::narrow(8.0, skin_for(0.5)));
+        assert!(Neighbours::narrow(5.0, skin_for(0.2)));
+        assert!(Neighbours::narrow(3.0, SKIN));
+        assert!(!Neighbours::narrow(3.3, SKIN));
     }
 }

@@ -133,14 +133,18 @@ fn compare(bed: &Bed, c: Consolidation, stream_id: u64) -> (usize, usize) {
 }
 
 /// Every step the scene accepts, from the paper's smallest up to the
-/// largest allowed (d = 1), on the paper's bed dilated at eps = 0.5 and on a
-/// small bed dilated at eps = 0.05 (narrow gaps, crowded lists): one long
+/// largest allowed (d = 1), on the paper's bed dilated at eps = 0.5, on a
+/// small bed dilated at eps = 0.05 (narrow gaps, crowded lists) and on a bed
+/// in the narrowest box (lists with shifts, neighbours at two images): one long
 /// batch each, and for the larger steps the phase run to its own stop.
 #[test]
 fn every_decision_matches_a_check_against_every_sphere() {
     let beds = [
         ("N 1300, L 8, eps 0.5", dilated_bed(1300, 8.0, 0.5, 1)),
         ("N 300, L 5, eps 0.05", dilated_bed(300, 5.0, 0.05, 2)),
+        // The narrowest box a scene takes: the lists there carry shifts, and
+        // at d = 0.2 and above a neighbour is listed at two images.
+        ("N 150, L 3, eps 0.5", dilated_bed(150, 3.0, 0.5, 4)),
     ];
     let steps = [0.001, 0.01, 0.05, 0.2, 0.5, 1.0];
     // (checked, accepted) per step, over both beds.
