@@ -187,13 +187,18 @@ fn overlaps_at(r: &Vec3, q: &Vec3, shift: [f64; 2], l: f64) -> bool {
 }
 
 /// The nearest whole number to `t`, for `t` at least 0.01 from a half
-/// (where it is used, see [`Neighbours::narrow`]): a truncating conversion,
-/// which the baseline x86-64 has as one instruction and `f64::round` does
-/// not. (A zero may come out as +0 where `round` gives -0: the pair test
-/// squares what it subtracts from, so its decision is the same.)
+/// (where it is used, see [`Neighbours::narrow`]) and below 2^51 in size:
+/// two additions, where `f64::round` is a library call on the baseline
+/// x86-64 and a conversion to an integer and back is slower in the hot loop
+/// (1.2-1.3e7 against 1.45-1.5e7 trials/s at N = 1300, this machine). (A
+/// zero may come out as +0 where `round` gives -0: the pair test squares
+/// what it subtracts from, so its decision is the same.)
 #[inline]
 fn nearest_period(t: f64) -> f64 {
-    (t + 0.5f64.copysign(t)) as i64 as f64
+    // 1.5 * 2^52: adding it leaves no fraction bits, so the sum is rounded
+    // to a whole number (to nearest), and taking it away again is exact.
+    const WHOLE: f64 = 6_755_399_441_055_744.0;
+    (t + WHOLE) - WHOLE
 }
 
 /// A shift of whole periods in x and y in one slot.
