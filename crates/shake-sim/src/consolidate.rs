@@ -405,30 +405,54 @@ impl Neighbours {
     /// Moves sphere i's reference to stand for `u` and recomputes its
     /// neighbours.
     fn refresh(&mut self, i: usize, u: Vec3) {
-        let w = if self.wide { 2 } else { 1 };
         let mut list = std::mem::take(&mut self.scratch);
         list.clear();
-        list.extend_from_slice(self.entries(i));
-        for e in list.chunks_exact(w) {
-            self.remove(e[0] as usize, i as u32);
-        }
         let r = Self::reference_at(&u);
-        self.set_reference(i, &r);
-        let wr = self.wrapped(&r);
-        self.grid.update(i as u32, &wr);
-        list.clear();
-        self.query(i, &r, &[], &mut list);
-        for e in list.chunks_exact(w) {
-            if self.wide {
+        if self.wide {
+            // Every entry out, every entry in (a neighbour may be listed at
+            // two images, each with its shift).
+            list.extend_from_slice(self.entries(i));
+            for e in list.chunks_exact(2) {
+                self.remove(e[0] as usize, i as u32);
+            }
+            self.move_reference(i, &r);
+            list.clear();
+            self.query(i, &r, &[], &mut list);
+            for e in list.chunks_exact(2) {
                 let [sx, sy] = unpack_shift(e[1]);
                 let back = pack_shift([-(sx as i16), -(sy as i16)]);
                 self.push(e[0] as usize, &[i as u32, back]);
-            } else {
-                self.push(e[0] as usize, &[i as u32]);
+            }
+        } else {
+            // Only the neighbours that come or go have their lists touched:
+            // most of a refreshed list is the list it replaces, and each
+            // list touched is a cache miss at large N.
+            self.move_reference(i, &r);
+            self.query(i, &r, &[], &mut list);
+            let s = self.start(i);
+            let old_len = self.slots[s] as usize;
+            for k in 0..old_len {
+                let j = self.slots[s + HEAD + k];
+                if !list.contains(&j) {
+                    self.remove(j as usize, i as u32);
+                }
+            }
+            for &j in &list {
+                if !self.entries(i).contains(&j) {
+                    self.push(j as usize, &[i as u32]);
+                }
             }
         }
         self.set_list(i, &list);
         self.scratch = list;
+    }
+
+    /// Sets sphere i's reference to `r` (one of [`Self::reference_at`]) in
+    /// its record and in the grid of references.
+    fn move_reference(&mut self, i: usize, r: &Vec3) {
+        self.set_reference(i, r);
+        let wr = self.wrapped(r);
+        self.grid.update(i as u32, &wr);
     }
 
     /// Reads what the trials `ahead` will read (each sphere's position and
