@@ -140,8 +140,10 @@ pub struct Trial {
 /// hold, so what a trial reads is laid out to cost as few misses as
 /// possible (issue #14): one record per sphere of whole 64-byte lines in one
 /// flat array, holding the list's length, the reference (as `f32`: any
-/// point serves as a reference so long as the lists and the grid are made
-/// from that same point, and the record stays one line) and the list. A
+/// point within half a skin of the sphere serves as a reference so long as
+/// the lists and the grid are made from that same point, which rounding to
+/// `f32` keeps below [`REF_LIMIT`]; and the record stays one line) and the
+/// list, symmetric (j on i's list exactly when i is on j's). A
 /// list entry is the neighbour's number alone where the box is more than
 /// twice as wide as the reach of a list (`1 + 2 s`, see [`Neighbours::narrow`]):
 /// the periodic shift (a multiple of L in x and y) that brings the
@@ -166,6 +168,11 @@ struct Neighbours {
     scratch: Vec<u32>,
 }
 
+/// The largest unwrapped coordinate an `f32` reference stands for: 2^20,
+/// where its rounding is at most 0.11 (a sphere would have to cross 5,000
+/// boxes of side 200 to get there).
+const REF_LIMIT: f64 = 1_048_576.0;
+
 /// `u32` slots in a 64-byte cache line.
 const LINE: usize = 16;
 
@@ -186,7 +193,7 @@ fn overlaps_at(r: &Vec3, q: &Vec3, shift: [f64; 2], l: f64) -> bool {
     dx * dx + dy * dy + dz * dz < 1.0
 }
 
-/// The nearest whole number to `t`, for `t` at least 0.01 from a half
+/// The nearest whole number to `t`, for `t` at least `0.01 / L` from a half
 /// (where it is used, see [`Neighbours::narrow`]) and below 2^51 in size:
 /// two additions, where `f64::round` is a library call on the baseline
 /// x86-64 and a conversion to an integer and back is slower in the hot loop
@@ -230,8 +237,15 @@ impl Neighbours {
         )
     }
 
-    /// The reference that stands for a sphere at `u` (see the layout).
+    /// The reference that stands for a sphere at `u` (see the layout):
+    /// within `sqrt(3) 2^-24 |u|` of it, so within half of any skin
+    /// ([`SKIN`] at least) wherever the coordinates are below [`REF_LIMIT`].
     fn reference_at(u: &Vec3) -> Vec3 {
+        assert!(
+            u.x.abs() < REF_LIMIT && u.y.abs() < REF_LIMIT && u.z.abs() < REF_LIMIT,
+            "a sphere's unwrapped centre {u:?} is beyond {REF_LIMIT}, where an f32 reference \
+             is too coarse for the neighbour lists"
+        );
         Vec3::new(u.x as f32 as f64, u.y as f32 as f64, u.z as f32 as f64)
     }
 
@@ -252,21 +266,50 @@ impl Neighbours {
             grid,
             scratch: Vec::new(),
         };
-        // The lists first (flat, with their ends), to size the records.
-        let (mut flat, mut ends) = (Vec::new(), Vec::with_capacity(upos.len()));
+        // Every sphere's query first (flat, with their ends). A pair is then
+        // taken from the query of its lower-numbered sphere and entered
+        // both ways, so that the lists are symmetric, which the refresh
+        // relies on: across the periodic boundary a query's distance test
+        // can differ in its last bit between the two directions.
+        let n = upos.len();
+        let w = if nb.wide { 2 } else { 1 };
+        let (mut flat, mut ends) = (Vec::new(), Vec::with_capacity(n));
         for (i, r) in refs.iter().enumerate() {
             nb.query(i, r, &refs, &mut flat);
             ends.push(flat.len());
         }
-        let longest = (0..upos.len())
-            .map(|i| ends[i] - if i == 0 { 0 } else { ends[i - 1] })
-            .max()
-            .unwrap_or(0);
-        nb.lay_out(upos.len(), longest);
+        let found = |i: usize| &flat[if i == 0 { 0 } else { ends[i - 1] }..ends[i]];
+        let mut start = vec![0usize; n + 1];
+        for i in 0..n {
+            for e in found(i).chunks_exact(w).filter(|e| e[0] as usize > i) {
+                start[i + 1] += w;
+                start[e[0] as usize + 1] += w;
+            }
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let longest = (0..n).map(|i| start[i + 1] - start[i]).max().unwrap_or(0);
+        let mut fill = start.clone();
+        let mut lists = vec![0u32; start[n]];
+        for i in 0..n {
+            for e in found(i).chunks_exact(w).filter(|e| e[0] as usize > i) {
+                let j = e[0] as usize;
+                lists[fill[i]] = e[0];
+                lists[fill[j]] = i as u32;
+                if nb.wide {
+                    let [sx, sy] = unpack_shift(e[1]);
+                    lists[fill[i] + 1] = e[1];
+                    lists[fill[j] + 1] = pack_shift([-(sx as i16), -(sy as i16)]);
+                }
+                fill[i] += w;
+                fill[j] += w;
+            }
+        }
+        nb.lay_out(n, longest);
         for (i, r) in refs.iter().enumerate() {
-            let from = if i == 0 { 0 } else { ends[i - 1] };
             nb.set_reference(i, r);
-            nb.set_list(i, &flat[from..ends[i]]);
+            nb.set_list(i, &lists[start[i]..start[i + 1]]);
         }
         nb
     }
@@ -665,7 +708,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_nearest_period_rounds_half_away_from_zero_like_round() {
+    fn the_nearest_period_is_round_away_from_halves() {
         for t in [
             0.0, 0.3, 0.49, 0.51, 1.2, 1.7, -0.3, -0.49, -0.51, -1.2, -2.7, 12.4,
         ] {
@@ -723,7 +766,7 @@ mod tests {
             for sx in kx - 2..=kx + 2 {
                 for sy in ky - 2..=ky + 2 {
                     let d = ri - rj - Vec3::new(l * sx as f64, l * sy as f64, 0.0);
-                    if d.norm() < 1.0 + nb.skin {
+                    if d.norm_squared() <= (1.0 + nb.skin + SEARCH_MARGIN).powi(2) {
                         out.push((j as u32, [sx, sy]));
                     }
                 }
@@ -741,7 +784,14 @@ mod tests {
     #[test]
     fn the_records_hold_every_neighbour_within_the_skin_and_no_other() {
         use rand::{RngExt, SeedableRng};
-        for (l, skin, n) in [(3.0, 0.8, 60), (8.0, SKIN, 400), (8.0, 1.2, 300)] {
+        // L = 9.9: a box where a query's distance test across the boundary
+        // can differ in its last bit between the two directions.
+        for (l, skin, n) in [
+            (3.0, 0.8, 60),
+            (8.0, SKIN, 400),
+            (8.0, 1.2, 300),
+            (9.9, SKIN, 600),
+        ] {
             let bbox = packing_core::PeriodicBox::new(l).unwrap();
             let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(l as u64);
             let height = n as f64 / (l * l);
@@ -769,8 +819,30 @@ mod tests {
                 pos[i] = u;
                 nb.refresh(i, u);
                 if step % 500 == 0 || step == 2999 {
-                    for k in 0..n {
-                        assert_eq!(listed(&nb, k), every_neighbour(&nb, k), "L {l}, sphere {k}");
+                    for (k, p) in pos.iter().enumerate() {
+                        let r = nb.reference(k);
+                        let q = Neighbours::reference_at(p);
+                        assert!(
+                            [r.x, r.y, r.z].map(f64::to_bits) == [q.x, q.y, q.z].map(f64::to_bits),
+                            "L {l}, sphere {k}: reference {r:?} for {p:?}"
+                        );
+                        let mine = listed(&nb, k);
+                        assert_eq!(mine, every_neighbour(&nb, k), "L {l}, sphere {k}");
+                        // Symmetric: k on each neighbour's list at the
+                        // opposite shift.
+                        for &(j, [sx, sy]) in &mine {
+                            assert!(
+                                listed(&nb, j as usize).contains(&(k as u32, [-sx, -sy])),
+                                "L {l}: {j} on {k}'s list, not {k} on {j}'s"
+                            );
+                        }
+                    }
+                    if nb.wide && l < 3.5 {
+                        let twice = (0..n).any(|k| {
+                            let m = listed(&nb, k);
+                            m.windows(2).any(|w| w[0].0 == w[1].0)
+                        });
+                        assert!(twice, "L {l}: no neighbour listed at two images");
                     }
                 }
             }

@@ -147,7 +147,7 @@ fn every_decision_matches_a_check_against_every_sphere() {
         ("N 150, L 3, eps 0.5", dilated_bed(150, 3.0, 0.5, 4)),
     ];
     let steps = [0.001, 0.01, 0.05, 0.2, 0.5, 1.0];
-    // (checked, accepted) per step, over both beds.
+    // (checked, accepted) per step, over the beds.
     let mut made = [(0usize, 0usize); 6];
     for (b, (name, bed)) in beds.iter().enumerate() {
         let n = bed.packing.len() as u64;
