@@ -219,6 +219,13 @@ fn unpack_shift(v: u32) -> [f64; 2] {
     [(v as u16 as i16) as f64, ((v >> 16) as u16 as i16) as f64]
 }
 
+/// The packed shift of the other sphere of a pair: the opposite periods.
+#[inline]
+fn reversed_shift(v: u32) -> u32 {
+    let [sx, sy] = unpack_shift(v);
+    pack_shift([-(sx as i16), -(sy as i16)])
+}
+
 impl Neighbours {
     /// Whether a box of side `l` is too narrow for entries without shifts
     /// under skin `s`: a listed neighbour of a sphere within `s / 2` of its
@@ -272,7 +279,7 @@ impl Neighbours {
         // relies on: across the periodic boundary a query's distance test
         // can differ in its last bit between the two directions.
         let n = upos.len();
-        let w = if nb.wide { 2 } else { 1 };
+        let w = nb.width();
         let (mut flat, mut ends) = (Vec::new(), Vec::with_capacity(n));
         for (i, r) in refs.iter().enumerate() {
             nb.query(i, r, &refs, &mut flat);
@@ -298,9 +305,8 @@ impl Neighbours {
                 lists[fill[i]] = e[0];
                 lists[fill[j]] = i as u32;
                 if nb.wide {
-                    let [sx, sy] = unpack_shift(e[1]);
                     lists[fill[i] + 1] = e[1];
-                    lists[fill[j] + 1] = pack_shift([-(sx as i16), -(sy as i16)]);
+                    lists[fill[j] + 1] = reversed_shift(e[1]);
                 }
                 fill[i] += w;
                 fill[j] += w;
@@ -325,14 +331,20 @@ impl Neighbours {
     /// Lays the records out again with room for at least `slots` entry slots.
     fn grow(&mut self, slots: usize) {
         let n = self.len();
-        let old: Vec<(Vec3, Vec<u32>)> = (0..n)
-            .map(|i| (self.reference(i), self.entries(i).to_vec()))
-            .collect();
-        self.lay_out(n, slots.max(self.stride - HEAD));
-        for (i, (r, e)) in old.iter().enumerate() {
-            self.set_reference(i, r);
-            self.set_list(i, e);
+        let (old, old_base, old_stride) = (std::mem::take(&mut self.slots), self.base, self.stride);
+        self.lay_out(n, slots.max(old_stride - HEAD));
+        for i in 0..n {
+            let from = old_base + i * old_stride;
+            let used = HEAD + old[from] as usize;
+            let to = self.start(i);
+            self.slots[to..to + used].copy_from_slice(&old[from..from + used]);
         }
+    }
+
+    /// Slots an entry takes: the neighbour, and its shift where `wide`.
+    #[inline]
+    fn width(&self) -> usize {
+        if self.wide { 2 } else { 1 }
     }
 
     fn len(&self) -> usize {
@@ -398,7 +410,7 @@ impl Neighbours {
     /// Takes every entry of sphere j out of sphere i's list (where `wide`,
     /// j may be listed at two images).
     fn remove(&mut self, i: usize, j: u32) {
-        let w = if self.wide { 2 } else { 1 };
+        let w = self.width();
         let s = self.start(i) + HEAD;
         let mut len = self.slots[s - HEAD] as usize;
         let mut k = 0;
@@ -462,9 +474,7 @@ impl Neighbours {
             list.clear();
             self.query(i, &r, &[], &mut list);
             for e in list.chunks_exact(2) {
-                let [sx, sy] = unpack_shift(e[1]);
-                let back = pack_shift([-(sx as i16), -(sy as i16)]);
-                self.push(e[0] as usize, &[i as u32, back]);
+                self.push(e[0] as usize, &[i as u32, reversed_shift(e[1])]);
             }
         } else {
             // Only the neighbours that come or go have their lists touched:
@@ -510,7 +520,7 @@ impl Neighbours {
             len = len.wrapping_add(self.slots[self.start(i)]);
         }
         std::hint::black_box((sum, len));
-        let w = if self.wide { 2 } else { 1 };
+        let w = self.width();
         for &(_, i, _) in ahead {
             for e in self.entries(i).chunks_exact(w) {
                 sum += upos[e[0] as usize].z;
