@@ -3,26 +3,39 @@
 //! Grubb, Engel and Glotzer, J. Comput. Phys. 254, 27 (2013)), with the
 //! downhill rule of docs/model.md section 5, phase 2.
 //!
-//! **The scheme.** Each batch, the box is cut into `m x m` square domains
-//! in x and y (`m` even, [`domains_per_side`]), the grid shifted by an
-//! offset drawn uniformly in `[0, w)^2` (w = L / m), so that no sphere sits
-//! at a domain edge for long. The domains are coloured by the parities of
-//! their column and row; the four colours are taken in turn, and the
-//! domains of one colour are consolidated at once, each by its own Monte
-//! Carlo: `K n_D` trials (n_D its spheres, K the batch in sweeps), each
-//! picking one of its spheres uniformly and proposing `r + d a` as the
-//! serial phase does; accepted if lower, above the base, overlapping
-//! nothing, **and still inside the domain**. Two domains of one colour are
-//! a whole domain apart (w >= 2), so spheres kept inside them can never
-//! touch, and every sphere they can touch outside lies in the frozen
-//! domains around them: each domain's decisions are exact, and independent
-//! of the others'.
+//! **The board.** The spheres are kept, for the whole phase, in a grid of
+//! cubic cells of side `a = L / n` just over one diameter (`n = floor(L /
+//! (1 + CELL_SLACK))`), each cell holding its spheres' positions in a fixed
+//! number of slots: so many that non-overlapping spheres can never fill
+//! them ([`capacity`]). Every sphere within one diameter of a point lies in
+//! the 3 x 3 x 3 cells around the point's, and a move is written in place
+//! (or into the cell it enters): nothing is binned or gathered again, batch
+//! after batch.
 //!
-//! **Determinism.** A batch draws its offset and a key from the cycle's
-//! stream; domain k of colour c draws from `rng::stream(key, 4 k + c)`. The
-//! domains' results are applied in domain order after each colour, so the
-//! result depends on the scene (through `m`, derived from L) and the seed,
-//! never on the number of threads.
+//! **The scheme.** Each batch, the board's columns are cut into `m x m`
+//! square domains of whole cells (`m` even, [`domains_per_side`]), the cut
+//! shifted by a whole number of cells drawn uniformly in each of x and y,
+//! so that no sphere sits at a domain edge for long. The domains are
+//! coloured by the parities of their column and row; the four colours are
+//! taken in turn, and the domains of one colour are consolidated at once,
+//! each by its own Monte Carlo: `K n_D` trials (n_D its spheres, K the
+//! batch in sweeps), each picking one of its spheres uniformly and
+//! proposing `r + d a` as the serial phase does; accepted if lower, above
+//! the base, overlapping nothing, **and still inside the domain**. Two
+//! domains of one colour are a whole domain apart (at least a cell, wider
+//! than a sphere), so spheres kept inside them can never touch, and a
+//! domain reads no cell beyond the ring of cells around it, which belongs
+//! to frozen domains: each domain's decisions are exact, and independent of
+//! the others'. (The domains of a colour write disjoint cells of one shared
+//! board; its slots are atomics read and written with `Relaxed` ordering,
+//! which compile to plain loads and stores, and the colours are ordered by
+//! rayon's joins.)
+//!
+//! **Determinism.** A batch draws a key and its shift from the cycle's
+//! stream; domain k of colour c draws from `rng::stream(key, 4 k + c)`. A
+//! domain's decisions depend only on the board, its cells' order and its
+//! stream, so the result depends on the scene (through `m` and `n`, derived
+//! from L) and the seed, never on the number of threads.
 //!
 //! **What differs from the serial phase**: the order of trials (domain by
 //! domain, colour by colour, rather than one stream over the bed), and the
@@ -32,47 +45,47 @@
 
 use crate::bed::Bed;
 use crate::consolidate::{Consolidation, draw_trial};
-use crate::phase::ConsolidationReport;
+use crate::phase::{ConsolidationReport, CycleError};
 use crate::rng::{Stream, stream};
 use packing_core::geometry::Vec3;
 use packing_core::grid::counting_order;
 use rand::RngExt;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicI32, AtomicU32, AtomicU64, Ordering::Relaxed};
 
-/// The domain width the scheme aims at: wide enough that the frozen band
-/// around a domain (one diameter) is not most of what it reads, narrow
-/// enough that a bed of 1e4 spheres has tens of domains per colour to share
+/// The domain width the scheme aims at: wide enough that the frozen ring
+/// around a domain (one cell) is not most of what it reads, narrow enough
+/// that a bed of 1e4 spheres has tens of domains per colour to share
 /// between threads.
 pub const TARGET_WIDTH: f64 = 4.0;
 
 /// Domains per side for a box of side `l`: the even number whose width is
 /// nearest [`TARGET_WIDTH`] from above, at least 2 (so one domain per colour
-/// below L = 16). The scheme needs `l >= 4` (domains at least 2 wide).
+/// below L = 16).
 pub fn domains_per_side(l: f64) -> usize {
     (2 * (l / (2.0 * TARGET_WIDTH)).floor() as usize).max(2)
 }
 
-/// The smallest box the scheme takes: two domains of width 2 per side.
+/// The smallest box the scheme takes: two domains per side, each at least
+/// a cell wide and the board at least three cells a side.
 pub const MIN_BOX: f64 = 4.0;
 
-/// A coordinate wrapped into `[0, l)`. (Truncation and its correction for
-/// negative values: `f64::floor` is a library call on the baseline x86-64
-/// target, and this runs for every sphere of every batch.)
-#[inline]
-fn wrap(x: f64, l: f64) -> f64 {
-    let q = x / l;
-    let mut k = q as i64 as f64;
-    if k > q {
-        k -= 1.0;
-    }
-    let w = x - k * l;
-    if w >= l {
-        w - l
-    } else if w < 0.0 {
-        w + l
-    } else {
-        w
-    }
+/// How much wider than a diameter a cell is at least: every sphere within
+/// 1 of a point must lie in the cells next to the point's, even with a
+/// coordinate rounded to the cell beside its own.
+const CELL_SLACK: f64 = 1e-3;
+
+/// The least centre distance the capacity of a cell relies on: a hair
+/// under a diameter, for beds whose contacts are within round-off of it.
+const MIN_DISTANCE: f64 = 1.0 - 1e-3;
+
+/// Slots per cell of side `a`: with the cell cut into `k^3` cubes whose
+/// diagonal `a sqrt(3) / k` is below [`MIN_DISTANCE`], each cube holds at
+/// most one centre, so `k^3` slots always suffice (8 for a side below
+/// 1.153, which every box of L >= 7 gets).
+pub fn capacity(a: f64) -> usize {
+    let k = (a * 3f64.sqrt() / MIN_DISTANCE).floor() as usize + 1;
+    k.pow(3)
 }
 
 /// The consolidation by the checkerboard scheme (see the module).
@@ -80,41 +93,46 @@ pub(crate) fn consolidate(
     c: &Consolidation,
     bed: &mut Bed,
     rng: &mut Stream,
-) -> ConsolidationReport {
+) -> Result<ConsolidationReport, CycleError> {
     let n = bed.packing.len();
     let l = bed.packing.bbox.length();
     assert!(
         l >= MIN_BOX,
         "the checkerboard scheme needs a box of at least {MIN_BOX}"
     );
+    let board = Board::new(bed)?;
     let m = domains_per_side(l);
-    let w = l / m as f64;
+    assert!(m <= board.n, "{m} domains a side on {} cells", board.n);
+    let edges: Vec<usize> = (0..=m).map(|j| j * board.n / m).collect();
     let sweeps = c.batch.unwrap_or(n as u64).max(1).div_ceil(n.max(1) as u64);
-    let mut upos: Vec<Vec3> = (0..n).map(|i| bed.packing.unwrapped(i)).collect();
     let (mut trials, mut accepted_total) = (0u64, 0u64);
     let last_acceptance = loop {
         let key = rng.random::<u64>();
-        let offset = [rng.random::<f64>() * w, rng.random::<f64>() * w];
-        let mut board = Board::new(&upos, l, m, offset);
+        let shift = [
+            rng.random_range(0..board.n),
+            rng.random_range(0..board.n),
+        ];
+        let domain = |k: usize| {
+            let (jx, jy) = (k % m, k / m);
+            Domain {
+                x0: (edges[jx] + shift[0]) % board.n,
+                wx: edges[jx + 1] - edges[jx],
+                y0: (edges[jy] + shift[1]) % board.n,
+                wy: edges[jy + 1] - edges[jy],
+            }
+        };
         let mut accepted = 0u64;
         for colour in 0..4 {
             let active: Vec<usize> = (0..m * m)
                 .filter(|&k| (k % m) % 2 + 2 * ((k / m) % 2) == colour)
                 .collect();
-            let moved: Vec<(usize, Moved)> = active
+            accepted += active
                 .par_iter()
                 .map(|&k| {
                     let mut s = stream(key, 4 * k as u64 + colour as u64);
-                    (k, board.run_domain(k, c.d, sweeps, &mut s))
+                    board.run_domain(&domain(k), c.d, sweeps, &mut s)
                 })
-                .collect();
-            for (k, mv) in moved {
-                board.apply(k, &mv);
-                accepted += mv.accepted;
-            }
-        }
-        for (&i, p) in board.ids.iter().zip(&board.pos) {
-            upos[i as usize] = *p;
+                .sum::<u64>();
         }
         let batch = sweeps * n as u64;
         trials += batch;
@@ -124,334 +142,509 @@ pub(crate) fn consolidate(
             break acceptance;
         }
     };
-    crate::consolidate::write_back(bed, &upos);
+    board.write_back(bed);
     bed.rebuild_grid();
-    ConsolidationReport {
+    Ok(ConsolidationReport {
         trials,
         accepted: accepted_total,
         last_acceptance,
         phi_bed: bed.bed_volume_fraction(),
-    }
+    })
 }
 
-/// One batch's domains: which spheres each holds, sorted by the band of
-/// the domain they lie in (within 1 of its low edge, in the middle, within 1
-/// of its high edge, in x and in y: nine bands), so that a domain reads of
-/// its neighbours only the bands that face it.
+/// A domain: the columns `x0 .. x0 + wx` by `y0 .. y0 + wy` of cells
+/// (modulo the board's side), every layer.
+struct Domain {
+    x0: usize,
+    wx: usize,
+    y0: usize,
+    wy: usize,
+}
+
+/// Whether column `c` lies in the run of `w` columns from `c0` on a ring of
+/// `n`.
+#[inline]
+fn within(c: usize, c0: usize, w: usize, n: usize) -> bool {
+    (if c >= c0 { c - c0 } else { c + n - c0 }) < w
+}
+
+/// The spheres in cells (see the module), column by column: column
+/// `(cx, cy)` is `cy n + cx`, its slots `col_cap` entries from `col
+/// col_cap`, its spheres sorted by layer, layer `cz` holding the slots
+/// `layer[col][cz] .. layer[col][cz + 1]`, so that the three layers of a
+/// column that a trial reads are one run.
 struct Board {
     l: f64,
-    m: usize,
-    w: f64,
-    offset: [f64; 2],
-    /// Sphere ids, domain by domain, band by band.
-    ids: Vec<u32>,
-    /// Their unwrapped positions, in the same order: a domain reads its
-    /// own spheres and its neighbours' bands as contiguous runs (read
-    /// through the ids, at N = 1e5, they cost more than the trials).
-    pos: Vec<Vec3>,
-    /// Where each (domain, band) run starts in `ids` and `pos`:
-    /// `start[9 k + b]` (9 m^2 + 1 entries).
-    start: Vec<usize>,
-}
-
-/// The band of a coordinate `t` of a domain's frame (in `[0, w)`): 0 within
-/// 1 of the low edge, 2 within 1 of the high edge, 1 between. (A domain of
-/// width 2 has no middle; its spheres are in 0 or 2.)
-#[inline]
-fn band(t: f64, w: f64) -> usize {
-    if t < 1.0 {
-        0
-    } else if t >= w - 1.0 {
-        2
-    } else {
-        1
-    }
+    /// Cells per side in x and y, and layers.
+    n: usize,
+    nz: usize,
+    /// The cells' side and its inverse.
+    a: f64,
+    inv_a: f64,
+    /// Slots per column: [`capacity`] per cell, for every layer.
+    col_cap: usize,
+    /// Where each layer of each column starts, and (last) its length:
+    /// `nz + 1` entries a column, relative to its first slot.
+    layer: Vec<AtomicU32>,
+    /// Each slot's position (x and y wrapped into `[0, L)`), as `f64` bits.
+    pos: Vec<[AtomicU64; 3]>,
+    /// Each slot's sphere.
+    id: Vec<AtomicU32>,
+    /// Each slot's place in its domain's list of spheres, while the domain
+    /// runs.
+    tag: Vec<AtomicU32>,
+    /// Each sphere's image counters.
+    image: Vec<[AtomicI32; 2]>,
 }
 
 impl Board {
-    fn new(upos: &[Vec3], l: f64, m: usize, offset: [f64; 2]) -> Self {
-        let w = l / m as f64;
+    fn new(bed: &Bed) -> Result<Self, CycleError> {
+        let p = &bed.packing;
+        let l = p.bbox.length();
+        let n = (l / (1.0 + CELL_SLACK)).floor() as usize;
+        assert!(n >= 3, "a board of {n} cells a side");
+        let a = l / n as f64;
+        let inv_a = n as f64 / l;
+        let nz = (p.max_height() * inv_a) as usize + 1;
+        let cap = capacity(a);
+        let col_cap = cap * nz;
         let mut board = Self {
             l,
-            m,
-            w,
-            offset,
-            ids: Vec::new(),
-            pos: Vec::new(),
-            start: Vec::new(),
-        };
-        let run: Vec<usize> = upos
-            .par_iter()
-            .map(|u| {
-                let (k, p) = board.locate(u);
-                9 * k + 3 * band(p.y, w) + band(p.x, w)
-            })
-            .collect();
-        (board.ids, board.start) = counting_order(&run, 9 * m * m);
-        board.pos = board.ids.iter().map(|&i| upos[i as usize]).collect();
-        board
-    }
-
-    /// The domain of a sphere at unwrapped `u`, and its coordinates in the
-    /// domain's frame (x and y in `[0, w)`, up to round-off).
-    #[inline]
-    fn locate(&self, u: &Vec3) -> (usize, Vec3) {
-        let (x, y) = (
-            wrap(u.x - self.offset[0], self.l),
-            wrap(u.y - self.offset[1], self.l),
-        );
-        let cx = ((x / self.w) as usize).min(self.m - 1);
-        let cy = ((y / self.w) as usize).min(self.m - 1);
-        (
-            cy * self.m + cx,
-            Vec3::new(x - cx as f64 * self.w, y - cy as f64 * self.w, u.z),
-        )
-    }
-
-    /// A position in the frame of domain `k`: x and y within `[-1, w + 1)`
-    /// if it can touch a sphere of the domain, the periodic image chosen.
-    #[inline]
-    fn in_frame(&self, k: usize, u: &Vec3) -> Vec3 {
-        let (cx, cy) = (k % self.m, k / self.m);
-        let frame = |v: f64, off: f64, c: usize| {
-            let mut t = wrap(v - off, self.l) - c as f64 * self.w;
-            if t >= self.w + 1.0 {
-                t -= self.l;
-            }
-            if t < -1.0 {
-                t += self.l;
-            }
-            t
-        };
-        Vec3::new(
-            frame(u.x, self.offset[0], cx),
-            frame(u.y, self.offset[1], cy),
-            u.z,
-        )
-    }
-
-    /// The positions of the spheres of domain `k`.
-    fn own(&self, k: usize) -> &[Vec3] {
-        &self.pos[self.start[9 * k]..self.start[9 * k + 9]]
-    }
-
-    /// The positions of the spheres of band (bx, by) of domain `k`.
-    fn band_of(&self, k: usize, bx: usize, by: usize) -> &[Vec3] {
-        let r = 9 * k + 3 * by + bx;
-        &self.pos[self.start[r]..self.start[r + 1]]
-    }
-
-    /// The Monte Carlo of domain `k`: `sweeps` trials per sphere of the
-    /// domain, against the frozen spheres around it.
-    fn run_domain(&self, k: usize, d: f64, sweeps: u64, rng: &mut Stream) -> Moved {
-        let own = self.own(k);
-        let m = self.m;
-        let (cx, cy) = (k % m, k / m);
-        let mut local: Vec<Vec3> = own.iter().map(|u| self.locate(u).1).collect();
-        let start: Vec<Vec3> = local.clone();
-        // The frozen spheres that can touch the domain: the bands of the
-        // domains around it that face it, each band once (with m = 2 the
-        // neighbours on either side are one domain, which faces the domain
-        // with both its edges). Of a neighbour `s` domains over (-1, 0, 1),
-        // the bands within 1 of its high edge, all, within 1 of its low edge.
-        let facing = |s: isize| -> &'static [usize] {
-            match s {
-                -1 => &[2],
-                0 => &[0, 1, 2],
-                _ => &[0],
-            }
-        };
-        let mut seen: Vec<(usize, usize, usize)> = Vec::with_capacity(24);
-        for sy in [-1isize, 0, 1] {
-            for sx in [-1isize, 0, 1] {
-                let jx = (cx + m).wrapping_add_signed(sx) % m;
-                let jy = (cy + m).wrapping_add_signed(sy) % m;
-                let j = jy * m + jx;
-                if j == k {
-                    continue;
-                }
-                for &by in facing(sy) {
-                    for &bx in facing(sx) {
-                        if seen.contains(&(j, bx, by)) {
-                            continue;
-                        }
-                        seen.push((j, bx, by));
-                        for u in self.band_of(j, bx, by) {
-                            let p = self.in_frame(k, u);
-                            if p.x >= -1.0
-                                && p.x < self.w + 1.0
-                                && p.y >= -1.0
-                                && p.y < self.w + 1.0
-                            {
-                                local.push(p);
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        let mut cells = Cells::new(self.w, &local, own.len());
-        let n_own = own.len();
-        let mut accepted = 0u64;
-        for _ in 0..sweeps * n_own as u64 {
-            let Some((s, step)) = draw_trial(rng, n_own, d) else {
-                continue;
-            };
-            let r = local[s] + step;
-            let inside = r.z >= 0.5 && r.x >= 0.0 && r.x < self.w && r.y >= 0.0 && r.y < self.w;
-            if inside && !cells.overlaps(s, &r) {
-                local[s] = r;
-                cells.moved(s, &r, &local);
-                accepted += 1;
-            }
-        }
-        // The domain's spheres by band again, where they are now: the next
-        // colours read the bands of this domain that face them.
-        let bands: Vec<usize> = local[..n_own]
-            .iter()
-            .map(|p| 3 * band(p.y, self.w) + band(p.x, self.w))
-            .collect();
-        let (order, band_start) = counting_order(&bands, 9);
-        Moved {
-            displacement: local[..n_own]
-                .iter()
-                .zip(&start)
-                .map(|(a, b)| a - b)
-                .collect(),
-            accepted,
-            order,
-            band_start,
-        }
-    }
-
-    /// Applies what domain `k` did: its spheres' displacements, and their
-    /// new order by band.
-    fn apply(&mut self, k: usize, mv: &Moved) {
-        let base = self.start[9 * k];
-        let n_own = mv.order.len();
-        let (ids, pos): (Vec<u32>, Vec<Vec3>) = mv
-            .order
-            .iter()
-            .map(|&q| {
-                let q = q as usize;
-                (self.ids[base + q], self.pos[base + q] + mv.displacement[q])
-            })
-            .unzip();
-        self.ids[base..base + n_own].copy_from_slice(&ids);
-        self.pos[base..base + n_own].copy_from_slice(&pos);
-        for b in 1..9 {
-            self.start[9 * k + b] = base + mv.band_start[b];
-        }
-    }
-}
-
-/// What a domain's Monte Carlo did: each own sphere's displacement (in the
-/// order of `Board::own`), the trials accepted, and the new order of the
-/// domain's spheres (indices into `Board::own`) by band where they ended,
-/// with where each band starts in it (10 entries).
-struct Moved {
-    displacement: Vec<Vec3>,
-    accepted: u64,
-    order: Vec<u32>,
-    band_start: Vec<usize>,
-}
-
-/// A domain's spheres binned into cells over its frame (x and y in
-/// `[-1, w + 1)`, z from 0), each cell's positions contiguous. The cells are
-/// wider than 1 by a slack, so that every sphere within 1 of a point lies in
-/// the 3 x 3 x 3 cells around the point's while no sphere has moved more
-/// than the slack from where it was binned: a move is written in place, and
-/// the cells are binned again when one would exceed it.
-struct Cells {
-    n: usize,
-    nz: usize,
-    side: f64,
-    slack: f64,
-    /// `start[c]..start[c + 1]`: cell c's entries in `pos`.
-    start: Vec<usize>,
-    pos: Vec<Vec3>,
-    /// Where each own sphere's entry is, and where it was binned.
-    slot: Vec<u32>,
-    binned: Vec<Vec3>,
-}
-
-/// The least slack of the cells beyond a width of 1.
-const MIN_SLACK: f64 = 0.1;
-
-impl Cells {
-    /// Cells over `pos` (own spheres first, `n_own` of them).
-    fn new(w: f64, pos: &[Vec3], n_own: usize) -> Self {
-        let n = (((w + 2.0) / (1.0 + MIN_SLACK)).floor() as usize).max(1);
-        let side = (w + 2.0) / n as f64;
-        let top = pos.iter().fold(0.0f64, |t, p| t.max(p.z));
-        let nz = (top / side) as usize + 2;
-        let mut cells = Self {
             n,
             nz,
-            side,
-            slack: side - 1.0,
-            start: Vec::new(),
-            pos: Vec::new(),
-            slot: vec![0; n_own],
-            binned: Vec::new(),
+            a,
+            inv_a,
+            col_cap,
+            layer: Vec::new(),
+            pos: (0..n * n * col_cap).map(|_| Default::default()).collect(),
+            id: (0..n * n * col_cap).map(|_| AtomicU32::new(0)).collect(),
+            tag: (0..n * n * col_cap).map(|_| AtomicU32::new(0)).collect(),
+            image: p
+                .image
+                .iter()
+                .map(|&[ix, iy]| [AtomicI32::new(ix), AtomicI32::new(iy)])
+                .collect(),
         };
-        cells.bin(pos);
-        cells
-    }
-
-    fn bin(&mut self, pos: &[Vec3]) {
-        let cell: Vec<usize> = pos.iter().map(|p| self.cell(p)).collect();
-        let (order, start) = counting_order(&cell, self.n * self.n * self.nz);
-        self.start = start;
-        self.pos = order.iter().map(|&i| pos[i as usize]).collect();
-        for (q, &i) in order.iter().enumerate() {
-            if let Some(slot) = self.slot.get_mut(i as usize) {
-                *slot = q as u32;
+        // Counted into cells, then laid out column by column.
+        let cell: Vec<usize> = p
+            .pos
+            .iter()
+            .map(|r| (board.column(r.y) * n + board.column(r.x)) * nz + board.layer_of(r.z))
+            .collect();
+        let (order, start) = counting_order(&cell, n * n * nz);
+        for w in start.windows(2) {
+            if w[1] - w[0] > cap {
+                return Err(CycleError::Crowded {
+                    sphere: order[w[0]],
+                    capacity: cap,
+                });
             }
         }
-        self.binned = pos[..self.slot.len()].to_vec();
+        let mut layer = Vec::with_capacity(n * n * (nz + 1));
+        for col in 0..n * n {
+            let first = start[col * nz];
+            for cz in 0..=nz {
+                layer.push(AtomicU32::new((start[col * nz + cz] - first) as u32));
+            }
+            for (q, &i) in order[first..start[col * nz + nz]].iter().enumerate() {
+                let s = col * col_cap + q;
+                board.set(s, &p.pos[i as usize]);
+                board.id[s].store(i, Relaxed);
+            }
+        }
+        board.layer = layer;
+        Ok(board)
+    }
+
+    /// The column (in x or y) of a wrapped coordinate.
+    #[inline]
+    fn column(&self, v: f64) -> usize {
+        ((v * self.inv_a) as usize).min(self.n - 1)
     }
 
     #[inline]
-    fn coords(&self, p: &Vec3) -> [usize; 3] {
-        let f = |v: f64, n: usize| ((v / self.side) as usize).min(n - 1);
-        [
-            f(p.x + 1.0, self.n),
-            f(p.y + 1.0, self.n),
-            f(p.z.max(0.0), self.nz),
-        ]
+    fn layer_of(&self, z: f64) -> usize {
+        ((z * self.inv_a) as usize).min(self.nz - 1)
+    }
+
+    /// Where layer `cz` of column `col` starts (`cz = nz`: the column's
+    /// length), relative to the column's first slot.
+    #[inline]
+    fn layer_start(&self, col: usize, cz: usize) -> usize {
+        self.layer[col * (self.nz + 1) + cz].load(Relaxed) as usize
     }
 
     #[inline]
-    fn cell(&self, p: &Vec3) -> usize {
-        let [x, y, z] = self.coords(p);
-        (z * self.n + y) * self.n + x
-    }
-
-    /// Own sphere `s` moved to `r`; `pos` are every sphere's positions.
-    fn moved(&mut self, s: usize, r: &Vec3, pos: &[Vec3]) {
-        if (r - self.binned[s]).norm_squared() < self.slack * self.slack {
-            self.pos[self.slot[s] as usize] = *r;
+    fn bump_layer(&self, col: usize, cz: usize, up: bool) {
+        let e = &self.layer[col * (self.nz + 1) + cz];
+        if up {
+            e.fetch_add(1, Relaxed);
         } else {
-            self.bin(pos);
+            e.fetch_sub(1, Relaxed);
         }
     }
 
-    /// Whether own sphere `s` at `r` overlaps another sphere.
-    fn overlaps(&self, s: usize, r: &Vec3) -> bool {
-        let [x, y, z] = self.coords(r);
-        let (x0, x1) = (x.saturating_sub(1), (x + 2).min(self.n));
-        let me = self.slot[s] as usize;
-        for cz in z.saturating_sub(1)..(z + 2).min(self.nz) {
-            for cy in y.saturating_sub(1)..(y + 2).min(self.n) {
-                let row = (cz * self.n + cy) * self.n;
-                for q in self.start[row + x0]..self.start[row + x1] {
-                    if q != me && (r - self.pos[q]).norm_squared() < 1.0 {
+    #[inline]
+    fn get(&self, s: usize) -> Vec3 {
+        let p = &self.pos[s];
+        Vec3::new(
+            f64::from_bits(p[0].load(Relaxed)),
+            f64::from_bits(p[1].load(Relaxed)),
+            f64::from_bits(p[2].load(Relaxed)),
+        )
+    }
+
+    #[inline]
+    fn set(&self, s: usize, r: &Vec3) {
+        let p = &self.pos[s];
+        p[0].store(r.x.to_bits(), Relaxed);
+        p[1].store(r.y.to_bits(), Relaxed);
+        p[2].store(r.z.to_bits(), Relaxed);
+    }
+
+    /// A coordinate moved by a step of less than `L`, wrapped back into
+    /// `[0, L)`, and the periods it crossed (as `wrap_coord` counts them).
+    #[inline]
+    fn wrap(&self, v: f64) -> (f64, i32) {
+        if v < 0.0 {
+            let w = v + self.l;
+            // A tiny negative v rounds to exactly L.
+            if w >= self.l { (0.0, 0) } else { (w, -1) }
+        } else if v >= self.l {
+            (v - self.l, 1)
+        } else {
+            (v, 0)
+        }
+    }
+
+    /// The Monte Carlo of one domain: `sweeps` trials per sphere of the
+    /// domain, against the frozen cells around it. Returns the accepted.
+    fn run_domain(&self, dom: &Domain, d: f64, sweeps: u64, rng: &mut Stream) -> u64 {
+        let n = self.n;
+        // The domain's spheres, as slots, column by column.
+        let mut members: Vec<u32> = Vec::new();
+        for ty in 0..dom.wy {
+            let cy = (dom.y0 + ty) % n;
+            for tx in 0..dom.wx {
+                let col = cy * n + (dom.x0 + tx) % n;
+                let first = col * self.col_cap;
+                for s in first..first + self.layer_start(col, self.nz) {
+                    self.tag[s].store(members.len() as u32, Relaxed);
+                    members.push(s as u32);
+                }
+            }
+        }
+        let n_own = members.len();
+        let mut accepted = 0u64;
+        for _ in 0..sweeps * n_own as u64 {
+            let Some((i, step)) = draw_trial(rng, n_own, d) else {
+                continue;
+            };
+            let s = members[i] as usize;
+            let old = self.get(s);
+            let r = old + step;
+            if r.z < 0.5 {
+                continue;
+            }
+            let ((x, ix), (y, iy)) = (self.wrap(r.x), self.wrap(r.y));
+            let r = Vec3::new(x, y, r.z);
+            let (cx, cy) = (self.column(x), self.column(y));
+            if !within(cx, dom.x0, dom.wx, n) || !within(cy, dom.y0, dom.wy, n) {
+                continue;
+            }
+            let cz = self.layer_of(r.z);
+            if self.overlaps(s, &r, cx, cy, cz) {
+                continue;
+            }
+            accepted += 1;
+            if ix != 0 || iy != 0 {
+                let im = &self.image[self.id[s].load(Relaxed) as usize];
+                im[0].fetch_add(ix, Relaxed);
+                im[1].fetch_add(iy, Relaxed);
+            }
+            let (col, q) = (s / self.col_cap, s % self.col_cap);
+            let to = cy * n + cx;
+            // Stored in the layer of its height, by the same function.
+            let old_layer = self.layer_of(old.z);
+            if to == col && old_layer == cz {
+                self.set(s, &r);
+            } else {
+                let (id, tag) = (self.id[s].load(Relaxed), self.tag[s].load(Relaxed));
+                self.remove(col, q, old_layer, &mut members);
+                let t = self.insert(to, cz, &r, (id, tag), &mut members);
+                members[tag as usize] = t as u32;
+            }
+        }
+        accepted
+    }
+
+    /// Moves what slot `from` holds to slot `to` (of one column), and its
+    /// place in the domain's list with it.
+    #[inline]
+    fn shift(&self, from: usize, to: usize, members: &mut [u32]) {
+        self.set(to, &self.get(from));
+        let tag = self.tag[from].load(Relaxed);
+        self.id[to].store(self.id[from].load(Relaxed), Relaxed);
+        self.tag[to].store(tag, Relaxed);
+        members[tag as usize] = to as u32;
+    }
+
+    /// Takes slot `q` (in layer `k`) out of column `col`: the hole is
+    /// filled from the end of its layer, and moved up layer by layer to the
+    /// column's end.
+    fn remove(&self, col: usize, q: usize, k: usize, members: &mut [u32]) {
+        let base = col * self.col_cap;
+        let mut hole = q;
+        for b in k..self.nz {
+            let last = self.layer_start(col, b + 1) - 1;
+            if last != hole {
+                self.shift(base + last, base + hole, members);
+            }
+            hole = last;
+            self.bump_layer(col, b + 1, false);
+        }
+    }
+
+    /// Puts a sphere (`id`, domain place `tag`) at `r` into layer `k` of
+    /// column `col`: the first slot of each layer above moves to that
+    /// layer's end, opening a slot at the end of layer `k`. Returns the
+    /// slot.
+    fn insert(
+        &self,
+        col: usize,
+        k: usize,
+        r: &Vec3,
+        (id, tag): (u32, u32),
+        members: &mut [u32],
+    ) -> usize {
+        let base = col * self.col_cap;
+        let mut hole = self.layer_start(col, self.nz);
+        assert!(
+            hole < self.col_cap,
+            "a column of {} slots overfull: spheres overlap",
+            self.col_cap
+        );
+        self.bump_layer(col, self.nz, true);
+        for b in (k + 1..self.nz).rev() {
+            let first = self.layer_start(col, b);
+            if first != hole {
+                self.shift(base + first, base + hole, members);
+            }
+            hole = first;
+            self.bump_layer(col, b, true);
+        }
+        let s = base + hole;
+        self.set(s, r);
+        self.id[s].store(id, Relaxed);
+        self.tag[s].store(tag, Relaxed);
+        s
+    }
+
+    /// Whether a sphere (slot `me`) at `r`, in cell `(cx, cy, cz)`, would
+    /// overlap another. Only the columns, and of each only the layers, that
+    /// come within 1 of `r` are read (each axis's gap from `r` to the next
+    /// cell, squared and summed, with a margin far above round-off).
+    #[inline]
+    fn overlaps(&self, me: usize, r: &Vec3, cx: usize, cy: usize, cz: usize) -> bool {
+        const REACH: f64 = 1.0 + 1e-9;
+        let (n, nz, a, l) = (self.n, self.nz, self.a, self.l);
+        // Per axis, for the cells below, at and above r's: the cell, r's
+        // coordinate against that cell's spheres (shifted by a period
+        // across the box's edge) and the squared gap to the cell.
+        let axis = |c: usize, v: f64| {
+            let f = v - c as f64 * a;
+            let g = a - f;
+            [
+                if c == 0 { (n - 1, v + l, f * f) } else { (c - 1, v, f * f) },
+                (c, v, 0.0),
+                if c == n - 1 { (0, v - l, g * g) } else { (c + 1, v, g * g) },
+            ]
+        };
+        let xs = axis(cx, r.x);
+        let ys = axis(cy, r.y);
+        let fz = r.z - cz as f64 * a;
+        let (gz_lo, gz_hi) = (fz * fz, (a - fz) * (a - fz));
+        for &(jy, ry, gy) in &ys {
+            for &(jx, rx, gx) in &xs {
+                let gxy = gx + gy;
+                if gxy >= REACH {
+                    continue;
+                }
+                let col = jy * n + jx;
+                let z0 = if cz > 0 && gxy + gz_lo < REACH { cz - 1 } else { cz };
+                let z1 = if cz + 1 < nz && gxy + gz_hi < REACH { cz + 2 } else { cz + 1 };
+                let base = col * self.col_cap;
+                for t in base + self.layer_start(col, z0)..base + self.layer_start(col, z1) {
+                    if t == me {
+                        continue;
+                    }
+                    let p = self.get(t);
+                    let (dx, dy, dz) = (rx - p.x, ry - p.y, r.z - p.z);
+                    if dx * dx + dy * dy + dz * dz < 1.0 {
                         return true;
                     }
                 }
             }
         }
         false
+    }
+
+    /// Puts the board's positions and images back into the bed.
+    fn write_back(&self, bed: &mut Bed) {
+        let p = &mut bed.packing;
+        for col in 0..self.n * self.n {
+            let first = col * self.col_cap;
+            for s in first..first + self.layer_start(col, self.nz) {
+                let i = self.id[s].load(Relaxed) as usize;
+                p.pos[i] = self.get(s);
+                let im = &self.image[i];
+                p.image[i] = [im[0].load(Relaxed), im[1].load(Relaxed)];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dilate::Dilation;
+    use crate::phase::Phase;
+    use crate::rng::cycle_stream;
+    use crate::{DepositParams, deposit};
+
+    fn dilated(n: usize, box_length: f64, eps: f64) -> Bed {
+        let p = deposit(
+            &DepositParams {
+                n,
+                box_length,
+                seed: 7,
+            },
+            |_| {},
+        )
+        .unwrap();
+        let mut bed = Bed::new(p);
+        Dilation { eps, lateral: true }
+            .apply(&mut bed, &mut cycle_stream(7, 1))
+            .unwrap();
+        bed
+    }
+
+    /// Every sphere once, in the column and layer of its position, the
+    /// layers in order, and a domain's list of spheres pointing at them.
+    fn check_layout(board: &Board, n_spheres: usize) {
+        let mut seen = vec![false; n_spheres];
+        for col in 0..board.n * board.n {
+            let base = col * board.col_cap;
+            for cz in 0..board.nz {
+                let (a, b) = (board.layer_start(col, cz), board.layer_start(col, cz + 1));
+                assert!(a <= b && b <= board.col_cap, "column {col} layer {cz}: {a}..{b}");
+                for s in base + a..base + b {
+                    let r = board.get(s);
+                    let at = board.column(r.y) * board.n + board.column(r.x);
+                    assert_eq!((at, board.layer_of(r.z)), (col, cz), "slot {s} at {r:?}");
+                    let i = board.id[s].load(Relaxed) as usize;
+                    assert!(!seen[i], "sphere {i} twice");
+                    seen[i] = true;
+                }
+            }
+        }
+        assert!(seen.iter().all(|&s| s), "a sphere is missing");
+    }
+
+    /// The board's overlap test against every sphere's nearest image, at
+    /// points near the spheres, in a box of three cells a side (27 slots a
+    /// cell, a neighbour column on both sides the same across the edge),
+    /// the paper's and one whose cells are just over a diameter.
+    #[test]
+    fn the_board_finds_the_overlaps_a_brute_force_finds() {
+        for (n, l) in [(150, 4.0), (1300, 8.0), (2500, 12.01)] {
+            let bed = dilated(n, l, 0.5);
+            let board = Board::new(&bed).unwrap();
+            check_layout(&board, n);
+            let pos = &bed.packing.pos;
+            let mut rng = crate::rng::stream(3, 3);
+            let (mut hits, mut misses) = (0, 0);
+            for q in 0..board.n * board.n * board.col_cap {
+                let (col, k) = (q / board.col_cap, q % board.col_cap);
+                if k >= board.layer_start(col, board.nz) {
+                    continue;
+                }
+                for _ in 0..4 {
+                    let step = Vec3::new(
+                        rng.random::<f64>() * 2.0 - 1.0,
+                        rng.random::<f64>() * 2.0 - 1.0,
+                        rng.random::<f64>() * 2.0 - 1.0,
+                    ) * 0.35;
+                    let r = board.get(q) + step;
+                    let (x, y) = (board.wrap(r.x).0, board.wrap(r.y).0);
+                    let r = Vec3::new(x, y, r.z.max(0.5));
+                    let me = board.id[q].load(Relaxed) as usize;
+                    let brute = (0..n).any(|j| {
+                        j != me && bed.packing.bbox.separation(&r, &pos[j]).norm_squared() < 1.0
+                    });
+                    let cells = (board.column(x), board.column(y), board.layer_of(r.z));
+                    assert_eq!(
+                        board.overlaps(q, &r, cells.0, cells.1, cells.2),
+                        brute,
+                        "L = {l}: sphere {me} at {r:?}"
+                    );
+                    if brute { hits += 1 } else { misses += 1 }
+                }
+            }
+            assert!(hits > 50 && misses > 50, "L = {l}: {hits} overlaps, {misses} free");
+        }
+    }
+
+    /// Long steps move spheres across layers, columns and the box's edge
+    /// every few trials: the board's layout holds after every domain, and
+    /// what it writes back has no overlap.
+    #[test]
+    fn the_board_keeps_its_layout_through_long_steps() {
+        for (n, l) in [(600, 6.0), (2000, 16.5)] {
+            let mut bed = dilated(n, l, 0.5);
+            let board = Board::new(&bed).unwrap();
+            let m = domains_per_side(l);
+            let edges: Vec<usize> = (0..=m).map(|j| j * board.n / m).collect();
+            let mut accepted = 0;
+            for batch in 0..6u64 {
+                let shift = [(batch as usize * 5) % board.n, (batch as usize * 3) % board.n];
+                for k in 0..m * m {
+                    let (jx, jy) = (k % m, k / m);
+                    let dom = Domain {
+                        x0: (edges[jx] + shift[0]) % board.n,
+                        wx: edges[jx + 1] - edges[jx],
+                        y0: (edges[jy] + shift[1]) % board.n,
+                        wy: edges[jy + 1] - edges[jy],
+                    };
+                    accepted += board.run_domain(&dom, 0.25, 2, &mut crate::rng::stream(batch, k as u64));
+                    check_layout(&board, n);
+                }
+            }
+            assert!(accepted > n as u64 / 2, "L = {l}: {accepted} accepted");
+            let before: Vec<Vec3> = (0..n).map(|i| bed.packing.unwrapped(i)).collect();
+            board.write_back(&mut bed);
+            let check = packing_core::check::check_overlaps(&bed.packing);
+            assert!(check.overlaps.is_empty(), "L = {l}: {:?}", &check.overlaps[..1]);
+            // The images follow the crossings: no sphere jumps by a period
+            // (12 trials a sphere on average, 48 bounding any: a bound below
+            // L = 16.5, where a crossing counted the wrong way shows).
+            for (i, b) in before.iter().enumerate() {
+                let u = bed.packing.unwrapped(i);
+                assert!((u.x - b.x).abs() < 0.25 * 12.0 * 4.0 && (u.y - b.y).abs() < 0.25 * 12.0 * 4.0);
+            }
+        }
+    }
+
+    #[test]
+    fn a_cell_holds_every_sphere_that_fits_and_an_overfull_one_is_refused() {
+        // k^3 slots, k the cubes of diagonal below a diameter.
+        assert_eq!(capacity(1.0), 8);
+        assert_eq!(capacity(8.0 / 7.0), 8);
+        assert_eq!(capacity(4.0 / 3.0), 27);
+        let mut bed = dilated(1300, 8.0, 0.5);
+        for i in 0..9 {
+            bed.packing.pos[i] = Vec3::new(3.0 + 0.01 * i as f64, 3.0, 5.0);
+        }
+        assert!(matches!(Board::new(&bed), Err(CycleError::Crowded { capacity: 8, .. })));
     }
 }

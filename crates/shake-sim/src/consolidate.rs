@@ -679,7 +679,7 @@ impl Phase for Consolidation {
     fn apply(&mut self, bed: &mut Bed, rng: &mut Stream) -> Result<PhaseReport, CycleError> {
         match self.scheme {
             Scheme::Serial => self.apply_observed(bed, rng, |_| {}),
-            Scheme::Checkerboard => Ok(crate::checkerboard::consolidate(self, bed, rng)),
+            Scheme::Checkerboard => crate::checkerboard::consolidate(self, bed, rng),
         }
         .map(PhaseReport::Consolidation)
     }

@@ -104,6 +104,17 @@ pub enum CycleError {
         /// The spheres settled most often, with their counts.
         worst: Vec<(u32, u32)>,
     },
+    /// The checkerboard found more spheres in a cell than spheres that do
+    /// not overlap can fill.
+    #[error(
+        "sphere {sphere} finds {capacity} others in its cell of the checkerboard, which only overlapping spheres can fill: the bed has overlaps"
+    )]
+    Crowded {
+        /// The sphere that found its cell full.
+        sphere: u32,
+        /// The cell's slots.
+        capacity: usize,
+    },
 }
 
 /// One phase of a cycle.
