@@ -52,7 +52,8 @@ fn human(bytes: f64) -> String {
 }
 
 /// Refuses a bed of `n` spheres in a box of side `box_length`, shaken at
-/// intensities up to `max_eps`, that cannot run here. `what` names the
+/// intensities up to `max_eps` (with the checkerboard's board if
+/// `checkerboard`), that cannot run here. `what` names the
 /// source of the sizes in the message (for example `scene.toml: system`).
 /// `available` is the memory to compare against (see [`available_memory`]);
 /// a bed may use up to 80 % of it.
@@ -61,22 +62,31 @@ pub fn check_bed(
     n: usize,
     box_length: f64,
     max_eps: f64,
+    checkerboard: bool,
     available: Option<f64>,
 ) -> Result<()> {
-    let f = Footprint::of(n, box_length, max_eps);
+    let mut f = Footprint::of(n, box_length, max_eps);
+    if checkerboard {
+        f = f.with_checkerboard(n, box_length, max_eps);
+    }
     let sizes = format!("n = {n}, box = {}", short(box_length));
     if let Some(avail) = available
         && (f.bytes > MEMORY_SHARE * avail || f.bytes.is_nan())
     {
         bail!(
             "{what}: {sizes}: needs about {} ({} for the two cell grids of {} columns (L x L) \
-             x {} layers, {} for the spheres), more than 80 % of the {} this machine has \
+             x {} layers, {}{} for the spheres), more than 80 % of the {} this machine has \
              available: use a smaller box or fewer spheres, or a machine with more memory",
             human(f.bytes),
             human(2.0 * f.grid.bytes),
             short(f.grid.columns),
             short(f.grid.layers),
-            human(f.bytes - 2.0 * f.grid.bytes),
+            if f.board > 0.0 {
+                format!("{} for the checkerboard's board, ", human(f.board))
+            } else {
+                String::new()
+            },
+            human(f.bytes - 2.0 * f.grid.bytes - f.board),
             human(avail)
         );
     }
@@ -112,7 +122,7 @@ mod tests {
     #[test]
     fn absurd_boxes_and_sphere_counts_are_refused_with_what_they_need() {
         for (n, l) in [(100, 1e300), (100, 1e5), (4_000_000_000, 8.0)] {
-            let e = check_bed("s.toml: system", n, l, 0.5, Some(24.0 * GIB))
+            let e = check_bed("s.toml: system", n, l, 0.5, false, Some(24.0 * GIB))
                 .unwrap_err()
                 .to_string();
             assert!(
@@ -120,22 +130,29 @@ mod tests {
                 "{e}"
             );
         }
-        let e = check_bed("s.toml: system", 100, 1e4, 0.5, Some(24.0 * GIB))
+        let e = check_bed("s.toml: system", 100, 1e4, 0.5, false, Some(24.0 * GIB))
             .unwrap_err()
             .to_string();
         assert!(e.contains("GiB") && e.contains("available"), "{e}");
+        // The checkerboard's board counts, and says so: a bed that fits
+        // the serial scheme in 1 GiB does not fit with it.
+        check_bed("s", 1_000_000, 221.88, 0.5, false, Some(1.5 * GIB)).unwrap();
+        let e = check_bed("s", 1_000_000, 221.88, 0.5, true, Some(1.5 * GIB))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("for the checkerboard's board"), "{e}");
     }
 
     #[test]
     fn beds_that_fit_run() {
-        check_bed("s", 1300, 8.0, 100.0, Some(GIB)).unwrap();
+        check_bed("s", 1300, 8.0, 100.0, false, Some(GIB)).unwrap();
         // A thin bed in a wide box: a million spheres one layer deep.
-        check_bed("s", 1_000_000, 1000.0, 0.5, Some(24.0 * GIB)).unwrap();
+        check_bed("s", 1_000_000, 1000.0, 0.5, false, Some(24.0 * GIB)).unwrap();
         // A deep bed in the paper's box.
-        check_bed("s", 1_000_000, 8.0, 0.5, Some(24.0 * GIB)).unwrap();
+        check_bed("s", 1_000_000, 8.0, 0.5, false, Some(24.0 * GIB)).unwrap();
         // Without a memory reading only the grid's numbering bounds it.
-        check_bed("s", 1300, 8.0, 0.5, None).unwrap();
-        assert!(check_bed("s", 100, 1e5, 0.5, None).is_err());
+        check_bed("s", 1300, 8.0, 0.5, false, None).unwrap();
+        assert!(check_bed("s", 100, 1e5, 0.5, false, None).is_err());
     }
 
     #[test]

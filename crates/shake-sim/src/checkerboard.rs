@@ -3,14 +3,15 @@
 //! Grubb, Engel and Glotzer, J. Comput. Phys. 254, 27 (2013)), with the
 //! downhill rule of docs/model.md section 5, phase 2.
 //!
-//! **The board.** The spheres are kept, for the whole phase, in a grid of
-//! cubic cells of side `a = L / n` just over one diameter (`n = floor(L /
-//! (1 + CELL_SLACK))`), each cell holding its spheres' positions in a fixed
-//! number of slots: so many that non-overlapping spheres can never fill
-//! them ([`capacity`]). Every sphere within one diameter of a point lies in
-//! the 3 x 3 x 3 cells around the point's, and a move is written in place
-//! (or into the cell it enters): nothing is binned or gathered again, batch
-//! after batch.
+//! **The board.** The spheres are kept, for the whole phase, in square
+//! columns of side `a = L / n` just over one diameter (`n = floor(L / (1 +
+//! CELL_SLACK))`), each column holding its spheres' positions sorted by
+//! layer (of height [`LAYER`]) in a fixed number of slots: so many that
+//! non-overlapping spheres can never fill them ([`column_capacity`]).
+//! Every sphere within one diameter of a point lies in the 3 x 3 columns
+//! around the point's, in one run of layers each, and a move is written in
+//! place (or into the layer or column it enters): nothing is binned or
+//! gathered again, batch after batch.
 //!
 //! **The scheme.** Each batch, the board's columns are cut into `m x m`
 //! square domains of whole cells (`m` even, [`domains_per_side`]), the cut
@@ -75,17 +76,49 @@ pub const MIN_BOX: f64 = 4.0;
 /// coordinate rounded to the cell beside its own.
 const CELL_SLACK: f64 = 1e-3;
 
-/// The least centre distance the capacity of a cell relies on: a hair
+/// The least centre distance the capacity of a column relies on: a hair
 /// under a diameter, for beds whose contacts are within round-off of it.
 const MIN_DISTANCE: f64 = 1.0 - 1e-3;
 
-/// Slots per cell of side `a`: with the cell cut into `k^3` cubes whose
-/// diagonal `a sqrt(3) / k` is below [`MIN_DISTANCE`], each cube holds at
-/// most one centre, so `k^3` slots always suffice (8 for a side below
-/// 1.153, which every box of L >= 7 gets).
-pub fn capacity(a: f64) -> usize {
-    let k = (a * 3f64.sqrt() / MIN_DISTANCE).floor() as usize + 1;
-    k.pow(3)
+/// The height of a layer of a column: the run of layers a trial reads
+/// reaches at most this beyond the diameter above and below it.
+const LAYER: f64 = 0.5;
+
+/// Slots a column of side `a` needs for centres from 0 up to `top`: cut
+/// into `k x k` prisms of height `t` whose diagonal `sqrt(2 (a / k)^2 +
+/// t^2)` is below [`MIN_DISTANCE`], each prism holds at most one centre, so
+/// `k^2 (floor(top / t) + 1)` slots always suffice (the `k` of fewest; about
+/// 5.7 slots per unit of height for `a` near 1).
+pub fn column_capacity(a: f64, top: f64) -> usize {
+    let (per_slab, t) = slab(a);
+    per_slab * ((top.max(0.0) / t).floor() as usize + 1)
+}
+
+/// The prisms of a slab of a column of side `a` (see [`column_capacity`]),
+/// and the slab's height.
+fn slab(a: f64) -> (usize, f64) {
+    (2..=6)
+        .filter_map(|k: usize| {
+            let rest = MIN_DISTANCE * MIN_DISTANCE - 2.0 * (a / k as f64).powi(2);
+            (rest > 0.0).then(|| (k * k, rest.sqrt()))
+        })
+        .min_by(|x, y| (x.0 as f64 / x.1).total_cmp(&(y.0 as f64 / y.1)))
+        .expect("a column side below 2")
+}
+
+/// The bytes of the scheme's board for a box of side `l` and centres up to
+/// height `top`: per column, a table of its layers' starts and 32 bytes
+/// (a position, a sphere, a place in its domain) for each of its
+/// [`column_capacity`] slots; the spheres' images beside, 8 bytes a
+/// sphere, are not counted here. Computed in f64, so that an absurd size
+/// gives a large number, never an overflow.
+pub fn board_bytes(l: f64, top: f64) -> f64 {
+    let n = (l / (1.0 + CELL_SLACK)).floor().max(1.0);
+    let a = (l / n).min(1.9);
+    let layers = (top.max(0.0) / LAYER).floor() + 1.0;
+    let (per_slab, t) = slab(a);
+    let slots = per_slab as f64 * ((top.max(0.0) / t).floor() + 1.0);
+    n * n * (4.0 * (layers + 1.0) + 32.0 * slots)
 }
 
 /// The consolidation by the checkerboard scheme (see the module).
@@ -178,10 +211,11 @@ struct Board {
     /// Cells per side in x and y, and layers.
     n: usize,
     nz: usize,
-    /// The cells' side and its inverse.
+    /// The columns' side and its inverse, and the layers' inverse height.
     a: f64,
     inv_a: f64,
-    /// Slots per column: [`capacity`] per cell, for every layer.
+    inv_h: f64,
+    /// Slots per column ([`column_capacity`]).
     col_cap: usize,
     /// Where each layer of each column starts, and (last) its length:
     /// `nz + 1` entries a column, relative to its first slot.
@@ -205,15 +239,16 @@ impl Board {
         assert!(n >= 3, "a board of {n} cells a side");
         let a = l / n as f64;
         let inv_a = n as f64 / l;
-        let nz = (p.max_height() * inv_a) as usize + 1;
-        let cap = capacity(a);
-        let col_cap = cap * nz;
+        let top = p.max_height();
+        let nz = (top / LAYER) as usize + 1;
+        let col_cap = column_capacity(a, top);
         let mut board = Self {
             l,
             n,
             nz,
             a,
             inv_a,
+            inv_h: 1.0 / LAYER,
             col_cap,
             layer: Vec::new(),
             pos: (0..n * n * col_cap).map(|_| Default::default()).collect(),
@@ -232,11 +267,12 @@ impl Board {
             .map(|r| (board.column(r.y) * n + board.column(r.x)) * nz + board.layer_of(r.z))
             .collect();
         let (order, start) = counting_order(&cell, n * n * nz);
-        for w in start.windows(2) {
-            if w[1] - w[0] > cap {
+        for col in 0..n * n {
+            let (a, b) = (start[col * nz], start[col * nz + nz]);
+            if b - a > col_cap {
                 return Err(CycleError::Crowded {
-                    sphere: order[w[0]],
-                    capacity: cap,
+                    sphere: order[a],
+                    capacity: col_cap,
                 });
             }
         }
@@ -264,7 +300,7 @@ impl Board {
 
     #[inline]
     fn layer_of(&self, z: f64) -> usize {
-        ((z * self.inv_a) as usize).min(self.nz - 1)
+        ((z * self.inv_h) as usize).min(self.nz - 1)
     }
 
     /// Where layer `cz` of column `col` starts (`cz = nz`: the column's
@@ -352,8 +388,7 @@ impl Board {
             if !within(cx, dom.x0, dom.wx, n) || !within(cy, dom.y0, dom.wy, n) {
                 continue;
             }
-            let cz = self.layer_of(r.z);
-            if self.overlaps(s, &r, cx, cy, cz) {
+            if self.overlaps(s, &r, cx, cy) {
                 continue;
             }
             accepted += 1;
@@ -365,7 +400,7 @@ impl Board {
             let (col, q) = (s / self.col_cap, s % self.col_cap);
             let to = cy * n + cx;
             // Stored in the layer of its height, by the same function.
-            let old_layer = self.layer_of(old.z);
+            let (old_layer, cz) = (self.layer_of(old.z), self.layer_of(r.z));
             if to == col && old_layer == cz {
                 self.set(s, &r);
             } else {
@@ -440,17 +475,18 @@ impl Board {
         s
     }
 
-    /// Whether a sphere (slot `me`) at `r`, in cell `(cx, cy, cz)`, would
-    /// overlap another. Only the columns, and of each only the layers, that
-    /// come within 1 of `r` are read (each axis's gap from `r` to the next
-    /// cell, squared and summed, with a margin far above round-off).
+    /// Whether a sphere (slot `me`) at `r`, in column `(cx, cy)`, would
+    /// overlap another. Only the columns that come within 1 of `r` are read
+    /// (each axis's gap from `r` to the next column, squared and summed,
+    /// with a margin far above round-off), and of each the layers within 1
+    /// of `r.z`.
     #[inline]
-    fn overlaps(&self, me: usize, r: &Vec3, cx: usize, cy: usize, cz: usize) -> bool {
+    fn overlaps(&self, me: usize, r: &Vec3, cx: usize, cy: usize) -> bool {
         const REACH: f64 = 1.0 + 1e-9;
-        let (n, nz, a, l) = (self.n, self.nz, self.a, self.l);
-        // Per axis, for the cells below, at and above r's: the cell, r's
-        // coordinate against that cell's spheres (shifted by a period
-        // across the box's edge) and the squared gap to the cell.
+        let (n, a, l) = (self.n, self.a, self.l);
+        // Per axis, for the columns below, at and above r's: the column,
+        // r's coordinate against that column's spheres (shifted by a period
+        // across the box's edge) and the squared gap to the column.
         let axis = |c: usize, v: f64| {
             let f = v - c as f64 * a;
             let g = a - f;
@@ -462,17 +498,14 @@ impl Board {
         };
         let xs = axis(cx, r.x);
         let ys = axis(cy, r.y);
-        let fz = r.z - cz as f64 * a;
-        let (gz_lo, gz_hi) = (fz * fz, (a - fz) * (a - fz));
+        // `layer_of` of a negative height is 0 (the cast saturates).
+        let (z0, z1) = (self.layer_of(r.z - REACH), self.layer_of(r.z + REACH) + 1);
         for &(jy, ry, gy) in &ys {
             for &(jx, rx, gx) in &xs {
-                let gxy = gx + gy;
-                if gxy >= REACH {
+                if gx + gy >= REACH {
                     continue;
                 }
                 let col = jy * n + jx;
-                let z0 = if cz > 0 && gxy + gz_lo < REACH { cz - 1 } else { cz };
-                let z1 = if cz + 1 < nz && gxy + gz_hi < REACH { cz + 2 } else { cz + 1 };
                 let base = col * self.col_cap;
                 for t in base + self.layer_start(col, z0)..base + self.layer_start(col, z1) {
                     if t == me {
@@ -582,9 +615,8 @@ mod tests {
                     let brute = (0..n).any(|j| {
                         j != me && bed.packing.bbox.separation(&r, &pos[j]).norm_squared() < 1.0
                     });
-                    let cells = (board.column(x), board.column(y), board.layer_of(r.z));
                     assert_eq!(
-                        board.overlaps(q, &r, cells.0, cells.1, cells.2),
+                        board.overlaps(q, &r, board.column(x), board.column(y)),
                         brute,
                         "L = {l}: sphere {me} at {r:?}"
                     );
@@ -636,15 +668,21 @@ mod tests {
     }
 
     #[test]
-    fn a_cell_holds_every_sphere_that_fits_and_an_overfull_one_is_refused() {
-        // k^3 slots, k the cubes of diagonal below a diameter.
-        assert_eq!(capacity(1.0), 8);
-        assert_eq!(capacity(8.0 / 7.0), 8);
-        assert_eq!(capacity(4.0 / 3.0), 27);
+    fn a_column_holds_every_sphere_that_fits_and_an_overfull_one_is_refused() {
+        // k^2 prisms a slab, k = 2 for sides near a diameter: slabs of
+        // sqrt(0.999^2 - 1/2) = 0.7054 for a = 1.
+        assert_eq!(column_capacity(1.0, 30.0), 4 * 43);
+        assert_eq!(column_capacity(1.0, 0.0), 4);
+        // Wider columns, thinner slabs; at 4/3 (L = 4) k = 3 is fewer.
+        assert!(column_capacity(8.0 / 7.0, 30.0) > column_capacity(1.0, 30.0));
+        assert_eq!(column_capacity(4.0 / 3.0, 0.0), 9);
         let mut bed = dilated(1300, 8.0, 0.5);
-        for i in 0..9 {
-            bed.packing.pos[i] = Vec3::new(3.0 + 0.01 * i as f64, 3.0, 5.0);
+        let cap = Board::new(&bed).unwrap().col_cap;
+        let top = bed.packing.max_height();
+        for i in 0..=cap {
+            let z = 0.5 + (top - 0.5) * i as f64 / cap as f64;
+            bed.packing.pos[i] = Vec3::new(3.0, 3.0, z);
         }
-        assert!(matches!(Board::new(&bed), Err(CycleError::Crowded { capacity: 8, .. })));
+        assert!(matches!(Board::new(&bed), Err(CycleError::Crowded { capacity, .. }) if capacity == cap));
     }
 }

@@ -31,7 +31,10 @@ const LOW_NUMBER_DENSITY: f64 = 0.5 * 6.0 / std::f64::consts::PI;
 pub struct Footprint {
     /// The cell grid of the deepest configuration.
     pub grid: GridSize,
-    /// Bytes in all: two grids and the spheres.
+    /// The checkerboard's board ([`crate::checkerboard::board_bytes`]) of
+    /// the deepest configuration, if a stage takes that scheme, else 0.
+    pub board: f64,
+    /// Bytes in all: two grids, the board and the spheres.
     pub bytes: f64,
 }
 
@@ -43,8 +46,19 @@ impl Footprint {
         let grid = GridSize::of(box_length, 1.0, height * (1.0 + max_eps.max(0.0)));
         Self {
             grid,
+            board: 0.0,
             bytes: 2.0 * grid.bytes + n as f64 * BYTES_PER_SPHERE,
         }
+    }
+
+    /// The footprint with the checkerboard's board added (a run with a
+    /// stage of `mc = "checkerboard"`): measured, the board is the largest
+    /// part of such a run at N = 1e5 (docs/scale.md).
+    pub fn with_checkerboard(mut self, n: usize, box_length: f64, max_eps: f64) -> Self {
+        let height = n as f64 / (LOW_NUMBER_DENSITY * box_length * box_length) + 2.0;
+        self.board = crate::checkerboard::board_bytes(box_length, height * (1.0 + max_eps.max(0.0)));
+        self.bytes += self.board;
+        self
     }
 }
 
@@ -66,6 +80,11 @@ mod tests {
         // Four billion spheres: terabytes of spheres.
         let many = Footprint::of(4_000_000_000, 8.0, 0.0);
         assert!(many.bytes > 1e12, "{many:?}");
+        // The checkerboard's board: about four grids' worth, and finite.
+        let board = Footprint::of(100_000, 70.2, 0.5).with_checkerboard(100_000, 70.2, 0.5);
+        assert!(board.board > 2.0 * board.grid.bytes && board.board < 1e9, "{board:?}");
+        let absurd = Footprint::of(100, 1e300, 0.5).with_checkerboard(100, 1e300, 0.5);
+        assert!(absurd.bytes > 1e15, "{absurd:?}");
         // Dilation deepens the grid.
         assert!(Footprint::of(1300, 8.0, 100.0).grid.layers > 50.0 * paper.grid.layers);
     }

@@ -104,15 +104,15 @@ pub enum CycleError {
         /// The spheres settled most often, with their counts.
         worst: Vec<(u32, u32)>,
     },
-    /// The checkerboard found more spheres in a cell than spheres that do
-    /// not overlap can fill.
+    /// The checkerboard found more spheres in a column than spheres that
+    /// do not overlap can fill.
     #[error(
-        "sphere {sphere} finds {capacity} others in its cell of the checkerboard, which only overlapping spheres can fill: the bed has overlaps"
+        "the checkerboard's column of sphere {sphere} holds more than its {capacity} slots, which only overlapping spheres can fill: the bed has overlaps"
     )]
     Crowded {
-        /// The sphere that found its cell full.
+        /// A sphere of the overfull column.
         sphere: u32,
-        /// The cell's slots.
+        /// The column's slots.
         capacity: usize,
     },
 }

@@ -39,6 +39,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         params.n,
         params.box_length,
         0.0,
+        false,
         crate::limits::available_memory(),
     )?;
     let run_id = format!("deposit-n{}-L{}-seed{}", a.n, a.box_length, a.seed);
