@@ -370,6 +370,7 @@ impl Board {
                 }
             }
         }
+        self.warm(dom);
         let n_own = members.len();
         let mut accepted = 0u64;
         for _ in 0..sweeps * n_own as u64 {
@@ -411,6 +412,33 @@ impl Board {
             }
         }
         accepted
+    }
+
+    /// Reads one word of every cache line a domain's trials will read (its
+    /// columns and the ring around them: their layer tables and their
+    /// spheres' positions) in one loop of independent loads, so that the
+    /// misses of a domain's first trials are in flight together rather than
+    /// one after another: with batches of one sweep a domain's lines are
+    /// cold each batch at large N.
+    fn warm(&self, dom: &Domain) {
+        let n = self.n;
+        let mut sum = 0u64;
+        for ty in 0..dom.wy + 2 {
+            let cy = (dom.y0 + n - 1 + ty) % n;
+            for tx in 0..dom.wx + 2 {
+                let col = cy * n + (dom.x0 + n - 1 + tx) % n;
+                let table = col * (self.nz + 1);
+                for e in (table..table + self.nz + 1).step_by(16) {
+                    sum = sum.wrapping_add(self.layer[e].load(Relaxed) as u64);
+                }
+                let first = col * self.col_cap;
+                let len = self.layer_start(col, self.nz);
+                for s in (first..first + len).step_by(2) {
+                    sum = sum.wrapping_add(self.pos[s][0].load(Relaxed));
+                }
+            }
+        }
+        std::hint::black_box(sum);
     }
 
     /// Moves what slot `from` holds to slot `to` (of one column), and its
