@@ -141,10 +141,7 @@ pub(crate) fn consolidate(
     let (mut trials, mut accepted_total) = (0u64, 0u64);
     let last_acceptance = loop {
         let key = rng.random::<u64>();
-        let shift = [
-            rng.random_range(0..board.n),
-            rng.random_range(0..board.n),
-        ];
+        let shift = [rng.random_range(0..board.n), rng.random_range(0..board.n)];
         let domain = |k: usize| {
             let (jx, jy) = (k % m, k / m);
             Domain {
@@ -519,9 +516,17 @@ impl Board {
             let f = v - c as f64 * a;
             let g = a - f;
             [
-                if c == 0 { (n - 1, v + l, f * f) } else { (c - 1, v, f * f) },
+                if c == 0 {
+                    (n - 1, v + l, f * f)
+                } else {
+                    (c - 1, v, f * f)
+                },
                 (c, v, 0.0),
-                if c == n - 1 { (0, v - l, g * g) } else { (c + 1, v, g * g) },
+                if c == n - 1 {
+                    (0, v - l, g * g)
+                } else {
+                    (c + 1, v, g * g)
+                },
             ]
         };
         let xs = axis(cx, r.x);
@@ -598,7 +603,10 @@ mod tests {
             let base = col * board.col_cap;
             for cz in 0..board.nz {
                 let (a, b) = (board.layer_start(col, cz), board.layer_start(col, cz + 1));
-                assert!(a <= b && b <= board.col_cap, "column {col} layer {cz}: {a}..{b}");
+                assert!(
+                    a <= b && b <= board.col_cap,
+                    "column {col} layer {cz}: {a}..{b}"
+                );
                 for s in base + a..base + b {
                     let r = board.get(s);
                     let at = board.column(r.y) * board.n + board.column(r.x);
@@ -651,7 +659,10 @@ mod tests {
                     if brute { hits += 1 } else { misses += 1 }
                 }
             }
-            assert!(hits > 50 && misses > 50, "L = {l}: {hits} overlaps, {misses} free");
+            assert!(
+                hits > 50 && misses > 50,
+                "L = {l}: {hits} overlaps, {misses} free"
+            );
         }
     }
 
@@ -667,7 +678,10 @@ mod tests {
             let edges: Vec<usize> = (0..=m).map(|j| j * board.n / m).collect();
             let mut accepted = 0;
             for batch in 0..6u64 {
-                let shift = [(batch as usize * 5) % board.n, (batch as usize * 3) % board.n];
+                let shift = [
+                    (batch as usize * 5) % board.n,
+                    (batch as usize * 3) % board.n,
+                ];
                 for k in 0..m * m {
                     let (jx, jy) = (k % m, k / m);
                     let dom = Domain {
@@ -676,7 +690,8 @@ mod tests {
                         y0: (edges[jy] + shift[1]) % board.n,
                         wy: edges[jy + 1] - edges[jy],
                     };
-                    accepted += board.run_domain(&dom, 0.25, 2, &mut crate::rng::stream(batch, k as u64));
+                    accepted +=
+                        board.run_domain(&dom, 0.25, 2, &mut crate::rng::stream(batch, k as u64));
                     check_layout(&board, n);
                 }
             }
@@ -684,13 +699,19 @@ mod tests {
             let before: Vec<Vec3> = (0..n).map(|i| bed.packing.unwrapped(i)).collect();
             board.write_back(&mut bed);
             let check = packing_core::check::check_overlaps(&bed.packing);
-            assert!(check.overlaps.is_empty(), "L = {l}: {:?}", &check.overlaps[..1]);
+            assert!(
+                check.overlaps.is_empty(),
+                "L = {l}: {:?}",
+                &check.overlaps[..1]
+            );
             // The images follow the crossings: no sphere jumps by a period
             // (12 trials a sphere on average, 48 bounding any: a bound below
             // L = 16.5, where a crossing counted the wrong way shows).
             for (i, b) in before.iter().enumerate() {
                 let u = bed.packing.unwrapped(i);
-                assert!((u.x - b.x).abs() < 0.25 * 12.0 * 4.0 && (u.y - b.y).abs() < 0.25 * 12.0 * 4.0);
+                assert!(
+                    (u.x - b.x).abs() < 0.25 * 12.0 * 4.0 && (u.y - b.y).abs() < 0.25 * 12.0 * 4.0
+                );
             }
         }
     }
@@ -711,6 +732,8 @@ mod tests {
             let z = 0.5 + (top - 0.5) * i as f64 / cap as f64;
             bed.packing.pos[i] = Vec3::new(3.0, 3.0, z);
         }
-        assert!(matches!(Board::new(&bed), Err(CycleError::Crowded { capacity, .. }) if capacity == cap));
+        assert!(
+            matches!(Board::new(&bed), Err(CycleError::Crowded { capacity, .. }) if capacity == cap)
+        );
     }
 }

@@ -56,7 +56,8 @@ impl Footprint {
     /// part of such a run at N = 1e5 (docs/scale.md).
     pub fn with_checkerboard(mut self, n: usize, box_length: f64, max_eps: f64) -> Self {
         let height = n as f64 / (LOW_NUMBER_DENSITY * box_length * box_length) + 2.0;
-        self.board = crate::checkerboard::board_bytes(box_length, height * (1.0 + max_eps.max(0.0)));
+        self.board =
+            crate::checkerboard::board_bytes(box_length, height * (1.0 + max_eps.max(0.0)));
         self.bytes += self.board;
         self
     }
@@ -82,7 +83,10 @@ mod tests {
         assert!(many.bytes > 1e12, "{many:?}");
         // The checkerboard's board: about four grids' worth, and finite.
         let board = Footprint::of(100_000, 70.2, 0.5).with_checkerboard(100_000, 70.2, 0.5);
-        assert!(board.board > 2.0 * board.grid.bytes && board.board < 1e9, "{board:?}");
+        assert!(
+            board.board > 2.0 * board.grid.bytes && board.board < 1e9,
+            "{board:?}"
+        );
         let absurd = Footprint::of(100, 1e300, 0.5).with_checkerboard(100, 1e300, 0.5);
         assert!(absurd.bytes > 1e15, "{absurd:?}");
         // Dilation deepens the grid.

@@ -62,7 +62,10 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         scene.n,
         scene.box_length,
         max_eps,
-        scene.stages.iter().any(|s| s.mc == shake_sim::consolidate::Scheme::Checkerboard),
+        scene
+            .stages
+            .iter()
+            .any(|s| s.mc == shake_sim::consolidate::Scheme::Checkerboard),
         crate::limits::available_memory(),
     )?;
     let run_id = format!("{}-seed{}", scene.name, scene.seed);

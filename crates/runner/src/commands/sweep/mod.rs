@@ -113,7 +113,10 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             p.scene.n,
             p.scene.box_length,
             max_eps,
-            p.scene.stages.iter().any(|s| s.mc == shake_sim::consolidate::Scheme::Checkerboard),
+            p.scene
+                .stages
+                .iter()
+                .any(|s| s.mc == shake_sim::consolidate::Scheme::Checkerboard),
             crate::limits::available_memory(),
         )?;
     }
