@@ -6,7 +6,7 @@
 //! **The board.** The spheres are kept, for the whole phase, in square
 //! columns of side `a = L / n` just over one diameter (`n = floor(L / (1 +
 //! CELL_SLACK))`), each column holding its spheres' positions sorted by
-//! layer (of height [`LAYER`]) in a fixed number of slots: so many that
+//! layer (of height `LAYER`, half a diameter) in a fixed number of slots: so many that
 //! non-overlapping spheres can never fill them ([`column_capacity`]).
 //! Every sphere within one diameter of a point lies in the 3 x 3 columns
 //! around the point's, in one run of layers each, and a move is written in
@@ -86,7 +86,7 @@ const LAYER: f64 = 0.5;
 
 /// Slots a column of side `a` needs for centres from 0 up to `top`: cut
 /// into `k x k` prisms of height `t` whose diagonal `sqrt(2 (a / k)^2 +
-/// t^2)` is below [`MIN_DISTANCE`], each prism holds at most one centre, so
+/// t^2)` is below `MIN_DISTANCE` (0.999), each prism holds at most one centre, so
 /// `k^2 (floor(top / t) + 1)` slots always suffice (the `k` of fewest; about
 /// 5.7 slots per unit of height for `a` near 1).
 pub fn column_capacity(a: f64, top: f64) -> usize {
