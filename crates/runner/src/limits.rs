@@ -51,6 +51,25 @@ fn human(bytes: f64) -> String {
     format!("{v:.1} {}", UNITS[k])
 }
 
+/// Refuses a scene that cannot run here ([`check_bed`] with its sizes, its
+/// strongest shaking and whether a stage takes the checkerboard), against
+/// this machine's [`available_memory`].
+pub fn check_scene(what: &str, scene: &crate::scene::Scene) -> Result<()> {
+    let max_eps = scene.stages.iter().map(|s| s.eps).fold(0.0, f64::max);
+    let checkerboard = scene
+        .stages
+        .iter()
+        .any(|s| s.mc == shake_sim::consolidate::Scheme::Checkerboard);
+    check_bed(
+        what,
+        scene.n,
+        scene.box_length,
+        max_eps,
+        checkerboard,
+        available_memory(),
+    )
+}
+
 /// Refuses a bed of `n` spheres in a box of side `box_length`, shaken at
 /// intensities up to `max_eps` (with the checkerboard's board if
 /// `checkerboard`), that cannot run here. `what` names the

@@ -425,6 +425,8 @@ impl Board {
             for tx in 0..dom.wx + 2 {
                 let col = cy * n + (dom.x0 + n - 1 + tx) % n;
                 let table = col * (self.nz + 1);
+                // 16 table entries (u32) and at least two positions (24
+                // bytes each) to a 64-byte line.
                 for e in (table..table + self.nz + 1).step_by(16) {
                     sum = sum.wrapping_add(self.layer[e].load(Relaxed) as u64);
                 }

@@ -42,8 +42,7 @@ impl Footprint {
     /// The footprint of a run of `n` spheres in a box of side `box_length`
     /// shaken at intensities up to `max_eps`.
     pub fn of(n: usize, box_length: f64, max_eps: f64) -> Self {
-        let height = n as f64 / (LOW_NUMBER_DENSITY * box_length * box_length) + 2.0;
-        let grid = GridSize::of(box_length, 1.0, height * (1.0 + max_eps.max(0.0)));
+        let grid = GridSize::of(box_length, 1.0, deepest_top(n, box_length, max_eps));
         Self {
             grid,
             board: 0.0,
@@ -52,15 +51,24 @@ impl Footprint {
     }
 
     /// The footprint with the checkerboard's board added (a run with a
-    /// stage of `mc = "checkerboard"`): measured, the board is the largest
-    /// part of such a run at N = 1e5 (docs/scale.md).
+    /// stage of `mc = "checkerboard"`): counted, the board is the largest
+    /// part of such a footprint at N = 1e5, L = 70.2 (31 MiB, against two
+    /// grids of 11 MiB), since every column has room for the densest
+    /// packing of its height.
     pub fn with_checkerboard(mut self, n: usize, box_length: f64, max_eps: f64) -> Self {
-        let height = n as f64 / (LOW_NUMBER_DENSITY * box_length * box_length) + 2.0;
         self.board =
-            crate::checkerboard::board_bytes(box_length, height * (1.0 + max_eps.max(0.0)));
+            crate::checkerboard::board_bytes(box_length, deepest_top(n, box_length, max_eps));
         self.bytes += self.board;
         self
     }
+}
+
+/// The height the deepest configuration's centres may reach: the bed at
+/// [`LOW_NUMBER_DENSITY`], a diameter above and below, dilated by
+/// `max_eps`.
+fn deepest_top(n: usize, box_length: f64, max_eps: f64) -> f64 {
+    let height = n as f64 / (LOW_NUMBER_DENSITY * box_length * box_length) + 2.0;
+    height * (1.0 + max_eps.max(0.0))
 }
 
 #[cfg(test)]

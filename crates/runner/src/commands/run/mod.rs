@@ -56,18 +56,7 @@ pub struct Args {
 pub fn run(a: &Args) -> Result<ExitCode> {
     super::set_threads(a.threads);
     let scene = scene::load(&a.scene)?;
-    let max_eps = scene.stages.iter().map(|s| s.eps).fold(0.0, f64::max);
-    crate::limits::check_bed(
-        &format!("{}: system", a.scene.display()),
-        scene.n,
-        scene.box_length,
-        max_eps,
-        scene
-            .stages
-            .iter()
-            .any(|s| s.mc == shake_sim::consolidate::Scheme::Checkerboard),
-        crate::limits::available_memory(),
-    )?;
+    crate::limits::check_scene(&format!("{}: system", a.scene.display()), &scene)?;
     let run_id = format!("{}-seed{}", scene.name, scene.seed);
     let dir = a
         .out

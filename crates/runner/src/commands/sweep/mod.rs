@@ -107,17 +107,9 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     for p in &sweep.points {
-        let max_eps = p.scene.stages.iter().map(|s| s.eps).fold(0.0, f64::max);
-        crate::limits::check_bed(
+        crate::limits::check_scene(
             &format!("{}: point {}", a.sweep.display(), p.index),
-            p.scene.n,
-            p.scene.box_length,
-            max_eps,
-            p.scene
-                .stages
-                .iter()
-                .any(|s| s.mc == shake_sim::consolidate::Scheme::Checkerboard),
-            crate::limits::available_memory(),
+            &p.scene,
         )?;
     }
     prepare_root(&root, &sweep, a.point.is_none())?;
