@@ -181,4 +181,16 @@ fn a_killed_sweep_given_again_ends_with_the_same_dataset() {
         ok(&sweep(&root, &["--jobs", "2"], &[]));
         assert_eq!(hashes(&root), expected, "killed after {ms} ms");
     }
+    // Killed right after a run completed, before its checkpoint was
+    // removed: given again, the sweep finds the run complete and still
+    // removes the checkpoint (a kill at a random moment hit this rarely).
+    let root = tmp.path().join("killed-at-completion");
+    let o = sweep(
+        &root,
+        &["--jobs", "1"],
+        &[("POWDER_CRASH_AT", "run.parts-removed:1")],
+    );
+    assert!(!o.status.success(), "the crash point was not reached");
+    ok(&sweep(&root, &["--jobs", "2"], &[]));
+    assert_eq!(hashes(&root), expected, "killed at a run's completion");
 }

@@ -355,10 +355,11 @@ fn one_point(root: &Path, p: &Point, on_cycle: &dyn Fn(u64)) -> Outcome {
             .ok()
             .flatten()
             .is_some_and(|m| m.status == RunStatus::Complete);
-        if !complete {
-            o.simulated = true;
-            execute(&p.scene, &p.run_id(), &dir, Some(on_cycle))?;
-        }
+        o.simulated = !complete;
+        // Called for a complete run too: it then only removes what a
+        // process killed right after completing the run left behind (its
+        // checkpoint, parts, temporary files), and checks its cycle rows.
+        execute(&p.scene, &p.run_id(), &dir, Some(on_cycle))?;
         o.passes = analyze::analyze_dir(&dir, &analyze::Options::default(), &mut |_| {})?;
         o.copied = dataset::copy_point(root, p)?;
         Ok(())
