@@ -129,6 +129,40 @@ fn cycles_table_stage_past_the_scenes_stages_panicked_in_the_summary() {
     );
 }
 
+/// The same stage index in a part of an interrupted run: the parts' rows
+/// were not checked, and the run resumed with a row of no stage of its
+/// scene (which its summary indexes the stages with).
+#[test]
+fn cycles_part_stage_past_the_scenes_stages_was_taken_on_resume() {
+    let d = scratch();
+    let dir = d.path().join("running");
+    copy_dir(&fixtures().running, &dir);
+    let path = std::fs::read_dir(dir.join("parts"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("cycles")
+        })
+        .min()
+        .expect("a cycles part");
+    let md = powder_md(&path);
+    let (_, batches) = store::read_table(&path).unwrap();
+    let b = arrow::compute::concat_batches(&batches[0].schema(), &batches).unwrap();
+    let k = b.schema().index_of("stage").unwrap();
+    let mut cols: Vec<ArrayRef> = b.columns().to_vec();
+    cols[k] = Arc::new(UInt32Array::from(vec![18; b.num_rows()]));
+    let b = RecordBatch::try_new(b.schema(), cols).unwrap();
+    store::write_table_atomic(&path, b.schema(), &[b], &md).unwrap();
+    let e = err_of(run_scene(&fixtures().scene, &dir));
+    assert!(
+        e.contains(&path.display().to_string()) && e.contains("stage 18"),
+        "{e}"
+    );
+}
+
 /// Frames out of cycle order (or a cycle twice) were read as they came,
 /// though analyze takes the steady window as a tail and pairs consecutive
 /// cycles.

@@ -194,3 +194,32 @@ fn a_killed_sweep_given_again_ends_with_the_same_dataset() {
     ok(&sweep(&root, &["--jobs", "2"], &[]));
     assert_eq!(hashes(&root), expected, "killed at a run's completion");
 }
+
+/// A sweep whose every point fails leaves no summary from an earlier sweep
+/// of other points beside its points table (it would look like theirs).
+#[test]
+fn a_sweep_of_failed_points_leaves_no_old_summary() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path().join("s");
+    let text = std::fs::read_to_string(quick()).unwrap();
+    let base = text.split("[axes]").next().unwrap().to_string();
+    let run = |seeds: &str, env: &[(&str, &str)]| {
+        let file = tmp.path().join("quick.toml");
+        std::fs::write(&file, format!("{base}[axes]\nseed = {seeds}\n")).unwrap();
+        let mut c = Command::new(env!("CARGO_BIN_EXE_powder"));
+        c.arg("sweep").arg(&file).arg("--out").arg(&root);
+        for (k, v) in env {
+            c.env(k, v);
+        }
+        c.output().expect("powder runs")
+    };
+    ok(&run("[1]", &[]));
+    assert!(root.join("summary.parquet").exists());
+    let o = run("[3]", &[("POWDER_FAIL_AT", "part/frames.temp-written:1")]);
+    assert!(!o.status.success());
+    assert!(root.join("points.parquet").exists());
+    assert!(
+        !root.join("summary.parquet").exists(),
+        "the summary of the earlier sweep's point is still there"
+    );
+}

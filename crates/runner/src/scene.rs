@@ -321,6 +321,52 @@ fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
 
+/// The shortest Monte Carlo step a stage takes: a millionth of a diameter.
+/// Far shorter steps are lost in the rounding of the coordinates (1e-13 at
+/// a coordinate of 1000), so every downward trial would be accepted and
+/// the acceptance never fall below e.
+pub const MIN_STEP: f64 = 1e-6;
+
+/// The longest batch, in sweeps (N trials): a whole consolidation of the
+/// paper's takes some 4,000 sweeps (docs/accuracy.md), so a batch longer
+/// than this is a typing error, and one near `i64::MAX` would never end.
+pub const MAX_BATCH_SWEEPS: i64 = 10_000;
+
+/// The key a TOML error at byte `offset` of `text` is about, as the scene
+/// names keys (`system.n`, `stage[1].eps`): the key of the line it falls
+/// on, under the last table header above it. None when the line holds no
+/// `key =` (an error in the syntax itself).
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let line_start = text[..offset].rfind('\n').map_or(0, |k| k + 1);
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let (key, _) = line.split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
+        return None;
+    }
+    let mut table = String::new();
+    let mut stages = 0usize;
+    for l in text[..line_start].lines().map(str::trim) {
+        if let Some(h) = l.strip_prefix("[[").and_then(|h| h.split("]]").next()) {
+            let h = h.trim();
+            if h == "stage" {
+                stages += 1;
+                table = format!("stage[{}]", stages - 1);
+            } else {
+                table = h.to_string();
+            }
+        } else if let Some(h) = l.strip_prefix('[').and_then(|h| h.split(']').next()) {
+            table = h.trim().to_string();
+        }
+    }
+    Some(if table.is_empty() {
+        key.to_string()
+    } else {
+        format!("{table}.{key}")
+    })
+}
+
 /// Reads and validates a scene file.
 pub fn load(path: &Path) -> Result<Scene> {
     let text = std::fs::read_to_string(path)
@@ -337,7 +383,15 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
             .span()
             .map(|s| format!(" (line {})", line_of(text, s.start)))
             .unwrap_or_default();
-        anyhow!("{f}: {}{at}", crate::store::one_line(e.message().trim()))
+        let key = e
+            .span()
+            .and_then(|s| key_at(text, s.start))
+            .map(|k| format!("{k}: "))
+            .unwrap_or_default();
+        anyhow!(
+            "{f}: {key}{}{at}",
+            crate::store::one_line(e.message().trim())
+        )
     })?;
     let name = path
         .file_stem()
@@ -405,16 +459,23 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
             );
         }
         let d = r.d.unwrap_or(0.01);
-        if !(d.is_finite() && d > 0.0 && d <= 1.0) {
-            bail!("{} = {d}: must be a number in (0, 1]", key("d"));
+        if !(d.is_finite() && (MIN_STEP..=1.0).contains(&d)) {
+            bail!(
+                "{} = {d:?}: must be a number in [{MIN_STEP:e}, 1] (shorter steps vanish in the coordinates' rounding, and the consolidation would never stop)",
+                key("d")
+            );
         }
         let e = r.e.unwrap_or(0.01);
         if !(e.is_finite() && e > 0.0 && e < 1.0) {
             bail!("{} = {e}: must be a number in (0, 1)", key("e"));
         }
         let batch = r.batch.unwrap_or(n as i64);
-        if batch < 1 {
-            bail!("{} = {batch}: must be a whole number >= 1", key("batch"));
+        let most = (n as i64).saturating_mul(MAX_BATCH_SWEEPS);
+        if !(1..=most).contains(&batch) {
+            bail!(
+                "{} = {batch}: must be a whole number from 1 to {MAX_BATCH_SWEEPS} n = {most} (a batch is the trials between two looks at the acceptance)",
+                key("batch")
+            );
         }
         let stabilization = match r.stabilization.as_deref() {
             None => shake_sim::StabilizationRule::Passes,
@@ -591,7 +652,22 @@ mod tests {
             "{unknown}"
         );
         let typed = err(&OK.replace("n = 100", "n = \"many\""));
-        assert!(typed.contains("line 2"), "{typed}");
+        assert!(
+            typed.contains("system.n: invalid type") && typed.contains("line 2"),
+            "{typed}"
+        );
+        let typed_stage = err(&format!("{OK}[[stage]]\neps = 0.2\ncycles = 1.5\n"));
+        assert!(
+            typed_stage.contains("stage[1].cycles: invalid type"),
+            "{typed_stage}"
+        );
+        let tiny = err(&format!("{OK}d = 1e-300\n"));
+        assert!(tiny.contains("stage[0].d = 1e-300: must be"), "{tiny}");
+        let long = err(&format!("{OK}batch = 9223372036854775807\n"));
+        assert!(
+            long.contains("stage[0].batch = 9223372036854775807"),
+            "{long}"
+        );
         assert!(err("[system]\nn = 10\nbox = 5\n").contains("[[stage]]"));
         assert!(!unknown.contains('\n') && !typed.contains('\n'));
         assert!(err(&format!("{OK}mc = \"gpu\"\n")).contains("stage[0].mc = \"gpu\""));

@@ -3,7 +3,7 @@
 use crate::progress::Progress;
 use crate::store;
 use analysis::{BULK_MARGIN, Coordination, VolumeFraction, surface::surface_of};
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use packing_core::check::check_packing;
 use shake_sim::{DepositParams, deposit};
 use std::path::PathBuf;
@@ -57,11 +57,22 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         r#"{{"kind":"deposit","n":{},"box_length":{:?},"seed":{}}}"#,
         params.n, params.box_length, params.seed
     );
+    // Checked before it is written: a deposit that fails its check must not
+    // be left as a file that looks like a good one.
+    let rep = check_packing(&packing);
+    if !rep.is_ok() {
+        bail!(
+            "{}: not written: the deposit fails its check ({} overlaps beyond tolerance, {} unstable spheres, deepest overlap {:.2e})",
+            out.display(),
+            rep.overlaps.len(),
+            rep.unstable.len(),
+            rep.max_depth
+        );
+    }
     let batch = store::frame_batch(&run_id, 0, &packing);
     let md = store::frame_metadata(&run_id, params.box_length, &params_json);
     store::write_table_atomic(&out, store::frame_schema(), &[batch], &md)?;
 
-    let rep = check_packing(&packing);
     println!(
         "deposited {} spheres in L = {} (seed {}) in {secs:.3} s ({:.0} spheres/s)",
         params.n,
@@ -107,9 +118,5 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         }
         Err(e) => println!("bulk: not measured ({e})"),
     }
-    Ok(if rep.is_ok() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    })
+    Ok(ExitCode::SUCCESS)
 }

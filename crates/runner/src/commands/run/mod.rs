@@ -195,18 +195,7 @@ pub fn execute(
             remove_leftovers(dir)?;
             let path = dir.join("cycles.parquet");
             let rows = read_cycle_rows(&path)?;
-            if let Some(r) = rows
-                .iter()
-                .find(|r| r.stage as usize >= scene.stages.len() || r.cycle > total)
-            {
-                bail!(
-                    "{}: row of cycle {} (stage {}): the scene has {} stages and {total} cycles",
-                    path.display(),
-                    r.cycle,
-                    r.stage,
-                    scene.stages.len()
-                );
-            }
+            check_cycle_rows(&path, &rows, scene, total)?;
             return Ok(rows);
         }
     }
@@ -285,7 +274,10 @@ pub fn execute(
     }
     let mut rows = Vec::new();
     for c in part_cycles(dir, "cycles")? {
-        rows.extend(read_cycle_rows(&part(dir, "cycles", c))?);
+        let path = part(dir, "cycles", c);
+        let read = read_cycle_rows(&path)?;
+        check_cycle_rows(&path, &read, scene, total)?;
+        rows.extend(read);
     }
 
     let mut bed = Bed::new(packing);
@@ -356,6 +348,25 @@ pub fn execute(
     write_manifest(dir, &manifest, true)?;
     remove_leftovers(dir)?;
     Ok(rows)
+}
+
+/// Refuses cycle rows (of `path`) that the scene cannot have made: a stage
+/// it does not have, or a cycle beyond its last, which a tampered or
+/// foreign file could hold and the summary would index with.
+fn check_cycle_rows(path: &Path, rows: &[CycleRow], scene: &Scene, total: u64) -> Result<()> {
+    if let Some(r) = rows
+        .iter()
+        .find(|r| r.stage as usize >= scene.stages.len() || r.cycle > total)
+    {
+        bail!(
+            "{}: row of cycle {} (stage {}): the scene has {} stages and {total} cycles",
+            path.display(),
+            r.cycle,
+            r.stage,
+            scene.stages.len()
+        );
+    }
+    Ok(())
 }
 
 /// The short table the run prints: volume fraction and coordination against

@@ -8,7 +8,7 @@
 use super::spec::{Point, Sweep};
 use crate::store::{self, keys};
 use analysis::PassKind;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, anyhow};
 use arrow::array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array};
 use arrow::datatypes::{Field, Schema};
 use std::path::{Path, PathBuf};
@@ -250,15 +250,21 @@ pub fn write_tables(root: &Path, sweep: &Sweep, status: &[PointStatus]) -> Resul
             batches.extend(store::read_table(&path)?.1);
         }
     }
+    let summary = root.join("summary.parquet");
     if let Some(first) = batches.first() {
         let schema = first.schema();
         let all = arrow::compute::concat_batches(&schema, &batches)?;
         store::write_table_atomic(
-            &root.join("summary.parquet"),
+            &summary,
             schema,
             &[all],
             &metadata("summary", &sweep.name, "sweep"),
         )?;
+    } else if summary.exists() {
+        // No point has a steady table now: an older summary would stand
+        // beside this points table looking like its summary.
+        std::fs::remove_file(&summary)
+            .map_err(|e| anyhow!("{}: cannot remove ({e})", summary.display()))?;
     }
     Ok(())
 }

@@ -57,7 +57,9 @@ pub fn emit(root: &Path, sweep: &Sweep, a: &Args) -> Result<Vec<PathBuf>> {
         ("submit.sh", submit),
     ] {
         let path = dir.join(name);
-        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
+        // Written whole or not at all: a full disk must not leave a cut
+        // script that sbatch would take.
+        crate::store::write_bytes(&path, text.as_bytes(), true)?;
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;

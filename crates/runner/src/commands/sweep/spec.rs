@@ -39,6 +39,9 @@ pub const AXIS_KEYS: [&str; 11] = [
     "cycles",
 ];
 
+/// The most points a sweep may have.
+pub const MAX_POINTS: usize = 100_000;
+
 fn is_system_key(k: &str) -> bool {
     matches!(k, "n" | "box" | "seed")
 }
@@ -228,10 +231,20 @@ pub fn parse(text: &str, path: &Path) -> Result<Sweep> {
     };
     axes.sort_by_key(rank);
     // The product, the last axis fastest.
-    let total: usize = axes.iter().map(|a| a.values.len()).product();
-    if total > 100_000 {
-        bail!("{f}: the axes make {total} points; at most 100000");
-    }
+    // Counted without overflow: enough long axes would wrap a plain
+    // product to a small number, and the sweep would prune the dataset to
+    // that many points.
+    let total = axes
+        .iter()
+        .try_fold(1usize, |t, a| t.checked_mul(a.values.len()))
+        .filter(|&t| t <= MAX_POINTS);
+    let Some(total) = total else {
+        let sizes: Vec<String> = axes.iter().map(|a| a.values.len().to_string()).collect();
+        bail!(
+            "{f}: the axes make {} points; at most {MAX_POINTS}",
+            sizes.join(" x ")
+        );
+    };
     let mut points: Vec<Point> = Vec::with_capacity(total);
     for index in 0..total {
         let mut rest = index;
@@ -265,19 +278,19 @@ pub fn parse(text: &str, path: &Path) -> Result<Sweep> {
                 .map(|(k, v)| format!("{k} = {v}"))
                 .collect::<Vec<_>>()
                 .join(", ");
-            // A refused value names its key as the scene does (stage[0].eps);
-            // a value of the wrong type is a TOML error about the scene text
-            // made for the point, whose line numbers mean nothing here.
+            // A refused value, or one of the wrong type, names its key as
+            // the scene does (stage[0].eps); the line numbers are those of
+            // the scene text made for the point, which mean nothing here.
+            let msg = match msg.rfind(" (line ") {
+                Some(k) if msg.ends_with(')') => msg[..k].to_string(),
+                _ => msg,
+            };
             if ["system.", "stage", "initial", "output"]
                 .iter()
                 .any(|k| msg.starts_with(k))
             {
                 anyhow!("{f}: point {index} ({label}): scene.{msg}")
             } else {
-                let msg = match msg.rfind(" (line ") {
-                    Some(k) if msg.ends_with(')') => msg[..k].to_string(),
-                    _ => msg,
-                };
                 anyhow!("{f}: point {index} ({label}): {msg}")
             }
         })?;
@@ -394,7 +407,8 @@ mod tests {
         assert!(err(&format!("{BASE}[[zip]]\nd = [0.1]\ne = [0.1, 0.2]\n")).contains("zip[0].e"));
         let typed = err(&format!("{BASE}[axes]\neps = [0.1, \"x\"]\n"));
         assert!(
-            typed.contains("point 1 (eps = \"x\"): invalid type") && !typed.contains("line"),
+            typed.contains("point 1 (eps = \"x\"): scene.stage[0].eps: invalid type")
+                && !typed.contains("line"),
             "{typed}"
         );
         assert!(
@@ -410,6 +424,18 @@ mod tests {
         assert!(
             in_stage.contains("point 0 ()") && in_stage.contains("speed"),
             "{in_stage}"
+        );
+        // 64^11 = 2^66 points: a plain product wraps to 0, and the sweep
+        // would have pruned its whole dataset.
+        let list = format!("[{}]", vec!["1"; 64].join(", "));
+        let huge: String = AXIS_KEYS
+            .iter()
+            .map(|k| format!("{k} = {list}\n"))
+            .collect();
+        let huge = err(&format!("{BASE}[axes]\n{huge}"));
+        assert!(
+            huge.contains("make 64 x 64 x 64") && huge.contains("at most 100000"),
+            "{huge}"
         );
         for e in [err(&format!("{BASE}[axes]\nn = [0]\n")), err("x = [")] {
             assert!(!e.contains('\n'), "{e}");
