@@ -307,5 +307,36 @@ mod tests {
             let expect = 4 + usize::from(layer > 0) + usize::from(layer < 3);
             assert_eq!(f.of_sphere(i).len(), expect, "sphere {i}");
         }
+        // With a margin of 1 the bulk is the slab's, some layers in and
+        // some out.
+        let f = ContactFrame::of(0, &p, 1.0).unwrap();
+        assert_eq!(f.slab, Slab::bulk(&p, 1.0).unwrap());
+        for (i, r) in p.pos.iter().enumerate() {
+            assert_eq!(f.bulk[i], f.slab.contains(r.z), "sphere {i}");
+        }
+        let inside = f.bulk.iter().filter(|&&b| b).count();
+        assert!(inside > 0 && inside < p.len(), "{inside} in the bulk");
+    }
+
+    /// Only bulk spheres with contacts in both frames count: a sphere
+    /// outside the slab (whose contacts all change) and one with no
+    /// contacts leave z(1) at sphere 0's 3/4, over one term.
+    #[test]
+    fn spheres_outside_the_bulk_or_without_contacts_do_not_count() {
+        let mut p = ContactAutocorrelation::new(ContactParams {
+            max_lag: 1,
+            margin: 0.0,
+        });
+        for (c, l) in [
+            (5, [&[1u32, 2, 3, 4][..], &[0, 7, 8], &[]]),
+            (6, [&[1, 2, 3, 5], &[9], &[]]),
+        ] {
+            let mut f = frame(c, &l);
+            f.bulk[1] = false;
+            p.accumulate(f).unwrap();
+        }
+        let z = p.finish();
+        assert_eq!(z.terms, vec![2, 1]);
+        assert_eq!(z.z, vec![1.0, 0.75]);
     }
 }

@@ -236,6 +236,29 @@ mod tests {
 
     /// The closed form against a midpoint-rule integration of the
     /// cross-section, for cuts through, beside and around the sphere.
+    /// A simple cubic lattice of unit spacing holds pi / 6 in any slab a
+    /// whole number of periods thick, wherever it starts; a slab from a
+    /// layer's centres up a quarter holds pi (1/4 - 1/48) / (1/4).
+    #[test]
+    fn a_simple_cubic_lattice_has_its_volume_fraction() {
+        let mut p = Packing::new(PeriodicBox::new(6.0).unwrap());
+        for k in 0..20 {
+            for j in 0..6 {
+                for i in 0..6 {
+                    let r = Vec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5);
+                    p.push(r, Support::None);
+                }
+            }
+        }
+        for (lo, hi) in [(5.0, 12.0), (5.3, 12.3), (2.71, 15.71)] {
+            let phi = volume_fraction_in(&p, Slab { lo, hi });
+            assert!((phi - PI / 6.0).abs() < 1e-12, "[{lo}, {hi}): {phi}");
+        }
+        let phi = volume_fraction_in(&p, Slab { lo: 5.5, hi: 5.75 });
+        let quarter = PI * (0.25 - 1.0 / 48.0);
+        assert!((phi - quarter).abs() < 1e-12, "{phi} against {quarter}");
+    }
+
     #[test]
     fn partial_volume_matches_numerical_integration() {
         let whole = PI / 6.0;
