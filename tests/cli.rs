@@ -456,6 +456,21 @@ fn bad_scenes_get_one_line_errors() {
     assert_one_line_error(&powder(&["run", neg.to_str().unwrap()]), "stage[0].eps");
     let missing = dir.path().join("nope.toml");
     assert_one_line_error(&powder(&["run", missing.to_str().unwrap()]), "nope.toml");
+    let absent = dir.path().join("absent.parquet");
+    let from = write(
+        "from.toml",
+        &SMALL_SCENE.replace(
+            "seed = 4\n",
+            &format!(
+                "seed = 4\n[initial]\nkind = \"file\"\npath = {:?}\n",
+                absent.display().to_string()
+            ),
+        ),
+    );
+    assert_one_line_error(
+        &powder(&["run", from.to_str().unwrap()]),
+        &format!("initial.path: {}", absent.display()),
+    );
     // A run folder holding another scene is not overwritten.
     let scene = scene_in(dir.path());
     let out = dir.path().join("r");

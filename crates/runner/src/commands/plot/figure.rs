@@ -8,7 +8,7 @@
 //! so a figure's SVG holds as many filled circles as it has points: the
 //! tests count them against the rows of the table.
 
-use anyhow::{Result, anyhow};
+use anyhow::{Result, anyhow, bail};
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::prelude::*;
@@ -219,8 +219,10 @@ fn size(fig: &Figure) -> (u32, u32) {
             // from the highest disc.
             let top = discs.iter().map(|d| d.z + d.radius).fold(1.0, f64::max);
             let per = PIXELS_PER_DIAMETER;
-            let w = (width * per) as u32 + 140;
-            let h = (top * per) as u32 + 120;
+            // (The casts saturate; a tampered table's heights make a size
+            // that `render` refuses, never an overflow.)
+            let w = ((width * per) as u32).saturating_add(140);
+            let h = ((top * per) as u32).saturating_add(120);
             (w, h)
         }
     }
@@ -232,6 +234,10 @@ fn caption_size(title: &str, width: impl Into<f64>) -> f64 {
     let fit = 0.9 * width.into() / (0.55 * title.chars().count().max(1) as f64);
     fit.clamp(11.0, 22.0)
 }
+
+/// The largest PNG picture drawn, in bytes of pixels: the bed slice of a
+/// 1e6-sphere bed (L = 222, depth 30) takes some 50 MiB.
+const MAX_PNG_BYTES: u64 = 1 << 30;
 
 /// Scale of the bed picture.
 const PIXELS_PER_DIAMETER: f64 = 48.0;
@@ -251,7 +257,15 @@ pub fn render(fig: &Figure, format: Format) -> Result<Vec<u8>> {
             Ok(s.into_bytes())
         }
         Format::Png => {
-            let mut buf = vec![0u8; (w * h * 3) as usize];
+            let bytes = u64::from(w) * u64::from(h) * 3;
+            if bytes > MAX_PNG_BYTES {
+                bail!(
+                    "{}: a picture of {w} x {h} pixels is too large for a PNG (at most {} MiB); its data reach too far (say --format svg)",
+                    fig.name,
+                    MAX_PNG_BYTES >> 20
+                );
+            }
+            let mut buf = vec![0u8; bytes as usize];
             {
                 let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
                 draw(&root, fig).map_err(|e| anyhow!("{}: {e}", fig.name))?;
@@ -456,4 +470,35 @@ fn slice<DB: DrawingBackend>(
         Circle::new((d.x, d.z), r, colour.filled())
     }))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A disc a million diameters up (a tampered `hole_slice` table) made
+    /// the PNG's size overflow `u32` and plotters panic; it is refused, and
+    /// the ordinary bed is drawn.
+    #[test]
+    fn a_slice_too_tall_for_a_png_is_refused() {
+        let slice = |z: f64| Figure {
+            name: "bed_slice".into(),
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "z".into(),
+            body: Body::Slice {
+                width: 4.0,
+                discs: vec![Disc {
+                    x: 1.0,
+                    z,
+                    radius: 0.5,
+                    hole: false,
+                }],
+            },
+        };
+        let e = render(&slice(1e6), Format::Png).unwrap_err().to_string();
+        assert!(e.contains("bed_slice") && e.contains("too large"), "{e}");
+        assert!(render(&slice(1e300), Format::Png).is_err());
+        assert!(!render(&slice(3.0), Format::Png).unwrap().is_empty());
+    }
 }

@@ -89,7 +89,8 @@ fn initial_packing(scene: &Scene, show_progress: bool) -> Result<Packing> {
             Ok(p)
         }
         Initial::File { path, cycle } => {
-            let st = store::read_frames(path)?;
+            // The reader names the file; the key says where it came from.
+            let st = store::read_frames(path).map_err(|e| anyhow!("initial.path: {e:#}"))?;
             let (_, c, p) = match cycle {
                 Some(c) => st.frames.into_iter().find(|f| f.1 == *c).ok_or_else(|| {
                     anyhow!(
