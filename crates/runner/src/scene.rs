@@ -264,14 +264,24 @@ impl Scene {
             if st.cycles < 1 {
                 return bad("cycles", &st.cycles, ">= 1");
             }
-            if !(st.d > 0.0 && st.d <= 1.0) {
-                return bad("d", &st.d, "in (0, 1]");
+            if !(MIN_STEP..=1.0).contains(&st.d) {
+                return bad("d", &st.d, &format!("in [{MIN_STEP:e}, 1]"));
             }
             if !(st.e > 0.0 && st.e < 1.0) {
                 return bad("e", &st.e, "in (0, 1)");
             }
-            if st.batch < 1 {
-                return bad("batch", &st.batch, ">= 1");
+            let most = (self.n as u64).saturating_mul(MAX_BATCH_SWEEPS as u64);
+            if !(1..=most).contains(&st.batch) {
+                return bad("batch", &st.batch, &format!("from 1 to {most}"));
+            }
+            if st.mc == shake_sim::consolidate::Scheme::Checkerboard
+                && self.box_length < shake_sim::checkerboard::MIN_BOX
+            {
+                return bad(
+                    "mc",
+                    &"\"checkerboard\"",
+                    &format!("serial in a box below {}", shake_sim::checkerboard::MIN_BOX),
+                );
             }
         }
         if self.checked_total_cycles().is_none() {
@@ -627,6 +637,23 @@ mod tests {
             shake_sim::StabilizationRule::Queue
         );
         assert_eq!(s.initial, Initial::Deposit);
+    }
+
+    /// A scene read back from a manifest is held to the parser's bounds.
+    #[test]
+    fn a_scene_read_back_is_checked_as_a_parsed_one_is() {
+        let ok = parse(OK, Path::new("s.toml")).unwrap();
+        assert_eq!(ok.check(), Ok(()));
+        let mut s = ok.clone();
+        s.stages[0].d = 1e-300;
+        assert!(s.check().unwrap_err().starts_with("stages[0].d"));
+        let mut s = ok.clone();
+        s.stages[0].batch = u64::MAX;
+        assert!(s.check().unwrap_err().starts_with("stages[0].batch"));
+        let mut s = ok.clone();
+        s.box_length = 3.5;
+        s.stages[0].mc = shake_sim::consolidate::Scheme::Checkerboard;
+        assert!(s.check().unwrap_err().starts_with("stages[0].mc"));
     }
 
     #[test]
