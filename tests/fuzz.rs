@@ -230,8 +230,10 @@ fn scene_toml() {
                 prop_assert!(!s.stages.is_empty() && s.store_every >= 1);
                 for st in &s.stages {
                     prop_assert!(st.eps.is_finite() && st.eps > 0.0 && st.eps <= 100.0);
-                    prop_assert!(st.d > 0.0 && st.d <= 1.0 && st.e > 0.0 && st.e < 1.0);
-                    prop_assert!(st.cycles >= 1 && st.batch >= 1);
+                    prop_assert!(st.d >= runner::scene::MIN_STEP && st.d <= 1.0);
+                    prop_assert!(st.e > 0.0 && st.e < 1.0);
+                    let most = s.n as u64 * runner::scene::MAX_BATCH_SWEEPS as u64;
+                    prop_assert!(st.cycles >= 1 && st.batch >= 1 && st.batch <= most);
                 }
             }
             Err(e) => one_line_naming(&e, &[&path])?,

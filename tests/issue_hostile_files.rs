@@ -163,6 +163,29 @@ fn cycles_part_stage_past_the_scenes_stages_was_taken_on_resume() {
     );
 }
 
+/// A part holding another cycle's row (still within the scene's cycles)
+/// was taken as it came, and its row stood beside the real one.
+#[test]
+fn cycles_part_of_another_cycle_was_taken_on_resume() {
+    let d = scratch();
+    let dir = d.path().join("running");
+    copy_dir(&fixtures().running, &dir);
+    let path = dir.join("parts").join("cycles-000000.parquet");
+    let md = powder_md(&path);
+    let (_, batches) = store::read_table(&path).unwrap();
+    let b = arrow::compute::concat_batches(&batches[0].schema(), &batches).unwrap();
+    let k = b.schema().index_of("cycle").unwrap();
+    let mut cols: Vec<ArrayRef> = b.columns().to_vec();
+    cols[k] = Arc::new(arrow::array::UInt64Array::from(vec![1; b.num_rows()]));
+    let b = RecordBatch::try_new(b.schema(), cols).unwrap();
+    store::write_table_atomic(&path, b.schema(), &[b], &md).unwrap();
+    let e = err_of(run_scene(&fixtures().scene, &dir));
+    assert!(
+        e.contains("cycles-000000.parquet") && e.contains("cycles [1]"),
+        "{e}"
+    );
+}
+
 /// Frames out of cycle order (or a cycle twice) were read as they came,
 /// though analyze takes the steady window as a tail and pairs consecutive
 /// cycles.

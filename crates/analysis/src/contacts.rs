@@ -316,6 +316,8 @@ mod tests {
         }
         let inside = f.bulk.iter().filter(|&&b| b).count();
         assert!(inside > 0 && inside < p.len(), "{inside} in the bulk");
+        // The base layer (z = 0.5) is below a margin of 1 whatever the top.
+        assert!(f.bulk[..9].iter().all(|&b| !b) && f.bulk[9..18].iter().all(|&b| b));
     }
 
     /// Only bulk spheres with contacts in both frames count: a sphere

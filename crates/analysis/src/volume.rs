@@ -234,8 +234,6 @@ mod tests {
         assert!((0.5 * (h.phi_lower + h.phi_upper) - phi).abs() < 1e-12);
     }
 
-    /// The closed form against a midpoint-rule integration of the
-    /// cross-section, for cuts through, beside and around the sphere.
     /// A simple cubic lattice of unit spacing holds pi / 6 in any slab a
     /// whole number of periods thick, wherever it starts; a slab from a
     /// layer's centres up a quarter holds pi (1/4 - 1/48) / (1/4).
@@ -259,6 +257,8 @@ mod tests {
         assert!((phi - quarter).abs() < 1e-12, "{phi} against {quarter}");
     }
 
+    /// The closed form against a midpoint-rule integration of the
+    /// cross-section, for cuts through, beside and around the sphere.
     #[test]
     fn partial_volume_matches_numerical_integration() {
         let whole = PI / 6.0;

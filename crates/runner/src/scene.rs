@@ -265,7 +265,11 @@ impl Scene {
                 return bad("cycles", &st.cycles, ">= 1");
             }
             if !(MIN_STEP..=1.0).contains(&st.d) {
-                return bad("d", &st.d, &format!("in [{MIN_STEP:e}, 1]"));
+                return bad(
+                    "d",
+                    &format!("{:?}", st.d),
+                    &format!("in [{MIN_STEP:e}, 1]"),
+                );
             }
             if !(st.e > 0.0 && st.e < 1.0) {
                 return bad("e", &st.e, "in (0, 1)");
@@ -351,15 +355,23 @@ fn key_at(text: &str, offset: usize) -> Option<String> {
     let line_start = text[..offset].rfind('\n').map_or(0, |k| k + 1);
     let line = text[line_start..].lines().next().unwrap_or("");
     let (key, _) = line.split_once('=')?;
-    let key = key.trim().trim_matches('"');
-    if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
+    let key = key.trim();
+    // Only a bare or dotted key on its own line: inside an inline table
+    // (`system = { n = ... }`) or past a quoted key the line does not say
+    // which key it is, and no key is better than a wrong one.
+    let bare = |k: &str| {
+        !k.is_empty()
+            && k.chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.')
+    };
+    if !bare(key) || line[..line.len().min(offset - line_start)].contains('{') {
         return None;
     }
     let mut table = String::new();
     let mut stages = 0usize;
     for l in text[..line_start].lines().map(str::trim) {
         if let Some(h) = l.strip_prefix("[[").and_then(|h| h.split("]]").next()) {
-            let h = h.trim();
+            let h = h.trim().trim_matches('"');
             if h == "stage" {
                 stages += 1;
                 table = format!("stage[{}]", stages - 1);
@@ -367,7 +379,7 @@ fn key_at(text: &str, offset: usize) -> Option<String> {
                 table = h.to_string();
             }
         } else if let Some(h) = l.strip_prefix('[').and_then(|h| h.split(']').next()) {
-            table = h.trim().to_string();
+            table = h.trim().trim_matches('"').to_string();
         }
     }
     Some(if table.is_empty() {
@@ -682,6 +694,19 @@ mod tests {
         assert!(
             typed.contains("system.n: invalid type") && typed.contains("line 2"),
             "{typed}"
+        );
+        // Inside an inline table the line does not say which key: none is named.
+        let inline = err("system = { n = \"many\", box = 5 }\n[[stage]]\neps = 0.5\ncycles = 3\n");
+        assert!(
+            inline.contains("s.toml: invalid type") && inline.contains("line 1"),
+            "{inline}"
+        );
+        let quoted = err(&OK
+            .replace("[system]", "[\"system\"]")
+            .replace("n = 100", "n = 1.5"));
+        assert!(
+            quoted.contains("s.toml: system.n: invalid type"),
+            "{quoted}"
         );
         let typed_stage = err(&format!("{OK}[[stage]]\neps = 0.2\ncycles = 1.5\n"));
         assert!(

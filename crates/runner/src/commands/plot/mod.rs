@@ -81,7 +81,7 @@ pub fn draw_all(input: &Path, out: &Path, format: Format) -> Result<Drawn> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut written = Vec::new();
     for f in &figs.figures {
-        let bytes = figure::render(f, format)?;
+        let bytes = figure::render(f, format).with_context(|| input.display().to_string())?;
         let path = out.join(format!("{}.{}", f.name, format.extension()));
         store::write_bytes(&path, &bytes, false)?;
         written.push(path);

@@ -278,6 +278,14 @@ pub fn execute(
         let path = part(dir, "cycles", c);
         let read = read_cycle_rows(&path)?;
         check_cycle_rows(&path, &read, scene, total)?;
+        // A cycle's part holds that cycle's row and no other.
+        if read.len() != 1 || read[0].cycle != c {
+            bail!(
+                "{}: holds the rows of cycles {:?}; the part of cycle {c} holds its row alone",
+                path.display(),
+                read.iter().map(|r| r.cycle).collect::<Vec<_>>()
+            );
+        }
         rows.extend(read);
     }
 

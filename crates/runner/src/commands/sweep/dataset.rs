@@ -260,11 +260,15 @@ pub fn write_tables(root: &Path, sweep: &Sweep, status: &[PointStatus]) -> Resul
             &[all],
             &metadata("summary", &sweep.name, "sweep"),
         )?;
-    } else if summary.exists() {
+    } else {
         // No point has a steady table now: an older summary would stand
         // beside this points table looking like its summary.
-        std::fs::remove_file(&summary)
-            .map_err(|e| anyhow!("{}: cannot remove ({e})", summary.display()))?;
+        match std::fs::remove_file(&summary) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(anyhow!("{}: cannot remove ({e})", summary.display()));
+            }
+            _ => {}
+        }
     }
     Ok(())
 }
