@@ -429,6 +429,34 @@ mod tests {
     use packing_core::geometry::Vec3;
     use packing_core::{PeriodicBox, Support};
 
+    /// The contact peaks are read from the bin that ends at 1, [1 - bin, 1),
+    /// whose centre is 1 - bin / 2, for the default bin and coarser ones.
+    #[test]
+    fn contact_peaks_read_the_bin_that_ends_at_one() {
+        for bin in [PairParams::default().bin, 0.1, 0.25] {
+            let params = PairParams {
+                bin,
+                ..PairParams::default()
+            };
+            let n = (3.0 / bin).round() as usize;
+            let centres: Vec<f64> = (0..n).map(|k| (k as f64 + 0.5) * bin).collect();
+            let d = PairDistributions {
+                params,
+                r: centres.clone(),
+                h: centres.clone(),
+                z: centres.clone(),
+                g: centres.iter().map(|c| 10.0 * c).collect(),
+                frames: 1,
+            };
+            let (h, g) = d.contact_peaks();
+            assert!((h - (1.0 - 0.5 * bin)).abs() < 1e-12, "bin {bin}: h at {h}");
+            assert!(
+                (g - 10.0 * (1.0 - 0.5 * bin)).abs() < 1e-11,
+                "bin {bin}: g at {g}"
+            );
+        }
+    }
+
     use packing_core::test_util::lcg;
 
     /// The column loop makes the calls of the loop over every pair, in
