@@ -275,6 +275,26 @@ fn export_writes_extended_xyz_for_ovito() {
     );
     let cols: Vec<&str> = lines[2].split_whitespace().collect();
     assert_eq!((cols.len(), cols[4], cols[5]), (6, "0.5", "0"));
+    // A write that fails (as on a full disk) names the output, leaves no
+    // temporary file and keeps the file that was there.
+    let o = Command::new(env!("CARGO_BIN_EXE_powder"))
+        .args([
+            "export",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("POWDER_FAIL_AT", "e.temp-written:1")
+        .output()
+        .unwrap();
+    assert_one_line_error(&o, &format!("cannot write {}", out.display()));
+    let left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("tmp"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), t);
 }
 
 const SMALL_SCENE: &str = r#"

@@ -1,8 +1,7 @@
 //! `powder export FILE --format extxyz`: extended XYZ for OVITO.
 
 use crate::store;
-use anyhow::{Context, Result};
-use std::io::Write;
+use anyhow::Result;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -46,20 +45,9 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             text.push_str(&format!("S {:?} {:?} {:?} 0.5 {i}\n", r.x, r.y, r.z));
         }
     }
-    let tmp = out.with_file_name(format!(
-        ".{}.tmp-{}",
-        out.file_name()
-            .map(|s| s.to_string_lossy())
-            .unwrap_or_default(),
-        std::process::id()
-    ));
-    let mut f =
-        std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-    f.write_all(text.as_bytes())
-        .and_then(|_| f.sync_all())
-        .with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, &out)
-        .with_context(|| format!("cannot move {} into place", out.display()))?;
+    // The one atomic writer: a failed write removes its temporary file and
+    // names the output, not the temporary.
+    store::write_bytes(&out, text.as_bytes(), true)?;
     println!("wrote {} ({} frames)", out.display(), stored.frames.len());
     Ok(ExitCode::SUCCESS)
 }
