@@ -48,6 +48,19 @@ fn edit_frames(src: &Path, dst: &Path, edit: impl FnOnce(&mut Frames)) {
     store::write_table_atomic(dst, store::frame_schema(), &batches, &md).unwrap();
 }
 
+/// Rewrites the table at `path` with column `name` replaced by `column`,
+/// its powder metadata kept.
+fn set_column(path: &Path, name: &str, column: impl FnOnce(usize) -> ArrayRef) {
+    let md = powder_md(path);
+    let (_, batches) = store::read_table(path).unwrap();
+    let b = arrow::compute::concat_batches(&batches[0].schema(), &batches).unwrap();
+    let k = b.schema().index_of(name).unwrap();
+    let mut cols: Vec<ArrayRef> = b.columns().to_vec();
+    cols[k] = column(b.num_rows());
+    let b = RecordBatch::try_new(b.schema(), cols).unwrap();
+    store::write_table_atomic(path, b.schema(), &[b], &md).unwrap();
+}
+
 fn run_scene(scene: &Path, out: &Path) -> anyhow::Result<std::process::ExitCode> {
     run::run(&run::Args {
         scene: scene.to_path_buf(),
@@ -114,14 +127,9 @@ fn cycles_table_stage_past_the_scenes_stages_panicked_in_the_summary() {
     let d = scratch();
     let dir = run_copy(&d);
     let path = dir.join("cycles.parquet");
-    let md = powder_md(&path);
-    let (_, batches) = store::read_table(&path).unwrap();
-    let b = arrow::compute::concat_batches(&batches[0].schema(), &batches).unwrap();
-    let k = b.schema().index_of("stage").unwrap();
-    let mut cols: Vec<ArrayRef> = b.columns().to_vec();
-    cols[k] = Arc::new(UInt32Array::from(vec![0, 18, 0, 0]));
-    let b = RecordBatch::try_new(b.schema(), cols).unwrap();
-    store::write_table_atomic(&path, b.schema(), &[b], &md).unwrap();
+    set_column(&path, "stage", |_| {
+        Arc::new(UInt32Array::from(vec![0, 18, 0, 0]))
+    });
     let e = err_of(run_scene(&fixtures().scene, &dir));
     assert!(
         e.contains("cycles.parquet") && e.contains("stage 18"),
@@ -148,14 +156,9 @@ fn cycles_part_stage_past_the_scenes_stages_was_taken_on_resume() {
         })
         .min()
         .expect("a cycles part");
-    let md = powder_md(&path);
-    let (_, batches) = store::read_table(&path).unwrap();
-    let b = arrow::compute::concat_batches(&batches[0].schema(), &batches).unwrap();
-    let k = b.schema().index_of("stage").unwrap();
-    let mut cols: Vec<ArrayRef> = b.columns().to_vec();
-    cols[k] = Arc::new(UInt32Array::from(vec![18; b.num_rows()]));
-    let b = RecordBatch::try_new(b.schema(), cols).unwrap();
-    store::write_table_atomic(&path, b.schema(), &[b], &md).unwrap();
+    set_column(&path, "stage", |rows| {
+        Arc::new(UInt32Array::from(vec![18; rows]))
+    });
     let e = err_of(run_scene(&fixtures().scene, &dir));
     assert!(
         e.contains(&path.display().to_string()) && e.contains("stage 18"),
@@ -171,14 +174,9 @@ fn cycles_part_of_another_cycle_was_taken_on_resume() {
     let dir = d.path().join("running");
     copy_dir(&fixtures().running, &dir);
     let path = dir.join("parts").join("cycles-000000.parquet");
-    let md = powder_md(&path);
-    let (_, batches) = store::read_table(&path).unwrap();
-    let b = arrow::compute::concat_batches(&batches[0].schema(), &batches).unwrap();
-    let k = b.schema().index_of("cycle").unwrap();
-    let mut cols: Vec<ArrayRef> = b.columns().to_vec();
-    cols[k] = Arc::new(arrow::array::UInt64Array::from(vec![1; b.num_rows()]));
-    let b = RecordBatch::try_new(b.schema(), cols).unwrap();
-    store::write_table_atomic(&path, b.schema(), &[b], &md).unwrap();
+    set_column(&path, "cycle", |rows| {
+        Arc::new(arrow::array::UInt64Array::from(vec![1u64; rows]))
+    });
     let e = err_of(run_scene(&fixtures().scene, &dir));
     assert!(
         e.contains("cycles-000000.parquet") && e.contains("cycles [1]"),

@@ -427,6 +427,7 @@ impl PairDistributions {
 mod tests {
     use super::*;
     use packing_core::geometry::Vec3;
+    use packing_core::test_util::lcg;
     use packing_core::{PeriodicBox, Support};
 
     /// The contact peaks are read from the bin that ends at 1, [1 - bin, 1),
@@ -456,8 +457,6 @@ mod tests {
             );
         }
     }
-
-    use packing_core::test_util::lcg;
 
     /// The column loop makes the calls of the loop over every pair, in
     /// the same order with the same bins: random centres in boxes of 3 to
