@@ -47,7 +47,7 @@
 use crate::bed::Bed;
 use crate::consolidate::{Consolidation, draw_trial};
 use crate::phase::{ConsolidationReport, CycleError};
-use crate::rng::{Stream, stream};
+use crate::rng::{Stream, index, stream};
 use packing_core::geometry::Vec3;
 use packing_core::grid::counting_order;
 use rand::RngExt;
@@ -107,8 +107,8 @@ fn slab(a: f64) -> (usize, f64) {
 }
 
 /// The bytes of the scheme's board for a box of side `l` and centres up to
-/// height `top`: per column, a table of its layers' starts and 32 bytes
-/// (a position, a sphere, a place in its domain) for each of its
+/// height `top`: per column, a table of its layers' starts and 36 bytes
+/// (a position, a sphere, a place in its domain and a hint) for each of its
 /// [`column_capacity`] slots; the spheres' images beside, 8 bytes a
 /// sphere, are not counted here. Computed in f64, so that an absurd size
 /// gives a large number, never an overflow.
@@ -118,7 +118,7 @@ pub fn board_bytes(l: f64, top: f64) -> f64 {
     let layers = (top.max(0.0) / LAYER).floor() + 1.0;
     let (per_slab, t) = slab(a);
     let slots = per_slab as f64 * ((top.max(0.0) / t).floor() + 1.0);
-    n * n * (4.0 * (layers + 1.0) + 32.0 * slots)
+    n * n * (4.0 * (layers + 1.0) + 36.0 * slots)
 }
 
 /// The consolidation by the checkerboard scheme (see the module).
@@ -141,7 +141,7 @@ pub(crate) fn consolidate(
     let (mut trials, mut accepted_total) = (0u64, 0u64);
     let last_acceptance = loop {
         let key = rng.random::<u64>();
-        let shift = [rng.random_range(0..board.n), rng.random_range(0..board.n)];
+        let shift = [index(rng, board.n), index(rng, board.n)];
         let domain = |k: usize| {
             let (jx, jy) = (k % m, k / m);
             Domain {
@@ -222,10 +222,37 @@ struct Board {
     /// Each slot's sphere.
     id: Vec<AtomicU32>,
     /// Each slot's place in its domain's list of spheres, while the domain
-    /// runs.
-    tag: Vec<AtomicU32>,
+    /// runs, and its [`Hint`]: side by side, since a domain writes every
+    /// place of its slots before its trials, and so brings their hints
+    /// into the cache.
+    local: Vec<[AtomicU32; 2]>,
     /// Each sphere's image counters.
     image: Vec<[AtomicI32; 2]>,
+}
+
+/// A hint: where the sphere was that rejected a slot's sphere's last
+/// trial, tested first at its next (see [`Board::blocks`]; it is most
+/// often one of the few its sphere rests on). Packed in a word: the column
+/// of x and of y (0, 1, 2 for below, at and above the trial's column) and
+/// the place in that column's slots; [`Hint::NONE`] before any rejection.
+/// Relative to the trial's column, so that a hint always names a slot of
+/// the columns a trial reads; the slot may since hold another sphere or
+/// none, so a hint only orders the tests, never decides.
+#[derive(Clone, Copy, PartialEq, Eq)]
+struct Hint(u32);
+
+/// What a trial reads of one axis, x or y ([`Board::axis`]).
+type Axis = [(usize, f64, f64); 3];
+
+impl Hint {
+    const NONE: Hint = Hint(u32::MAX);
+
+    /// Places in a column a hint can name.
+    const PLACES: usize = 1 << 28;
+
+    fn new(dx: usize, dy: usize, q: usize) -> Self {
+        Self((dx | dy << 2 | q << 4) as u32)
+    }
 }
 
 impl Board {
@@ -239,6 +266,8 @@ impl Board {
         let top = p.max_height();
         let nz = (top / LAYER) as usize + 1;
         let col_cap = column_capacity(a, top);
+        // What a hint packs; far beyond any bed memory holds.
+        assert!(col_cap < Hint::PLACES, "a column of {col_cap} slots");
         let mut board = Self {
             l,
             n,
@@ -250,7 +279,9 @@ impl Board {
             layer: Vec::new(),
             pos: (0..n * n * col_cap).map(|_| Default::default()).collect(),
             id: (0..n * n * col_cap).map(|_| AtomicU32::new(0)).collect(),
-            tag: (0..n * n * col_cap).map(|_| AtomicU32::new(0)).collect(),
+            local: (0..n * n * col_cap)
+                .map(|_| [AtomicU32::new(0), AtomicU32::new(Hint::NONE.0)])
+                .collect(),
             image: p
                 .image
                 .iter()
@@ -362,7 +393,7 @@ impl Board {
                 let col = cy * n + (dom.x0 + tx) % n;
                 let first = col * self.col_cap;
                 for s in first..first + self.layer_start(col, self.nz) {
-                    self.tag[s].store(members.len() as u32, Relaxed);
+                    self.local[s][0].store(members.len() as u32, Relaxed);
                     members.push(s as u32);
                 }
             }
@@ -386,7 +417,15 @@ impl Board {
             if !within(cx, dom.x0, dom.wx, n) || !within(cy, dom.y0, dom.wy, n) {
                 continue;
             }
-            if self.overlaps(s, &r, cx, cy) {
+            // The sphere that rejected this one's last trial rejects most
+            // of its next (it is one of the few it rests on): tested first.
+            let (xs, ys) = (self.axis(cx, r.x), self.axis(cy, r.y));
+            let hint = Hint(self.local[s][1].load(Relaxed));
+            if hint != Hint::NONE && self.blocks(hint, s, &r, &xs, &ys) {
+                continue;
+            }
+            if let Some(h) = self.overlaps(s, &r, &xs, &ys) {
+                self.local[s][1].store(h.0, Relaxed);
                 continue;
             }
             accepted += 1;
@@ -395,17 +434,24 @@ impl Board {
                 im[0].fetch_add(ix, Relaxed);
                 im[1].fetch_add(iy, Relaxed);
             }
-            let (col, q) = (s / self.col_cap, s % self.col_cap);
+            // Every slot is in the column of its position (no division).
+            let col = self.column(old.y) * n + self.column(old.x);
+            debug_assert_eq!(col, s / self.col_cap, "slot {s} out of its column");
+            let q = s - col * self.col_cap;
             let to = cy * n + cx;
             // Stored in the layer of its height, by the same function.
             let (old_layer, cz) = (self.layer_of(old.z), self.layer_of(r.z));
             if to == col && old_layer == cz {
                 self.set(s, &r);
             } else {
-                let (id, tag) = (self.id[s].load(Relaxed), self.tag[s].load(Relaxed));
+                let held = (
+                    self.id[s].load(Relaxed),
+                    self.local[s][0].load(Relaxed),
+                    self.local[s][1].load(Relaxed),
+                );
                 self.remove(col, q, old_layer, &mut members);
-                let t = self.insert(to, cz, &r, (id, tag), &mut members);
-                members[tag as usize] = t as u32;
+                let t = self.insert(to, cz, &r, held, &mut members);
+                members[held.1 as usize] = t as u32;
             }
         }
         accepted
@@ -445,9 +491,13 @@ impl Board {
     #[inline]
     fn shift(&self, from: usize, to: usize, members: &mut [u32]) {
         self.set(to, &self.get(from));
-        let tag = self.tag[from].load(Relaxed);
+        let (tag, hint) = (
+            self.local[from][0].load(Relaxed),
+            self.local[from][1].load(Relaxed),
+        );
         self.id[to].store(self.id[from].load(Relaxed), Relaxed);
-        self.tag[to].store(tag, Relaxed);
+        self.local[to][0].store(tag, Relaxed);
+        self.local[to][1].store(hint, Relaxed);
         members[tag as usize] = to as u32;
     }
 
@@ -467,7 +517,7 @@ impl Board {
         }
     }
 
-    /// Puts a sphere (`id`, domain place `tag`) at `r` into layer `k` of
+    /// Puts a sphere (`id`, domain place `tag`, `hint`) at `r` into layer `k` of
     /// column `col`: the first slot of each layer above moves to that
     /// layer's end, opening a slot at the end of layer `k`. Returns the
     /// slot.
@@ -476,7 +526,7 @@ impl Board {
         col: usize,
         k: usize,
         r: &Vec3,
-        (id, tag): (u32, u32),
+        (id, tag, hint): (u32, u32, u32),
         members: &mut [u32],
     ) -> usize {
         let base = col * self.col_cap;
@@ -498,45 +548,74 @@ impl Board {
         let s = base + hole;
         self.set(s, r);
         self.id[s].store(id, Relaxed);
-        self.tag[s].store(tag, Relaxed);
+        self.local[s][0].store(tag, Relaxed);
+        self.local[s][1].store(hint, Relaxed);
         s
     }
 
-    /// Whether a sphere (slot `me`) at `r`, in column `(cx, cy)`, would
-    /// overlap another. Only the columns that come within 1 of `r` are read
+    /// Per axis, for the columns below, at and above a trial's column `c`
+    /// (of x or y) at coordinate `v`: the column, `v` against that column's
+    /// spheres (shifted by a period across the box's edge) and the squared
+    /// gap from `v` to the column.
+    #[inline]
+    fn axis(&self, c: usize, v: f64) -> Axis {
+        let (n, l) = (self.n, self.l);
+        let f = v - c as f64 * self.a;
+        let g = self.a - f;
+        [
+            if c == 0 {
+                (n - 1, v + l, f * f)
+            } else {
+                (c - 1, v, f * f)
+            },
+            (c, v, 0.0),
+            if c == n - 1 {
+                (0, v - l, g * g)
+            } else {
+                (c + 1, v, g * g)
+            },
+        ]
+    }
+
+    /// Whether the sphere in the slot `hint` names overlaps a sphere (slot
+    /// `me`) at `r` (`xs`, `ys`: [`Self::axis`]): the pair test of
+    /// [`Self::overlaps`], with the same arithmetic, for a slot of the 3 x 3
+    /// columns it reads that holds a sphere (else false: a hint whose
+    /// sphere has moved on decides nothing). So a true answer is one
+    /// `overlaps` would give, and a false one leaves the decision to it.
+    #[inline]
+    fn blocks(&self, hint: Hint, me: usize, r: &Vec3, xs: &Axis, ys: &Axis) -> bool {
+        let (kx, ky, q) = (
+            hint.0 as usize & 3,
+            hint.0 as usize >> 2 & 3,
+            hint.0 as usize >> 4,
+        );
+        let (Some(&(jx, rx, _)), Some(&(jy, ry, _))) = (xs.get(kx), ys.get(ky)) else {
+            return false;
+        };
+        let col = jy * self.n + jx;
+        let h = col * self.col_cap + q;
+        if h == me || q >= self.layer_start(col, self.nz) {
+            return false;
+        }
+        let p = self.get(h);
+        let (dx, dy, dz) = (rx - p.x, ry - p.y, r.z - p.z);
+        dx * dx + dy * dy + dz * dz < 1.0
+    }
+
+    /// A sphere that a sphere (slot `me`) at `r` would overlap, if any, as a
+    /// hint; `xs` and `ys` are the columns around `r` ([`Self::axis`]). Only the columns that come within 1 of `r` are read
     /// (each axis's gap from `r` to the next column, squared and summed,
     /// with a margin far above round-off), and of each the layers within 1
     /// of `r.z`.
     #[inline]
-    fn overlaps(&self, me: usize, r: &Vec3, cx: usize, cy: usize) -> bool {
+    fn overlaps(&self, me: usize, r: &Vec3, xs: &Axis, ys: &Axis) -> Option<Hint> {
         const REACH: f64 = 1.0 + 1e-9;
-        let (n, a, l) = (self.n, self.a, self.l);
-        // Per axis, for the columns below, at and above r's: the column,
-        // r's coordinate against that column's spheres (shifted by a period
-        // across the box's edge) and the squared gap to the column.
-        let axis = |c: usize, v: f64| {
-            let f = v - c as f64 * a;
-            let g = a - f;
-            [
-                if c == 0 {
-                    (n - 1, v + l, f * f)
-                } else {
-                    (c - 1, v, f * f)
-                },
-                (c, v, 0.0),
-                if c == n - 1 {
-                    (0, v - l, g * g)
-                } else {
-                    (c + 1, v, g * g)
-                },
-            ]
-        };
-        let xs = axis(cx, r.x);
-        let ys = axis(cy, r.y);
+        let n = self.n;
         // `layer_of` of a negative height is 0 (the cast saturates).
         let (z0, z1) = (self.layer_of(r.z - REACH), self.layer_of(r.z + REACH) + 1);
-        for &(jy, ry, gy) in &ys {
-            for &(jx, rx, gx) in &xs {
+        for (ky, &(jy, ry, gy)) in ys.iter().enumerate() {
+            for (kx, &(jx, rx, gx)) in xs.iter().enumerate() {
                 if gx + gy >= REACH {
                     continue;
                 }
@@ -549,12 +628,12 @@ impl Board {
                     let p = self.get(t);
                     let (dx, dy, dz) = (rx - p.x, ry - p.y, r.z - p.z);
                     if dx * dx + dy * dy + dz * dz < 1.0 {
-                        return true;
+                        return Some(Hint::new(kx, ky, t - base));
                     }
                 }
             }
         }
-        false
+        None
     }
 
     /// Puts the board's positions and images back into the bed.
@@ -653,8 +732,12 @@ mod tests {
                     let brute = (0..n).any(|j| {
                         j != me && bed.packing.bbox.separation(&r, &pos[j]).norm_squared() < 1.0
                     });
+                    let (xs, ys) = (
+                        board.axis(board.column(x), x),
+                        board.axis(board.column(y), y),
+                    );
                     assert_eq!(
-                        board.overlaps(q, &r, board.column(x), board.column(y)),
+                        board.overlaps(q, &r, &xs, &ys).is_some(),
                         brute,
                         "L = {l}: sphere {me} at {r:?}"
                     );
@@ -715,6 +798,52 @@ mod tests {
                     (u.x - b.x).abs() < 0.25 * 12.0 * 4.0 && (u.y - b.y).abs() < 0.25 * 12.0 * 4.0
                 );
             }
+        }
+    }
+
+    /// The hints change no decision: domains run with their hints, and
+    /// the same domains with every hint wiped before each, from the same
+    /// streams, leave the same bits. (A hint that decided a trial the
+    /// columns would not, say one naming a slot past its column's end, whose
+    /// stale copy of a sphere that has moved still sits there, makes them
+    /// part.)
+    #[test]
+    fn hints_change_no_decision() {
+        let bed = dilated(1300, 8.0, 0.5);
+        let (with, without) = (Board::new(&bed).unwrap(), Board::new(&bed).unwrap());
+        let m = domains_per_side(8.0);
+        let edges: Vec<usize> = (0..=m).map(|j| j * with.n / m).collect();
+        let mut hinted = 0;
+        for batch in 0..8u64 {
+            for k in 0..m * m {
+                let (jx, jy) = (k % m, k / m);
+                let dom = Domain {
+                    x0: (edges[jx] + batch as usize) % with.n,
+                    wx: edges[jx + 1] - edges[jx],
+                    y0: (edges[jy] + 2 * batch as usize) % with.n,
+                    wy: edges[jy + 1] - edges[jy],
+                };
+                for h in &without.local {
+                    h[1].store(Hint::NONE.0, Relaxed);
+                }
+                hinted += with
+                    .local
+                    .iter()
+                    .filter(|h| h[1].load(Relaxed) != Hint::NONE.0)
+                    .count();
+                let a = with.run_domain(&dom, 0.05, 3, &mut crate::rng::stream(batch, k as u64));
+                let b = without.run_domain(&dom, 0.05, 3, &mut crate::rng::stream(batch, k as u64));
+                assert_eq!(a, b, "batch {batch}, domain {k}: accepted");
+            }
+        }
+        assert!(hinted > 1000, "{hinted} hints: none was tried");
+        for s in 0..with.pos.len() {
+            assert_eq!(with.get(s), without.get(s), "slot {s}");
+            assert_eq!(
+                with.id[s].load(Relaxed),
+                without.id[s].load(Relaxed),
+                "slot {s}"
+            );
         }
     }
 

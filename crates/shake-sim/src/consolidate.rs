@@ -691,7 +691,7 @@ impl Phase for Consolidation {
 /// and its step `d a`. Both schemes draw their trials with it.
 #[inline]
 pub(crate) fn draw_trial(rng: &mut Stream, n: usize, d: f64) -> Option<(usize, Vec3)> {
-    let i = rng.random_range(0..n);
+    let i = crate::rng::index(rng, n);
     let az = 2.0 * rng.random::<f64>() - 1.0;
     if az >= 0.0 {
         return None;

@@ -26,9 +26,63 @@ pub fn uniform(rng: &mut Stream) -> f64 {
     rng.random::<f64>()
 }
 
+/// A uniform index in `0..n` (`n >= 1`), the same draws and the same
+/// value as `rng.random_range(0..n)` of rand 0.10 (Canon's method on a
+/// 32-bit draw, with a second draw in the rare biased case; `n` beyond
+/// `u32::MAX` falls back to it). Written out here because rand's
+/// `random_range` is not marked `#[inline]` and the compiler kept it a
+/// call, 6 % of a profile of either Monte Carlo scheme; the test below
+/// compares the two draw by draw.
+#[inline(always)]
+pub fn index(rng: &mut Stream, n: usize) -> usize {
+    debug_assert!(n >= 1, "an index below 0");
+    let Ok(range) = u32::try_from(n) else {
+        return rng.random_range(0..n);
+    };
+    let wide = u64::from(rng.random::<u32>()) * u64::from(range);
+    let (mut result, lo) = ((wide >> 32) as u32, wide as u32);
+    if lo > range.wrapping_neg() {
+        let extra = ((u64::from(rng.random::<u32>()) * u64::from(range)) >> 32) as u32;
+        result += u32::from(lo.checked_add(extra).is_none());
+    }
+    result as usize
+}
+
 /// The stream of shake cycle `cycle` (counted from 1 over the whole run) of
 /// the run with this seed. Independent of what came before, so a resumed run
 /// draws exactly what an uninterrupted one would.
 pub fn cycle_stream(seed: u64, cycle: u64) -> Stream {
     stream(seed, 1 + cycle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The same values and the same draws as rand's `random_range`,
+    /// including ranges where the second draw is common (just above a power
+    /// of two, and near `u32::MAX`).
+    #[test]
+    fn index_draws_what_random_range_draws() {
+        for n in [
+            1,
+            2,
+            3,
+            7,
+            1300,
+            100_000,
+            (1 << 31) + 1,
+            u32::MAX as usize - 5,
+        ] {
+            let (mut a, mut b) = (stream(11, n as u64), stream(11, n as u64));
+            for _ in 0..20_000 {
+                assert_eq!(index(&mut a, n), b.random_range(0..n), "n = {n}");
+            }
+            assert_eq!(
+                a.random::<u64>(),
+                b.random::<u64>(),
+                "n = {n}: the streams part"
+            );
+        }
+    }
 }
