@@ -228,6 +228,12 @@ struct Board {
     local: Vec<[AtomicU32; 2]>,
     /// Each sphere's image counters.
     image: Vec<[AtomicI32; 2]>,
+    /// Whether trials test their hints first: false only in a test, to
+    /// show that the hints change no decision.
+    hints: bool,
+    /// Trials their hint rejected (counted in tests only).
+    #[cfg(test)]
+    hint_hits: AtomicU64,
 }
 
 /// A hint: where the sphere was that rejected a slot's sphere's last
@@ -287,6 +293,9 @@ impl Board {
                 .iter()
                 .map(|&[ix, iy]| [AtomicI32::new(ix), AtomicI32::new(iy)])
                 .collect(),
+            hints: true,
+            #[cfg(test)]
+            hint_hits: AtomicU64::new(0),
         };
         // Counted into cells, then laid out column by column.
         let cell: Vec<usize> = p
@@ -421,7 +430,9 @@ impl Board {
             // of its next (it is one of the few it rests on): tested first.
             let (xs, ys) = (self.axis(cx, r.x), self.axis(cy, r.y));
             let hint = Hint(self.local[s][1].load(Relaxed));
-            if hint != Hint::NONE && self.blocks(hint, s, &r, &xs, &ys) {
+            if self.hints && hint != Hint::NONE && self.blocks(hint, s, &r, &xs, &ys) {
+                #[cfg(test)]
+                self.hint_hits.fetch_add(1, Relaxed);
                 continue;
             }
             if let Some(h) = self.overlaps(s, &r, &xs, &ys) {
@@ -434,10 +445,7 @@ impl Board {
                 im[0].fetch_add(ix, Relaxed);
                 im[1].fetch_add(iy, Relaxed);
             }
-            // Every slot is in the column of its position (no division).
-            let col = self.column(old.y) * n + self.column(old.x);
-            debug_assert_eq!(col, s / self.col_cap, "slot {s} out of its column");
-            let q = s - col * self.col_cap;
+            let (col, q) = (s / self.col_cap, s % self.col_cap);
             let to = cy * n + cx;
             // Stored in the layer of its height, by the same function.
             let (old_layer, cz) = (self.layer_of(old.z), self.layer_of(r.z));
@@ -802,18 +810,21 @@ mod tests {
     }
 
     /// The hints change no decision: domains run with their hints, and
-    /// the same domains with every hint wiped before each, from the same
-    /// streams, leave the same bits. (A hint that decided a trial the
-    /// columns would not, say one naming a slot past its column's end, whose
-    /// stale copy of a sphere that has moved still sits there, makes them
-    /// part.)
+    /// the same domains on a board that never tests them, from the same
+    /// streams, leave the same bits, while the hints rejected many trials.
+    /// (Seen to fail with the check that a hint's slot holds a sphere
+    /// removed: a slot past its column's end keeps a stale copy of a sphere
+    /// that has moved.)
     #[test]
     fn hints_change_no_decision() {
         let bed = dilated(1300, 8.0, 0.5);
-        let (with, without) = (Board::new(&bed).unwrap(), Board::new(&bed).unwrap());
+        let with = Board::new(&bed).unwrap();
+        let without = Board {
+            hints: false,
+            ..Board::new(&bed).unwrap()
+        };
         let m = domains_per_side(8.0);
         let edges: Vec<usize> = (0..=m).map(|j| j * with.n / m).collect();
-        let mut hinted = 0;
         for batch in 0..8u64 {
             for k in 0..m * m {
                 let (jx, jy) = (k % m, k / m);
@@ -823,20 +834,14 @@ mod tests {
                     y0: (edges[jy] + 2 * batch as usize) % with.n,
                     wy: edges[jy + 1] - edges[jy],
                 };
-                for h in &without.local {
-                    h[1].store(Hint::NONE.0, Relaxed);
-                }
-                hinted += with
-                    .local
-                    .iter()
-                    .filter(|h| h[1].load(Relaxed) != Hint::NONE.0)
-                    .count();
                 let a = with.run_domain(&dom, 0.05, 3, &mut crate::rng::stream(batch, k as u64));
                 let b = without.run_domain(&dom, 0.05, 3, &mut crate::rng::stream(batch, k as u64));
                 assert_eq!(a, b, "batch {batch}, domain {k}: accepted");
             }
         }
-        assert!(hinted > 1000, "{hinted} hints: none was tried");
+        let hits = with.hint_hits.load(Relaxed);
+        assert!(hits > 1000, "the hints rejected {hits} trials");
+        assert_eq!(without.hint_hits.load(Relaxed), 0);
         for s in 0..with.pos.len() {
             assert_eq!(with.get(s), without.get(s), "slot {s}");
             assert_eq!(

@@ -26,16 +26,16 @@ pub fn uniform(rng: &mut Stream) -> f64 {
     rng.random::<f64>()
 }
 
-/// A uniform index in `0..n` (`n >= 1`), the same draws and the same
-/// value as `rng.random_range(0..n)` of rand 0.10 (Canon's method on a
-/// 32-bit draw, with a second draw in the rare biased case; `n` beyond
-/// `u32::MAX` falls back to it). Written out here because rand's
+/// A uniform index in `0..n`, the same draws and the same value as
+/// `rng.random_range(0..n)` of rand 0.10, and its panic for `n = 0`
+/// (Canon's method on a 32-bit draw, with a second draw in the rare biased
+/// case; `n` beyond `u32::MAX` falls back to it). Written out here because rand's
 /// `random_range` is not marked `#[inline]` and the compiler kept it a
 /// call, 6 % of a profile of either Monte Carlo scheme; the test below
 /// compares the two draw by draw.
 #[inline(always)]
 pub fn index(rng: &mut Stream, n: usize) -> usize {
-    debug_assert!(n >= 1, "an index below 0");
+    assert!(n > 0, "cannot sample empty range");
     let Ok(range) = u32::try_from(n) else {
         return rng.random_range(0..n);
     };
@@ -61,7 +61,7 @@ mod tests {
 
     /// The same values and the same draws as rand's `random_range`,
     /// including ranges where the second draw is common (just above a power
-    /// of two, and near `u32::MAX`).
+    /// of two, and near `u32::MAX`) and the first beyond a 32-bit draw.
     #[test]
     fn index_draws_what_random_range_draws() {
         for n in [
@@ -73,6 +73,8 @@ mod tests {
             100_000,
             (1 << 31) + 1,
             u32::MAX as usize - 5,
+            u32::MAX as usize,
+            u32::MAX as usize + 1,
         ] {
             let (mut a, mut b) = (stream(11, n as u64), stream(11, n as u64));
             for _ in 0..20_000 {
