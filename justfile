@@ -21,7 +21,9 @@ sweep SWEEP *ARGS:
 # The quick sweep on a real single-node Slurm (installs slurm-wlm and munge
 # with apt if missing; leaves no daemon running), compared with a local one.
 slurm-test:
-    cargo build -p runner --bin powder
+    # The binary the tests build (a plain `cargo build` of it resolves other
+    # features and would rebuild half the dependencies after `cargo test`).
+    cargo test --workspace --no-run
     tests/slurm/slurm_test.sh
 
 # Execute notebooks/explore.ipynb headlessly against the quick sweep's
