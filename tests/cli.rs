@@ -568,7 +568,13 @@ fn shipped_scenes_are_valid() {
     }
     names.sort();
     assert!(names.contains(&("quickstart".into(), 400, 30)), "{names:?}");
-    for paper in ["paper-eps0.05", "paper-eps0.5", "no-mc-eps0.5"] {
+    for paper in [
+        "paper-eps0.05",
+        "paper-eps0.5",
+        "paper-literal-eps0.05",
+        "paper-literal-eps0.5",
+        "no-mc-eps0.5",
+    ] {
         assert!(
             names.contains(&(paper.into(), 1300, 150)),
             "{paper} missing: {names:?}"

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Content hashes of everything the paper scenes produce: frames.parquet,
+# Content hashes of everything the paper scenes at the literal setting
+# (pipelines/paper-literal-*.toml) and the scene without Monte Carlo produce: frames.parquet,
 # cycles.parquet and every analysis table, for a refactoring that must not
 # change a byte. Run it on the code before and after and diff the outputs:
 #
@@ -13,12 +14,17 @@
 # paper-scenes-queue.sha256 is the baseline of STABILIZATION=queue.
 # (The queue's frames hold the same columns, bit for bit, as before the
 # choice existed; the files differ by the scene in their metadata.)
+# SCENES="a.toml b.toml" hashes those scenes instead: paper-scenes-end.sha256
+# is the baseline of the shipped paper scenes, SCENES="pipelines/paper-eps0.05.toml
+# pipelines/paper-eps0.5.toml" (some ten minutes: each consolidation runs
+# to its end).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin="${1:-target/release/powder}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-for scene in pipelines/paper-eps0.05.toml pipelines/paper-eps0.5.toml pipelines/no-mc-eps0.5.toml; do
+scenes="${SCENES:-pipelines/paper-literal-eps0.05.toml pipelines/paper-literal-eps0.5.toml pipelines/no-mc-eps0.5.toml}"
+for scene in $scenes; do
     name="$(basename "$scene" .toml)"
     if [ -n "${STABILIZATION:-}" ]; then
         sed -e '/^stabilization *=/d' -e "s/^\[\[stage\]\]/[[stage]]\nstabilization = \"$STABILIZATION\"/" "$scene" > "$work/$name.toml"
