@@ -75,7 +75,8 @@ fn toml_value() -> impl Strategy<Value = String> {
             "\"/dev/zero\"", "\"/nonexistent.parquet\"", "[]", "[1, 2]", "{}", "{ a = 1 }",
             "1979-05-27T07:32:00Z", "'''x'''", "18446744073709551616",
             "-9223372036854775809", "9223372036854775807", "-9223372036854775808",
-            "4294967295", "4294967296", "1300", "150", "1e6", "1e5",
+            "4294967295", "4294967296", "1300", "150", "1e6", "1e5", "\"serial\"",
+            "\"checkerboard\"", "\"floored\"", "\"passes\"", "\"queue\"",
         ])
         .prop_map(String::from),
         2 => hostile_i64().prop_map(|v| v.to_string()),
@@ -92,7 +93,7 @@ fn toml_value() -> impl Strategy<Value = String> {
     ]
 }
 
-const SCENE_KEYS: [(&str, &str); 17] = [
+const SCENE_KEYS: [(&str, &str); 19] = [
     ("system", "n"),
     ("system", "box"),
     ("system", "seed"),
@@ -107,6 +108,8 @@ const SCENE_KEYS: [(&str, &str); 17] = [
     ("stage", "batch"),
     ("stage", "lateral"),
     ("stage", "monte_carlo"),
+    ("stage", "mc"),
+    ("stage", "stabilization"),
     ("output", "store_every"),
     ("output", "store_pairs"),
     ("system", "colour"),

@@ -23,7 +23,9 @@
 //! stabilization = "passes"  # or "queue": the reading of the stabilization
 //!                           # rule (docs/model.md section 5.3)
 //! mc = "serial"             # or "checkerboard": the consolidation on every
-//!                           # core, by domains (needs box >= 4; docs/scale.md)
+//!                           # core, by domains (needs box >= 4; docs/scale.md);
+//!                           # or "floored": the serial chain from fewer draws
+//!                           # (docs/model.md section 5.2)
 //!
 //! [output]
 //! store_every = 1           # store every k-th cycle's configuration
@@ -170,7 +172,7 @@ impl Named for shake_sim::StabilizationRule {
 
 impl Named for shake_sim::consolidate::Scheme {
     const KEY: &'static str = "mc";
-    const ALL: &'static [Self] = &[Self::Serial, Self::Checkerboard];
+    const ALL: &'static [Self] = &[Self::Serial, Self::Checkerboard, Self::Floored];
     fn name(self) -> &'static str {
         self.name()
     }
@@ -747,5 +749,17 @@ mod tests {
         assert!(json.contains("\"mc\":\"checkerboard\""), "{json}");
         let back: Scene = serde_json::from_str(&json).unwrap();
         assert_eq!(back, c);
+        let f = parse(&format!("{OK}mc = \"floored\"\n"), Path::new("f.toml")).unwrap();
+        assert_eq!(f.schedule().stages[0].params.scheme, Scheme::Floored);
+        let json = serde_json::to_string(&f).unwrap();
+        assert!(json.contains("\"mc\":\"floored\""), "{json}");
+        assert_eq!(serde_json::from_str::<Scene>(&json).unwrap(), f);
+        let bad = parse(&format!("{OK}mc = \"fast\"\n"), Path::new("b.toml")).unwrap_err();
+        assert!(
+            bad.to_string().contains(
+                "stage[0].mc = \"fast\": must be \"serial\" or \"checkerboard\" or \"floored\""
+            ),
+            "{bad}"
+        );
     }
 }

@@ -129,5 +129,36 @@ fn bench_scale(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench, bench_scale);
+/// A whole consolidation to its end (d = 0.01, e = 1e-4 over batches of
+/// 10 N, the shipped paper scenes' stop) on the paper's bed after a dilation
+/// at eps = 0.5, by the serial scheme (floors rejecting what they can, same
+/// bits) and the floored one (the same chain in law from fewer draws):
+/// their tails, where floors act, are most of the time.
+fn bench_to_end(c: &mut Criterion) {
+    let bed = dilated_bed();
+    let mut g = c.benchmark_group("shake_sim::consolidation_to_end");
+    g.sample_size(10);
+    for scheme in [Scheme::Serial, Scheme::Floored] {
+        g.bench_function(format!("n1300_eps0.5_e1e-4_{}", scheme.name()), |b| {
+            b.iter_batched(
+                || bed.clone(),
+                |mut bed| {
+                    Consolidation {
+                        d: 0.01,
+                        e: 1e-4,
+                        batch: Some(13_000),
+                        scheme,
+                    }
+                    .apply(&mut bed, &mut cycle_stream(1, 2))
+                    .unwrap();
+                    bed
+                },
+                BatchSize::LargeInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_scale, bench_to_end);
 criterion_main!(benches);

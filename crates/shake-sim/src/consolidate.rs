@@ -14,10 +14,11 @@
 //! a grid lookup for most trials at the paper's steps.
 
 use crate::bed::Bed;
+use crate::floor::{Floors, floor_of_moves};
 use crate::phase::{ConsolidationReport, CycleError, Phase, PhaseKind, PhaseReport};
 use crate::rng::Stream;
 use packing_core::geometry::Vec3;
-use rand::RngExt;
+use rand::{Rng, RngExt};
 
 /// The Monte Carlo consolidation phase.
 #[derive(Debug, Clone, Copy)]
@@ -45,6 +46,13 @@ pub enum Scheme {
     /// ([`crate::checkerboard`]): the batch is rounded up to whole sweeps,
     /// and needs a box of at least [`crate::checkerboard::MIN_BOX`].
     Checkerboard,
+    /// The serial scheme's chain, its trials drawn only as far as they can
+    /// go: a trial whose downward component lies below its sphere's floor
+    /// ([`crate::floor`]) is counted as rejected without drawing its
+    /// horizontal components. The same trials in law, accepted with the
+    /// same probabilities and moves, from another sequence of draws
+    /// (docs/model.md section 5.2).
+    Floored,
 }
 
 impl Scheme {
@@ -53,6 +61,7 @@ impl Scheme {
         match self {
             Scheme::Serial => "serial",
             Scheme::Checkerboard => "checkerboard",
+            Scheme::Floored => "floored",
         }
     }
 }
@@ -98,10 +107,11 @@ const TOUCH_ABOVE: usize = 5000;
 /// candidates, and every candidate is then tested at distance exactly 1.
 const SEARCH_MARGIN: f64 = 1e-9;
 
-/// One Monte Carlo trial that reached the overlap check (trials with
-/// `a_z >= 0` are rejected before it): the trial's number in the phase
-/// (from 0, over every trial), the sphere, where it would go (unwrapped),
-/// and whether it went.
+/// One Monte Carlo trial that reached the overlap check or a floor (trials
+/// with `a_z >= 0` are rejected before, and so are the floored scheme's
+/// trials that do not land): the trial's number in the phase (from 0, over
+/// every trial), the sphere, where it would go (unwrapped), and whether it
+/// went.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Trial {
     /// Number of the trial among all trials of the phase, from 0.
@@ -112,6 +122,9 @@ pub struct Trial {
     pub to: Vec3,
     /// Accepted: lower, and overlapping neither a sphere nor the base.
     pub accepted: bool,
+    /// Rejected by the sphere's floor ([`crate::floor`]) without an overlap
+    /// check (the serial scheme).
+    pub by_floor: bool,
 }
 
 /// Verlet neighbour lists with a reference position per sphere: spheres i
@@ -529,25 +542,69 @@ impl Neighbours {
         std::hint::black_box(sum);
     }
 
-    /// Whether sphere i at `r` overlaps a sphere on its list: exact when `r`
-    /// is within half the skin of i's reference.
+    /// The sphere on sphere i's list that sphere i at `r` overlaps, if any:
+    /// exact when `r` is within half the skin of i's reference.
     #[inline]
-    fn overlaps_listed(&self, i: usize, r: &Vec3, upos: &[Vec3]) -> bool {
+    fn overlapped_listed(&self, i: usize, r: &Vec3, upos: &[Vec3]) -> Option<u32> {
         let l = self.bbox.length();
         let e = self.entries(i);
         if self.wide {
             e.chunks_exact(2)
-                .any(|e| overlaps_at(r, &upos[e[0] as usize], unpack_shift(e[1]), l))
+                .find(|e| overlaps_at(r, &upos[e[0] as usize], unpack_shift(e[1]), l))
+                .map(|e| e[0])
+        } else {
+            e.iter()
+                .copied()
+                .find(|&j| self.overlaps_nearest(r, &upos[j as usize]))
+        }
+    }
+
+    /// Whether a sphere at `r` overlaps the nearest image of the sphere at
+    /// unwrapped `q` (in a box where entries carry no shifts, see
+    /// [`Neighbours::narrow`]): the list's own test of an entry.
+    #[inline]
+    fn overlaps_nearest(&self, r: &Vec3, q: &Vec3) -> bool {
+        let l = self.bbox.length();
+        let inv_l = 1.0 / l;
+        let shift = [
+            nearest_period((r.x - q.x) * inv_l),
+            nearest_period((r.y - q.y) * inv_l),
+        ];
+        overlaps_at(r, q, shift, l)
+    }
+
+    /// The spheres on sphere i's list (where `wide`, one listed at two
+    /// images comes twice).
+    fn listed(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        self.entries(i)
+            .iter()
+            .step_by(self.width())
+            .map(|&j| j as usize)
+    }
+
+    /// The offsets from `p` (sphere i's unwrapped centre) to its listed
+    /// neighbours, each at the image a trial near `p` is tested against:
+    /// every sphere a trial within half the skin of i's reference could
+    /// overlap.
+    fn offsets(&self, i: usize, p: &Vec3, upos: &[Vec3], out: &mut Vec<Vec3>) {
+        out.clear();
+        let l = self.bbox.length();
+        let e = self.entries(i);
+        if self.wide {
+            out.extend(e.chunks_exact(2).map(|e| {
+                let [sx, sy] = unpack_shift(e[1]);
+                upos[e[0] as usize] + Vec3::new(l * sx, l * sy, 0.0) - p
+            }));
         } else {
             let inv_l = 1.0 / l;
-            e.iter().any(|&j| {
+            out.extend(e.iter().map(|&j| {
                 let q = &upos[j as usize];
                 let shift = [
-                    nearest_period((r.x - q.x) * inv_l),
-                    nearest_period((r.y - q.y) * inv_l),
+                    nearest_period((p.x - q.x) * inv_l),
+                    nearest_period((p.y - q.y) * inv_l),
                 ];
-                overlaps_at(r, q, shift, l)
-            })
+                q + Vec3::new(l * shift[0], l * shift[1], 0.0) - p
+            }));
         }
     }
 
@@ -571,11 +628,12 @@ impl Neighbours {
 }
 
 impl Consolidation {
-    /// The phase by the serial scheme (whatever `scheme` says), calling
-    /// `observe` with every trial that reached the overlap check, in order:
-    /// what tests compare against a check against every sphere.
-    /// [`Phase::apply`] of the serial scheme is this with an observer that
-    /// does nothing (compiled away).
+    /// The phase by the serial scheme, or the floored one where `scheme`
+    /// says so (the checkerboard's is [`crate::checkerboard`]), calling
+    /// `observe` with every trial that reached the overlap check or a
+    /// floor, in order: what tests compare against a check against every
+    /// sphere. [`Phase::apply`] of these schemes is this with an observer
+    /// that does nothing (compiled away).
     pub fn apply_observed(
         &self,
         bed: &mut Bed,
@@ -586,81 +644,86 @@ impl Consolidation {
         let batch = self.batch.unwrap_or(n as u64).max(1);
         // Moves are made on unwrapped positions, checked against neighbour
         // lists; the packing and its grid are brought up to date at the end.
-        let mut upos: Vec<Vec3> = (0..n).map(|i| bed.packing.unwrapped(i)).collect();
-        let skin = skin_for(self.d);
-        let mut nb = Neighbours::build(bed.packing.bbox, &upos, skin);
-        let half_skin2 = 0.25 * skin * skin;
-        // Whether every step, up to sqrt(3) d long, stays within half a skin
-        // of where it starts (every d up to 0.5, see `skin_for`).
-        let short_steps = 3.0 * self.d * self.d <= half_skin2;
+        let mut walk = Walk::new(bed, self.d);
+        let floored = self.scheme == Scheme::Floored;
         let (mut trials, mut accepted_total) = (0u64, 0u64);
         let mut ahead: Vec<(u64, usize, Vec3)> = Vec::with_capacity(AHEAD as usize);
         let last_acceptance = loop {
             let mut accepted = 0u64;
-            let mut start = 0u64;
-            while start < batch {
-                // The next trials of the batch are drawn first (the draws do
-                // not depend on the decisions, and never reach past the
-                // batch, after which the phase may stop) and the memory
-                // they will read is touched all at once, so that its cache
-                // misses overlap instead of coming one trial after another.
-                ahead.clear();
-                let end = batch.min(start + AHEAD);
-                for t in start..end {
-                    if let Some((i, step)) = draw_trial(rng, n, self.d) {
-                        ahead.push((t, i, step));
-                    }
-                }
-                start = end;
-                if n > TOUCH_ABOVE {
-                    nb.touch(&ahead, &upos);
-                }
-                for &(t, i, step) in &ahead {
-                    let r = upos[i] + step;
-                    // The base first: a trial below it needs no neighbour work.
-                    let mut within_skin = true;
-                    let ok = r.z >= 0.5 && {
-                        within_skin = (r - nb.reference(i)).norm_squared() <= half_skin2;
-                        if !within_skin && short_steps {
-                            // The list cannot vouch for this trial, but a list
-                            // made where the sphere is can (moving a reference
-                            // changes no decision). Cheaper than asking the
-                            // grid: a sphere jammed at the edge of its skin would
-                            // send every outward trial there (15 % of the phase
-                            // at d = 0.01).
-                            nb.refresh(i, upos[i]);
-                            within_skin = (r - nb.reference(i)).norm_squared() <= half_skin2;
-                        }
-                        !if within_skin {
-                            nb.overlaps_listed(i, &r, &upos)
-                        } else {
-                            nb.overlaps_any(i, &r, &upos)
-                        }
-                    };
-                    observe(Trial {
-                        index: trials + t,
-                        sphere: i as u32,
-                        to: r,
-                        accepted: ok,
-                    });
-                    if !ok {
+            if floored {
+                // Each trial drawn as far as its sphere's floor lets it go,
+                // and decided before the next is drawn (a decision can
+                // forget a floor). The stream's state in a local, which the
+                // compiler keeps in registers.
+                let mut stream = rng.clone();
+                for t in 0..batch {
+                    // One draw: the sphere from its high half, whether the
+                    // trial lands from its low half.
+                    let draw = stream.next_u64();
+                    let i = crate::rng::index_of_draw(&mut stream, draw, n);
+                    if !walk.floors.lands(i, draw as u32) {
                         continue;
                     }
-                    upos[i] = r;
-                    accepted += 1;
-                    if !within_skin {
-                        nb.refresh(i, r);
+                    let dz = walk.floors.drawn_floor(i) * (1.0 - stream.random::<f64>());
+                    let (dx, dy) = (
+                        self.d * (2.0 * stream.random::<f64>() - 1.0),
+                        self.d * (2.0 * stream.random::<f64>() - 1.0),
+                    );
+                    let step = Vec3::new(dx, dy, dz);
+                    accepted += u64::from(walk.decide(trials + t, i, step, &mut observe));
+                }
+                *rng = stream;
+            } else {
+                let mut start = 0u64;
+                while start < batch {
+                    // The next trials of the batch are drawn first (the draws
+                    // do not depend on the decisions, and never reach past
+                    // the batch, after which the phase may stop) and the
+                    // memory they will read is touched all at once, so that
+                    // its cache misses overlap instead of coming one trial
+                    // after another.
+                    ahead.clear();
+                    let end = batch.min(start + AHEAD);
+                    // The stream's state in a local for the draws, which the
+                    // compiler then keeps in registers (through `rng` it went
+                    // to memory and back at every draw); the same draws.
+                    let mut stream = rng.clone();
+                    for t in start..end {
+                        if let Some((i, step)) = draw_trial(&mut stream, n, self.d) {
+                            ahead.push((t, i, step));
+                        }
+                    }
+                    *rng = stream;
+                    start = end;
+                    if n > TOUCH_ABOVE {
+                        walk.nb.touch(&ahead, &walk.upos);
+                    }
+                    for &(t, i, step) in &ahead {
+                        if !walk.floors.at_or_above(i, step.z) {
+                            // Below the floor: the overlap check would reject
+                            // it, and the serial scheme's draws are made.
+                            observe(Trial {
+                                index: trials + t,
+                                sphere: i as u32,
+                                to: walk.upos[i] + step,
+                                accepted: false,
+                                by_floor: true,
+                            });
+                            continue;
+                        }
+                        accepted += u64::from(walk.decide(trials + t, i, step, &mut observe));
                     }
                 }
             }
             trials += batch;
             accepted_total += accepted;
             let acceptance = accepted as f64 / batch as f64;
+            walk.floors.set_tail(acceptance);
             if acceptance < self.e {
                 break acceptance;
             }
         };
-        write_back(bed, &upos);
+        write_back(bed, &walk.upos);
         bed.rebuild_grid();
         Ok(ConsolidationReport {
             trials,
@@ -671,6 +734,141 @@ impl Consolidation {
     }
 }
 
+/// No sphere has rejected a trial of this one yet.
+const NO_BLOCKER: u32 = u32::MAX;
+
+/// What the serial and floored schemes' trials read and change: the
+/// unwrapped centres, their neighbour lists and their floors.
+struct Walk {
+    upos: Vec<Vec3>,
+    nb: Neighbours,
+    floors: Floors,
+    /// The sphere that rejected each sphere's last rejected trial (a list
+    /// test), or [`NO_BLOCKER`]: tested first.
+    blocker: Vec<u32>,
+    d: f64,
+    half_skin2: f64,
+    /// Whether every step, up to sqrt(3) d long, stays within half a skin
+    /// of where it starts (every d up to 0.5, see [`skin_for`]).
+    short_steps: bool,
+}
+
+impl Walk {
+    fn new(bed: &Bed, d: f64) -> Self {
+        let n = bed.packing.len();
+        let upos: Vec<Vec3> = (0..n).map(|i| bed.packing.unwrapped(i)).collect();
+        let skin = skin_for(d);
+        let nb = Neighbours::build(bed.packing.bbox, &upos, skin);
+        let half_skin2 = 0.25 * skin * skin;
+        let short_steps = 3.0 * d * d <= half_skin2;
+        Self {
+            upos,
+            nb,
+            // A floor needs a list that vouches for the sphere's whole cube
+            // of trials (see `floor_due`).
+            floors: Floors::new(n, d, short_steps),
+            blocker: vec![NO_BLOCKER; n],
+            d,
+            half_skin2,
+            short_steps,
+        }
+    }
+
+    /// Decides trial number `t`, sphere i moved by `step` (lower), against
+    /// the base and every sphere, makes the move if it is accepted, and
+    /// keeps the lists and floors up to date; true if accepted.
+    #[inline]
+    fn decide(&mut self, t: u64, i: usize, step: Vec3, observe: &mut impl FnMut(Trial)) -> bool {
+        let nb = &mut self.nb;
+        let r = self.upos[i] + step;
+        // The base first: a trial below it needs no neighbour work.
+        let mut within_skin = true;
+        let ok = r.z >= 0.5 && {
+            within_skin = (r - nb.reference(i)).norm_squared() <= self.half_skin2;
+            if !within_skin && self.short_steps {
+                // The list cannot vouch for this trial, but a list made
+                // where the sphere is can (moving a reference changes no
+                // decision). Cheaper than asking the grid: a sphere jammed
+                // at the edge of its skin would send every outward trial
+                // there (15 % of the phase at d = 0.01).
+                nb.refresh(i, self.upos[i]);
+                within_skin = (r - nb.reference(i)).norm_squared() <= self.half_skin2;
+            }
+            !if within_skin {
+                // The sphere that rejected this sphere's last trial first:
+                // near the end of a consolidation it is nearly always the
+                // one in the way again. An overlap with it is an overlap, so
+                // this orders the tests and decides nothing (where entries
+                // carry shifts, its image would have to be looked up: no hint).
+                let hint = self.blocker[i];
+                if hint != NO_BLOCKER
+                    && !nb.wide
+                    && nb.overlaps_nearest(&r, &self.upos[hint as usize])
+                {
+                    true
+                } else {
+                    let found = nb.overlapped_listed(i, &r, &self.upos);
+                    if let Some(j) = found {
+                        self.blocker[i] = j;
+                    }
+                    found.is_some()
+                }
+            } else {
+                nb.overlaps_any(i, &r, &self.upos)
+            }
+        };
+        observe(Trial {
+            index: t,
+            sphere: i as u32,
+            to: r,
+            accepted: ok,
+            by_floor: false,
+        });
+        if !ok {
+            if self.floors.missed(i) {
+                self.floor_due(i);
+            }
+            return false;
+        }
+        self.upos[i] = r;
+        // The move can open room for the sphere, and for the spheres whose
+        // floors rest on it, which are on its list before the move and,
+        // after a refresh, after.
+        self.floors.forget(i);
+        let floors = &mut self.floors;
+        self.nb.listed(i).for_each(|j| floors.moved_near(j, i));
+        if !within_skin {
+            self.nb.refresh(i, r);
+            self.nb.listed(i).for_each(|j| floors.moved_near(j, i));
+        }
+        true
+    }
+
+    /// Computes sphere i's floor ([`crate::floor`]) from its listed
+    /// neighbours, once its list vouches for every trial of its cube: each
+    /// within half the skin of its reference, where the list is exact
+    /// (refreshed at the sphere first if need be; a refresh changes no
+    /// decision).
+    fn floor_due(&mut self, i: usize) {
+        let p = self.upos[i];
+        let (d, half_skin2) = (self.d, self.half_skin2);
+        let vouches = |nb: &Neighbours| {
+            let reach = (p - nb.reference(i)).norm() + 3f64.sqrt() * d * (1.0 + 1e-9);
+            reach * reach <= half_skin2
+        };
+        if !vouches(&self.nb) {
+            self.nb.refresh(i, p);
+            if !vouches(&self.nb) {
+                return;
+            }
+        }
+        self.nb.offsets(i, &p, &self.upos, &mut self.floors.scratch);
+        let floor = floor_of_moves(&self.floors.scratch, p.z - 0.5, d);
+        let (nb, w) = (&self.nb, self.nb.width());
+        self.floors.set(i, &floor, d, |k| nb.entries(i)[k * w]);
+    }
+}
+
 impl Phase for Consolidation {
     fn kind(&self) -> PhaseKind {
         PhaseKind::Consolidation
@@ -678,7 +876,7 @@ impl Phase for Consolidation {
 
     fn apply(&mut self, bed: &mut Bed, rng: &mut Stream) -> Result<PhaseReport, CycleError> {
         match self.scheme {
-            Scheme::Serial => self.apply_observed(bed, rng, |_| {}),
+            Scheme::Serial | Scheme::Floored => self.apply_observed(bed, rng, |_| {}),
             Scheme::Checkerboard => crate::checkerboard::consolidate(self, bed, rng),
         }
         .map(PhaseReport::Consolidation)

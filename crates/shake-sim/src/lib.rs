@@ -15,6 +15,7 @@ pub mod consolidate;
 pub mod cycle;
 pub mod deposit;
 pub mod dilate;
+pub mod floor;
 pub mod footprint;
 pub mod phase;
 pub mod rng;

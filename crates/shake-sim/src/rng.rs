@@ -48,6 +48,24 @@ pub fn index(rng: &mut Stream, n: usize) -> usize {
     result as usize
 }
 
+/// A uniform index in `0..n` from the high half of a 64-bit `draw`
+/// already taken from the stream, by [`index`]'s method (a second draw from
+/// the stream in the rare biased case), leaving the low half free for
+/// another use: the floored scheme's one draw a trial.
+#[inline(always)]
+pub fn index_of_draw(rng: &mut Stream, draw: u64, n: usize) -> usize {
+    let Ok(range) = u32::try_from(n) else {
+        return rng.random_range(0..n);
+    };
+    let wide = (draw >> 32) * u64::from(range);
+    let (mut result, lo) = ((wide >> 32) as u32, wide as u32);
+    if lo > range.wrapping_neg() {
+        let extra = ((u64::from(rng.random::<u32>()) * u64::from(range)) >> 32) as u32;
+        result += u32::from(lo.checked_add(extra).is_none());
+    }
+    result as usize
+}
+
 /// The stream of shake cycle `cycle` (counted from 1 over the whole run) of
 /// the run with this seed. Independent of what came before, so a resumed run
 /// draws exactly what an uninterrupted one would.
@@ -85,6 +103,21 @@ mod tests {
                 b.random::<u64>(),
                 "n = {n}: the streams part"
             );
+        }
+    }
+
+    /// On a draw already taken, the same values as [`index`] from the
+    /// draw's high half, and the same second draws.
+    #[test]
+    fn index_of_draw_is_index_on_a_draw_taken() {
+        use rand::Rng;
+        for n in [1, 3, 1300, (1 << 31) + 1, u32::MAX as usize] {
+            let (mut a, mut b) = (stream(12, n as u64), stream(12, n as u64));
+            for _ in 0..20_000 {
+                let draw = a.next_u64();
+                assert_eq!(index_of_draw(&mut a, draw, n), index(&mut b, n), "n = {n}");
+            }
+            assert_eq!(a.next_u64(), b.next_u64(), "n = {n}: the streams part");
         }
     }
 }

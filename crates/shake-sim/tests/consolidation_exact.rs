@@ -79,6 +79,7 @@ fn brute_force(bed: &Bed, c: &Consolidation, rng: &mut Stream) -> (Vec<Trial>, V
                 sphere: i as u32,
                 to: r,
                 accepted: ok,
+                by_floor: false,
             });
             if ok {
                 upos[i] = r;
@@ -97,6 +98,11 @@ fn brute_force(bed: &Bed, c: &Consolidation, rng: &mut Stream) -> (Vec<Trial>, V
 /// requires the same decisions, positions and trial count, bit for bit.
 /// Returns (trials checked, accepted) for the caller's own assertions.
 fn compare(bed: &Bed, c: Consolidation, stream_id: u64) -> (usize, usize) {
+    compare_counting_floors(bed, c, stream_id).0
+}
+
+/// [`compare`], also returning how many trials the floors rejected.
+fn compare_counting_floors(bed: &Bed, c: Consolidation, stream_id: u64) -> ((usize, usize), usize) {
     let (want, want_pos, want_trials) = brute_force(bed, &c, &mut cycle_stream(7, stream_id));
     let mut got = Vec::with_capacity(want.len());
     let mut fast = bed.clone();
@@ -129,7 +135,135 @@ fn compare(bed: &Bed, c: Consolidation, stream_id: u64) -> (usize, usize) {
     }
     let accepted = want.iter().filter(|t| t.accepted).count();
     assert_eq!(rep.accepted as usize, accepted);
-    (want.len(), accepted)
+    let by_floor = got.iter().filter(|t| t.by_floor).count();
+    ((want.len(), accepted), by_floor)
+}
+
+/// A consolidation run to its end (e = 1e-4 over batches of 10 N, where
+/// the floors of docs/model.md section 5.2 reject most trials): every
+/// decision, the floors' included, is the check against every sphere's, on
+/// a bed of lists without shifts and on one in the narrowest box.
+#[test]
+fn a_consolidation_to_its_end_with_floors_is_decided_the_same() {
+    for (bed, stream) in [
+        (dilated_bed(300, 5.0, 0.5, 5), 300),
+        (dilated_bed(150, 3.0, 0.05, 6), 301),
+    ] {
+        let n = bed.packing.len() as u64;
+        let ((checked, accepted), by_floor) = compare_counting_floors(
+            &bed,
+            Consolidation {
+                d: 0.01,
+                e: 1e-4,
+                batch: Some(10 * n),
+                scheme: shake_sim::consolidate::Scheme::Serial,
+            },
+            stream,
+        );
+        eprintln!("N {n}: {accepted} accepted, {by_floor} of {checked} rejected by floors");
+        assert!(
+            by_floor > checked / 4 && accepted > 1000,
+            "N {n}: floors rejected {by_floor} of {checked} trials ({accepted} accepted)"
+        );
+    }
+}
+
+/// The floored scheme decides every trial that lands exactly as a check
+/// against every sphere would, at the positions of the moment.
+#[test]
+fn the_floored_scheme_decides_every_trial_that_lands_exactly() {
+    let bed = dilated_bed(300, 5.0, 0.5, 7);
+    let n = bed.packing.len();
+    let l = bed.packing.bbox.length();
+    let mut upos: Vec<Vec3> = (0..n).map(|i| bed.packing.unwrapped(i)).collect();
+    let (mut checked, mut accepted) = (0, 0);
+    let mut fast = bed.clone();
+    Consolidation {
+        d: 0.01,
+        e: 1e-4,
+        batch: Some(10 * n as u64),
+        scheme: shake_sim::consolidate::Scheme::Floored,
+    }
+    .apply_observed(&mut fast, &mut cycle_stream(7, 400), |t| {
+        let (i, r) = (t.sphere as usize, t.to);
+        let hits = (0..n).any(|j| {
+            let q = upos[j];
+            let (kx, ky) = (((r.x - q.x) / l).round(), ((r.y - q.y) / l).round());
+            let (dx, dy, dz) = (r.x - q.x - l * kx, r.y - q.y - l * ky, r.z - q.z);
+            j != i && dx * dx + dy * dy + dz * dz < 1.0
+        });
+        let ok = r.z >= 0.5 && !hits && r.z < upos[i].z;
+        assert_eq!(t.accepted, ok, "trial {t:?}");
+        assert!(!t.by_floor);
+        checked += 1;
+        if ok {
+            upos[i] = r;
+            accepted += 1;
+        }
+    })
+    .unwrap();
+    assert!(check_packing(&fast.packing).overlaps.is_empty());
+    assert!(
+        accepted > 1000 && checked > 2 * accepted,
+        "{accepted} of {checked}"
+    );
+}
+
+/// The floored scheme is the serial scheme's chain in law: over seeds, a
+/// consolidation to its end takes as many trials, accepts as many moves
+/// and ends as dense, within the seeds' spread (a floor that shut out
+/// moves, or a landing drawn in the wrong depth, moves these by far more).
+#[test]
+fn the_floored_scheme_is_the_serial_chain_in_law() {
+    let bed = dilated_bed(300, 5.0, 0.5, 8);
+    let n = bed.packing.len() as u64;
+    let stats = |scheme| {
+        let runs: Vec<[f64; 3]> = (0..12)
+            .map(|k| {
+                let mut b = bed.clone();
+                let rep = Consolidation {
+                    d: 0.01,
+                    e: 1e-3,
+                    batch: Some(n),
+                    scheme,
+                }
+                .apply(&mut b, &mut cycle_stream(11, 500 + k))
+                .unwrap();
+                let shake_sim::PhaseReport::Consolidation(r) = rep else {
+                    unreachable!()
+                };
+                [r.trials as f64, r.accepted as f64, r.phi_bed]
+            })
+            .collect();
+        let m = runs.len() as f64;
+        let mean: Vec<f64> = (0..3)
+            .map(|q| runs.iter().map(|r| r[q]).sum::<f64>() / m)
+            .collect();
+        let err: Vec<f64> = (0..3)
+            .map(|q| {
+                let v = runs.iter().map(|r| (r[q] - mean[q]).powi(2)).sum::<f64>() / (m - 1.0);
+                (v / m).sqrt()
+            })
+            .collect();
+        (mean, err)
+    };
+    let (serial, se) = stats(shake_sim::consolidate::Scheme::Serial);
+    let (floored, fe) = stats(shake_sim::consolidate::Scheme::Floored);
+    for (q, name) in ["trials", "accepted", "phi of the bed"].iter().enumerate() {
+        let apart = (serial[q] - floored[q]).abs() / (se[q].hypot(fe[q]));
+        eprintln!(
+            "{name}: serial {} +/- {}, floored {} +/- {}",
+            serial[q], se[q], floored[q], fe[q]
+        );
+        assert!(
+            apart < 4.0,
+            "{name}: serial {} +/- {}, floored {} +/- {}",
+            serial[q],
+            se[q],
+            floored[q],
+            fe[q]
+        );
+    }
 }
 
 /// Every step the scene accepts, from the paper's smallest up to the
