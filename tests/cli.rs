@@ -568,15 +568,15 @@ fn shipped_scenes_are_valid() {
     }
     names.sort();
     assert!(names.contains(&("quickstart".into(), 400, 30)), "{names:?}");
-    for paper in [
-        "paper-eps0.05",
-        "paper-eps0.5",
-        "paper-literal-eps0.05",
-        "paper-literal-eps0.5",
-        "no-mc-eps0.5",
+    for (paper, cycles) in [
+        ("paper-eps0.05", 300),
+        ("paper-eps0.5", 150),
+        ("paper-literal-eps0.05", 150),
+        ("paper-literal-eps0.5", 150),
+        ("no-mc-eps0.5", 150),
     ] {
         assert!(
-            names.contains(&(paper.into(), 1300, 150)),
+            names.contains(&(paper.into(), 1300, cycles)),
             "{paper} missing: {names:?}"
         );
     }

@@ -16,8 +16,8 @@
 # choice existed; the files differ by the scene in their metadata.)
 # SCENES="a.toml b.toml" hashes those scenes instead: paper-scenes-end.sha256
 # is the baseline of the shipped paper scenes, SCENES="pipelines/paper-eps0.05.toml
-# pipelines/paper-eps0.5.toml" (some ten minutes: each consolidation runs
-# to its end).
+# pipelines/paper-eps0.5.toml" (some fifteen minutes: each consolidation
+# runs to its end, and the eps = 0.05 scene runs 300 cycles).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin="${1:-target/release/powder}"
