@@ -544,7 +544,7 @@ impl Neighbours {
 
     /// The sphere on sphere i's list that sphere i at `r` overlaps, if any:
     /// exact when `r` is within half the skin of i's reference.
-    #[inline]
+    #[inline(always)]
     fn overlapped_listed(&self, i: usize, r: &Vec3, upos: &[Vec3]) -> Option<u32> {
         let l = self.bbox.length();
         let e = self.entries(i);
@@ -562,7 +562,7 @@ impl Neighbours {
     /// Whether a sphere at `r` overlaps the nearest image of the sphere at
     /// unwrapped `q` (in a box where entries carry no shifts, see
     /// [`Neighbours::narrow`]): the list's own test of an entry.
-    #[inline]
+    #[inline(always)]
     fn overlaps_nearest(&self, r: &Vec3, q: &Vec3) -> bool {
         let l = self.bbox.length();
         let inv_l = 1.0 / l;
@@ -777,7 +777,9 @@ impl Walk {
     /// Decides trial number `t`, sphere i moved by `step` (lower), against
     /// the base and every sphere, makes the move if it is accepted, and
     /// keeps the lists and floors up to date; true if accepted.
-    #[inline]
+    /// (Inlined into each scheme's loop: outlined, its call and the spills
+    /// around it cost the literal setting 12 % of its Monte Carlo time.)
+    #[inline(always)]
     fn decide(&mut self, t: u64, i: usize, step: Vec3, observe: &mut impl FnMut(Trial)) -> bool {
         let nb = &mut self.nb;
         let r = self.upos[i] + step;
@@ -800,18 +802,25 @@ impl Walk {
                 // one in the way again. An overlap with it is an overlap, so
                 // this orders the tests and decides nothing (where entries
                 // carry shifts, its image would have to be looked up: no hint).
-                let hint = self.blocker[i];
-                if hint != NO_BLOCKER
-                    && !nb.wide
-                    && nb.overlaps_nearest(&r, &self.upos[hint as usize])
-                {
-                    true
+                // Only in the tail: before it the sphere in the way changes
+                // from trial to trial and the extra test costs more than it
+                // saves.
+                if !self.floors.tail() {
+                    nb.overlapped_listed(i, &r, &self.upos).is_some()
                 } else {
-                    let found = nb.overlapped_listed(i, &r, &self.upos);
-                    if let Some(j) = found {
-                        self.blocker[i] = j;
+                    let hint = self.blocker[i];
+                    if hint != NO_BLOCKER
+                        && !nb.wide
+                        && nb.overlaps_nearest(&r, &self.upos[hint as usize])
+                    {
+                        true
+                    } else {
+                        let found = nb.overlapped_listed(i, &r, &self.upos);
+                        if let Some(j) = found {
+                            self.blocker[i] = j;
+                        }
+                        found.is_some()
                     }
-                    found.is_some()
                 }
             } else {
                 nb.overlaps_any(i, &r, &self.upos)
@@ -833,13 +842,18 @@ impl Walk {
         self.upos[i] = r;
         // The move can open room for the sphere, and for the spheres whose
         // floors rest on it, which are on its list before the move and,
-        // after a refresh, after.
-        self.floors.forget(i);
+        // after a refresh, after (no list is read while no floor exists).
         let floors = &mut self.floors;
-        self.nb.listed(i).for_each(|j| floors.moved_near(j, i));
+        floors.forget(i);
+        let any = floors.any();
+        if any {
+            self.nb.listed(i).for_each(|j| floors.moved_near(j, i));
+        }
         if !within_skin {
             self.nb.refresh(i, r);
-            self.nb.listed(i).for_each(|j| floors.moved_near(j, i));
+            if any {
+                self.nb.listed(i).for_each(|j| floors.moved_near(j, i));
+            }
         }
         true
     }

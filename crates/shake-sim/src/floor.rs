@@ -151,7 +151,8 @@ pub fn floor_of_moves(offsets: &[Vec3], above_base: f64, d: f64) -> Floor {
 pub const MISSES_BEFORE_FLOOR: u8 = 4;
 
 /// The acceptance below which a consolidation is in its tail and floors are
-/// computed (see [`Floors::set_tail`]): the paper's own threshold e.
+/// computed: the paper's own threshold e. Before it most spheres move
+/// again within a few trials, and a floor would be forgotten before it pays.
 pub const TAIL_ACCEPTANCE: f64 = 0.01;
 
 /// Half the range of a 32-bit draw: the floored scheme's trial goes down
@@ -197,6 +198,9 @@ pub(crate) struct Floors {
     tail: bool,
     /// `-d`, the drawn floor where none is known.
     no_floor: f64,
+    /// Whether any floor has been set in this consolidation (before, no
+    /// move needs to forget any).
+    any: bool,
     /// The spheres each floor rests on ([`Floor::witness`]), [`NONE`] in
     /// the slots not used; [`ANY`] in every slot for a floor that rests on
     /// none, which is forgotten when any neighbour moves (one may come
@@ -218,6 +222,7 @@ impl Floors {
             least_low: vec![0; n],
             drawn: vec![drawn_floor(0, d); n],
             no_floor: drawn_floor(0, d),
+            any: false,
             tail: false,
             witness: vec![[NONE; 3]; n],
             misses: vec![0; n],
@@ -259,6 +264,18 @@ impl Floors {
         self.tail = self.enabled && last_acceptance < TAIL_ACCEPTANCE;
     }
 
+    /// Whether the consolidation is in its tail ([`Floors::set_tail`]).
+    #[inline]
+    pub(crate) fn tail(&self) -> bool {
+        self.tail
+    }
+
+    /// Whether any floor has been set in this consolidation.
+    #[inline]
+    pub(crate) fn any(&self) -> bool {
+        self.any
+    }
+
     /// Counts a rejection of sphere i's trial; true when its floor is due.
     #[inline]
     pub(crate) fn missed(&mut self, i: usize) -> bool {
@@ -273,6 +290,7 @@ impl Floors {
     /// Sets sphere i's floor, its witnesses named by `sphere` (from the
     /// indices of the offsets the floor was computed from).
     pub(crate) fn set(&mut self, i: usize, floor: &Floor, d: f64, sphere: impl Fn(usize) -> u32) {
+        self.any = true;
         self.floor[i] = floor.depth;
         (self.least_low[i], self.drawn[i]) = least_low(floor.depth, d);
         let mut w = [NONE; 3];
