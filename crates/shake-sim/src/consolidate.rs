@@ -865,6 +865,9 @@ impl Walk {
     /// decision).
     fn floor_due(&mut self, i: usize) {
         let p = self.upos[i];
+        if p.x.abs().max(p.y.abs()).max(p.z.abs()) > crate::floor::COORDINATE_LIMIT {
+            return;
+        }
         let (d, half_skin2) = (self.d, self.half_skin2);
         let vouches = |nb: &Neighbours| {
             let reach = (p - nb.reference(i)).norm() + 3f64.sqrt() * d * (1.0 + 1e-9);

@@ -28,11 +28,19 @@
 use packing_core::geometry::Vec3;
 
 /// Added to every half-space's bound and taken off the floor, so that the
-/// round-off of the overlap test (squared distances near 1, to about 1e-16)
-/// and of the floor's own sums (terms below 1e-2 in size) can never put an
-/// accepted trial below the floor. Not a tolerance of the physics: a lower
-/// floor rejects fewer trials early, and changes no decision.
+/// round-off of the overlap test and of the floor's own sums can never put
+/// an accepted trial below the floor. Both round at the size of the
+/// coordinates: a squared distance near 1 from centres at coordinates up
+/// to [`COORDINATE_LIMIT`] is off by some 5e-13 at most, and the floor's
+/// sums (terms below 1e-2) by far less. Not a tolerance of the physics: a
+/// lower floor rejects fewer trials, and changes no decision.
 const MARGIN: f64 = 1e-12;
+
+/// The largest unwrapped coordinate of a sphere that gets a floor: beyond
+/// it the round-off of the overlap test could exceed [`MARGIN`], and the
+/// sphere's trials are all checked. A sphere would have to drift a hundred
+/// boxes of side 8 to get there.
+pub const COORDINATE_LIMIT: f64 = 1000.0;
 
 /// Neighbours a floor considers at most: those whose half-space cuts the
 /// box of moves, in the order given (leaving one out only lowers the floor).
@@ -59,7 +67,8 @@ pub struct Floor {
 /// the lowest height a centre may take.
 pub fn floor_of_moves(offsets: &[Vec3], above_base: f64, d: f64) -> Floor {
     // The box of moves that could be accepted: lower, and not through the base.
-    let lo_z = (-d).max(-above_base - MARGIN);
+    // (Never above 0: a centre a tolerance below the base can go nowhere.)
+    let lo_z = (-d).max(-above_base - MARGIN).min(0.0);
     let m = 2.0 * d * d + lo_z * lo_z;
     let mut cut: [(Vec3, f64); MOST] = [(Vec3::zeros(), 0.0); MOST];
     let mut from = [0usize; MOST];
@@ -426,5 +435,23 @@ mod tests {
         assert_eq!(floor_of_moves(&[], 10.0, 0.01).depth, -0.01);
         assert!((floor_of_moves(&[], 0.004, 0.01).depth + 0.004).abs() < 1e-11);
         assert_eq!(floor_of_moves(&[], 10.0, 0.01).witnesses, 0);
+        // A centre a tolerance below the base can go nowhere, and its floor
+        // still stands for a landing range (no overflow).
+        let below = floor_of_moves(&[], -1e-9, 0.01).depth;
+        assert_eq!(below, 0.0);
+        let (least, drawn) = least_low(below, 0.01);
+        assert!(
+            least < HALF_LOW && drawn < 0.0 && drawn > -1e-9,
+            "{least} {drawn}"
+        );
+        // Conservative everywhere: the drawn floor is never above the proven one.
+        for k in 0..=1000 {
+            let depth = -0.01 * f64::from(k) / 1000.0;
+            let (least, drawn) = least_low(depth, 0.01);
+            assert!(
+                drawn <= depth && least <= HALF_LOW,
+                "depth {depth}: {least} {drawn}"
+            );
+        }
     }
 }

@@ -54,6 +54,7 @@ pub fn index(rng: &mut Stream, n: usize) -> usize {
 /// another use: the floored scheme's one draw a trial.
 #[inline(always)]
 pub fn index_of_draw(rng: &mut Stream, draw: u64, n: usize) -> usize {
+    assert!(n > 0, "cannot sample empty range");
     let Ok(range) = u32::try_from(n) else {
         return rng.random_range(0..n);
     };

@@ -172,7 +172,17 @@ fn a_consolidation_to_its_end_with_floors_is_decided_the_same() {
 /// against every sphere would, at the positions of the moment.
 #[test]
 fn the_floored_scheme_decides_every_trial_that_lands_exactly() {
-    let bed = dilated_bed(300, 5.0, 0.5, 7);
+    // A bed of lists without shifts, and one in the narrowest box, whose
+    // entries carry them.
+    for (bed, stream) in [
+        (dilated_bed(300, 5.0, 0.5, 7), 400),
+        (dilated_bed(150, 3.0, 0.5, 9), 401),
+    ] {
+        floored_landings_match(&bed, stream);
+    }
+}
+
+fn floored_landings_match(bed: &Bed, stream: u64) {
     let n = bed.packing.len();
     let l = bed.packing.bbox.length();
     let mut upos: Vec<Vec3> = (0..n).map(|i| bed.packing.unwrapped(i)).collect();
@@ -184,7 +194,7 @@ fn the_floored_scheme_decides_every_trial_that_lands_exactly() {
         batch: Some(10 * n as u64),
         scheme: shake_sim::consolidate::Scheme::Floored,
     }
-    .apply_observed(&mut fast, &mut cycle_stream(7, 400), |t| {
+    .apply_observed(&mut fast, &mut cycle_stream(7, stream), |t| {
         let (i, r) = (t.sphere as usize, t.to);
         let hits = (0..n).any(|j| {
             let q = upos[j];
