@@ -108,20 +108,15 @@ fn bench_scale(c: &mut Criterion) {
         g.throughput(Throughput::Elements(trials));
         for scheme in [Scheme::Serial, Scheme::Checkerboard] {
             g.bench_function(format!("n{n}_{}", scheme.name()), |b| {
-                b.iter_batched(
-                    || bed.clone(),
-                    |mut bed| {
-                        Consolidation {
-                            d: 0.01,
-                            e: 1.1,
-                            batch: Some(trials),
-                            scheme,
-                        }
-                        .apply(&mut bed, &mut cycle_stream(1, 2))
-                        .unwrap();
-                        bed
+                consolidate_each_time(
+                    b,
+                    &bed,
+                    Consolidation {
+                        d: 0.01,
+                        e: 1.1,
+                        batch: Some(trials),
+                        scheme,
                     },
-                    BatchSize::LargeInput,
                 )
             });
         }
@@ -140,24 +135,31 @@ fn bench_to_end(c: &mut Criterion) {
     g.sample_size(10);
     for scheme in [Scheme::Serial, Scheme::Floored] {
         g.bench_function(format!("n1300_eps0.5_e1e-4_{}", scheme.name()), |b| {
-            b.iter_batched(
-                || bed.clone(),
-                |mut bed| {
-                    Consolidation {
-                        d: 0.01,
-                        e: 1e-4,
-                        batch: Some(13_000),
-                        scheme,
-                    }
-                    .apply(&mut bed, &mut cycle_stream(1, 2))
-                    .unwrap();
-                    bed
+            consolidate_each_time(
+                b,
+                &bed,
+                Consolidation {
+                    d: 0.01,
+                    e: 1e-4,
+                    batch: Some(13_000),
+                    scheme,
                 },
-                BatchSize::LargeInput,
             )
         });
     }
     g.finish();
+}
+
+/// Times consolidation `c` of a fresh copy of `bed` each iteration.
+fn consolidate_each_time(b: &mut criterion::Bencher, bed: &Bed, mut c: Consolidation) {
+    b.iter_batched(
+        || bed.clone(),
+        |mut bed| {
+            c.apply(&mut bed, &mut cycle_stream(1, 2)).unwrap();
+            bed
+        },
+        BatchSize::LargeInput,
+    )
 }
 
 criterion_group!(benches, bench, bench_scale, bench_to_end);
