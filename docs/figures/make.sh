@@ -4,7 +4,8 @@
 # drawn by `powder plot` from their stored tables, as SVG and PNG, into
 # data/runs/paper-eps0.5-seed1/figures and data/sweeps/paper-intensity/figures.
 # Whatever is missing or stale is run first (the run takes about a minute,
-# the sweep about 16 minutes on two cores; both are skipped when complete).
+# the sweep about 45 minutes on two cores, each consolidation run to its end;
+# both are skipped when complete).
 #
 # It then copies the few small tables the README's figures are drawn from
 # into docs/figures/source/ and draws docs/figures/*.svg from them: the
