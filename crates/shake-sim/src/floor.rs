@@ -37,7 +37,7 @@ use packing_core::geometry::Vec3;
 const MARGIN: f64 = 1e-12;
 
 /// The largest unwrapped coordinate of a sphere that gets a floor: beyond
-/// it the round-off of the overlap test could exceed [`MARGIN`], and the
+/// it the round-off of the overlap test could exceed the floors' margin, and the
 /// sphere's trials are all checked. A sphere would have to drift a hundred
 /// boxes of side 8 to get there.
 pub const COORDINATE_LIMIT: f64 = 1000.0;
