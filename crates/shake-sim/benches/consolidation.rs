@@ -51,20 +51,15 @@ fn bench(c: &mut Criterion) {
         ("n1300_after_dilation_eps0.5_d1", 1.0),
     ] {
         g.bench_function(name, |b| {
-            b.iter_batched(
-                || bed.clone(),
-                |mut bed| {
-                    Consolidation {
-                        d,
-                        e: 1.1,
-                        batch: Some(trials),
-                        scheme: Scheme::Serial,
-                    }
-                    .apply(&mut bed, &mut cycle_stream(1, 2))
-                    .unwrap();
-                    bed
+            consolidate_each_time(
+                b,
+                &bed,
+                Consolidation {
+                    d,
+                    e: 1.1,
+                    batch: Some(trials),
+                    scheme: Scheme::Serial,
                 },
-                BatchSize::LargeInput,
             )
         });
     }
