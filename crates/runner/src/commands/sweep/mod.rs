@@ -179,6 +179,15 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         );
     }
     if failed.is_empty() {
+        if a.point.is_none() {
+            // Where the dataset is and the one line that loads it: what a
+            // user of the sweep does next (docs/data-format.md, "Sweeps").
+            println!(
+                "dataset: {root}/ (one folder per table in tables/, with points.parquet and summary.parquet)\n\
+                 load it: import polars as pl; pl.scan_parquet(\"{root}/tables/steady/*.parquet\").collect()",
+                root = root.display()
+            );
+        }
         Ok(ExitCode::SUCCESS)
     } else {
         for o in &failed {

@@ -39,6 +39,9 @@ pub const AXIS_KEYS: [&str; 11] = [
     "cycles",
 ];
 
+/// The top-level keys of a sweep file.
+pub const TOP_KEYS: [&str; 4] = ["name", "scene", "axes", "zip"];
+
 /// The most points a sweep may have.
 pub const MAX_POINTS: usize = 100_000;
 
@@ -126,8 +129,8 @@ pub fn parse(text: &str, path: &Path) -> Result<Sweep> {
     let mut top: toml::Table = toml::from_str(text)
         .map_err(|e| anyhow!("{f}: {}", crate::store::one_line(e.message().trim())))?;
     for k in top.keys() {
-        if !matches!(k.as_str(), "name" | "scene" | "axes" | "zip") {
-            bail!("{f}: unknown key `{k}` (expected name, scene, axes, zip)");
+        if !TOP_KEYS.contains(&k.as_str()) {
+            bail!("{f}: unknown key `{k}` (expected {})", TOP_KEYS.join(", "));
         }
     }
     let name = match top.remove("name") {
