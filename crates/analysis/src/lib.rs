@@ -38,7 +38,10 @@ pub use holes::{Hole, HoleFrame, HoleParams, Holes, SMALLEST_HOLE};
 pub use pairs::{PairDistributions, PairParams, Pairs};
 pub use pass::{BulkParams, PassKind, PassParams, VolumeParams};
 pub use slab::{BULK_MARGIN, Slab, SlabError};
-pub use steady::{SteadyRow, SteadyValue, block_average, default_window, transient_cut};
+pub use steady::{
+    SteadyRow, SteadyValue, block_average, default_window, inhomogeneous, mean_over_seeds,
+    stage_windows, transient_cut,
+};
 pub use surface::{SurfaceFrame, SurfaceWidth};
 pub use table::{Column, PassOutput, Table};
 pub use volume::{

@@ -67,14 +67,58 @@ pub fn block_average(values: &[f64]) -> SteadyValue {
     }
 }
 
-/// The first cycle of the steady window of a run whose stages last
-/// `stage_cycles` cycles: the start of the last stage plus its
-/// [`transient_cut`]. Cycles are counted from 1 over the whole run.
+/// The steady window of each stage of a run whose stages last
+/// `stage_cycles` cycles: its cycles after its [`transient_cut`], counted
+/// from 1 over the whole run. Every reader of a steady state (the run's
+/// summary, the steady pass, the reports) takes its window from here.
+pub fn stage_windows(stage_cycles: &[u64]) -> Vec<std::ops::RangeInclusive<u64>> {
+    let mut first = 1u64;
+    stage_cycles
+        .iter()
+        .map(|&cycles| {
+            let window = first + transient_cut(cycles as usize) as u64..=first + cycles - 1;
+            first += cycles;
+            window
+        })
+        .collect()
+}
+
+/// The first cycle of the steady window of a run: that of its last stage
+/// ([`stage_windows`]), or 1 for a run without stages.
 pub fn default_window(stage_cycles: &[u64]) -> u64 {
-    let Some((&last, before)) = stage_cycles.split_last() else {
-        return 1;
+    stage_windows(stage_cycles).last().map_or(1, |w| *w.start())
+}
+
+/// The mean over replicas (seeds) of a steady quantity, from each run's
+/// (mean, block error): its error is the larger of the seeds' standard
+/// error and the runs' block errors combined (their root mean square over
+/// the square root of the count), so that neither a lucky agreement of a
+/// few seeds nor block errors that miss the seed-to-seed spread make it
+/// small. One run gives its own block error. None without runs.
+pub fn mean_over_seeds(runs: &[(f64, f64)]) -> Option<SteadyValue> {
+    if runs.is_empty() {
+        return None;
+    }
+    let n = runs.len() as f64;
+    let mean = runs.iter().map(|r| r.0).sum::<f64>() / n;
+    let block = (runs.iter().map(|r| r.1 * r.1).sum::<f64>() / n).sqrt() / n.sqrt();
+    let spread = if runs.len() >= 2 {
+        (runs.iter().map(|r| (r.0 - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+    } else {
+        0.0
     };
-    1 + before.iter().sum::<u64>() + transient_cut(last as usize) as u64
+    Some(SteadyValue {
+        mean,
+        error: block.max(spread),
+        count: runs.len(),
+    })
+}
+
+/// Whether a steady slope of phi against height (with its error) says the
+/// bulk is not homogeneous: more than three error bars from flat. The bulk
+/// value then depends on where the slab is (docs/model.md section 7.1).
+pub fn inhomogeneous(slope: SteadyValue) -> bool {
+    slope.error > 0.0 && slope.mean.abs() > 3.0 * slope.error
 }
 
 /// A quantity's values, one per cycle, in cycle order.
@@ -305,5 +349,46 @@ mod tests {
         };
         assert!(s.error > 2.5 * naive, "{} vs naive {}", s.error, naive);
         assert_eq!(transient_cut(150), 50);
+    }
+
+    /// Each stage's window is its cycles after the first third of them, in
+    /// the run's count from 1; the default window is the last stage's.
+    #[test]
+    fn every_stage_has_its_window_after_its_own_third() {
+        assert_eq!(stage_windows(&[150]), [51..=150]);
+        assert_eq!(stage_windows(&[20, 30, 2]), [7..=20, 31..=50, 51..=52]);
+        assert!(stage_windows(&[]).is_empty());
+    }
+
+    /// The error of a mean over seeds is the larger of the seeds' standard
+    /// error and the combined block errors.
+    #[test]
+    fn the_mean_over_seeds_takes_the_larger_error() {
+        // Seeds that agree closely: the block errors, sqrt(2 * 0.01^2 / 2) / sqrt(2).
+        let close = mean_over_seeds(&[(1.0, 0.01), (1.0002, 0.01)]).unwrap();
+        assert!((close.mean - 1.0001).abs() < 1e-12);
+        assert!(
+            (close.error - 0.01 / 2f64.sqrt()).abs() < 1e-12,
+            "{close:?}"
+        );
+        // Seeds far apart: their standard error, 0.1 / sqrt(2) * sqrt(2) / 2... = 0.05.
+        let apart = mean_over_seeds(&[(1.0, 0.001), (1.1, 0.001)]).unwrap();
+        assert!((apart.error - 0.05).abs() < 1e-12, "{apart:?}");
+        assert_eq!(apart.count, 2);
+        // One run: its own block error.
+        assert_eq!(mean_over_seeds(&[(0.5, 0.02)]).unwrap().error, 0.02);
+        assert!(mean_over_seeds(&[]).is_none());
+    }
+
+    #[test]
+    fn a_slope_beyond_three_errors_is_inhomogeneous() {
+        let at = |mean, error| SteadyValue {
+            mean,
+            error,
+            count: 10,
+        };
+        assert!(inhomogeneous(at(-0.0031, 0.001)));
+        assert!(!inhomogeneous(at(0.0029, 0.001)));
+        assert!(!inhomogeneous(at(0.1, 0.0)));
     }
 }

@@ -10,7 +10,11 @@
 
 use anyhow::{Result, anyhow, bail};
 use plotters::coord::Shift;
-use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
+use plotters::coord::combinators::WithKeyPoints;
+use plotters::coord::ranged1d::{
+    AsRangedCoord, DefaultFormatting, KeyPointHint, Ranged, ValueFormatter,
+};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::register_font as register_font_plotters;
 use std::sync::OnceLock;
@@ -295,10 +299,18 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure) -> Draw
             marks,
         } => {
             let (xr, yr) = ranges(series, marks, *log_x);
+            // Whole-number data (cycles, contact counts) get whole ticks.
+            let whole = |x: f64| !x.is_finite() || x.fract() == 0.0;
+            let integer = !*log_x
+                && series.iter().all(|s| s.points.iter().all(|p| whole(p.0)))
+                && marks.iter().all(|m| whole(m.0));
+            let ticks = super::ticks::ticks(xr.0, xr.1, *log_x, integer, 10);
             if *log_x {
-                chart(root, fig, series, marks, (xr.0..xr.1).log_scale(), yr)
+                let x = (xr.0..xr.1).log_scale().with_key_points(ticks);
+                chart(root, fig, series, marks, x, yr)
             } else {
-                chart(root, fig, series, marks, xr.0..xr.1, yr)
+                let x = Ticked((xr.0..xr.1).with_key_points(ticks));
+                chart(root, fig, series, marks, x, yr)
             }
         }
         Body::Slice { width, discs } => slice(root, fig, *width, discs),
@@ -348,6 +360,28 @@ fn ranges(series: &[Series], marks: &[(f64, String)], log_x: bool) -> ((f64, f64
     (x, (y0 - pad, y1 + pad))
 }
 
+/// A linear axis with given ticks. plotters leaves a linear f64 axis with
+/// ticks of one's own without a label format, so this one takes the
+/// default (the labels come from `ticks::label` anyway).
+struct Ticked(WithKeyPoints<RangedCoordf64>);
+
+impl Ranged for Ticked {
+    type ValueType = f64;
+    type FormatOption = DefaultFormatting;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.0.map(value, limit)
+    }
+
+    fn key_points<Hint: KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        self.0.key_points(hint)
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.0.range()
+    }
+}
+
 fn chart<DB: DrawingBackend, X>(
     root: &DrawingArea<DB, Shift>,
     fig: &Figure,
@@ -363,11 +397,15 @@ where
     let mut c = ChartBuilder::on(root)
         .caption(&fig.title, (FAMILY, caption_size(&fig.title, 800)))
         .margin(16)
+        // Room for the half of the last tick's label past the axis's end.
+        .margin_right(36)
         .x_label_area_size(52)
         .y_label_area_size(76)
         .build_cartesian_2d(x_range, y.0..y.1)?;
     c.configure_mesh()
         .x_desc(&fig.x_label)
+        .x_label_formatter(&|v| super::ticks::label(*v))
+        .y_label_formatter(&|v| super::ticks::label(*v))
         .y_desc(&fig.y_label)
         .label_style((FAMILY, 15))
         .axis_desc_style((FAMILY, 17))
@@ -452,6 +490,8 @@ fn slice<DB: DrawingBackend>(
         .build_cartesian_2d(0.0..width, 0.0..top)?;
     c.configure_mesh()
         .x_desc(&fig.x_label)
+        .x_label_formatter(&|v| super::ticks::label(*v))
+        .y_label_formatter(&|v| super::ticks::label(*v))
         .y_desc(&fig.y_label)
         .label_style((FAMILY, 13))
         .axis_desc_style((FAMILY, 15))

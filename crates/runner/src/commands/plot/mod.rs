@@ -14,6 +14,7 @@ use std::process::ExitCode;
 pub mod figure;
 pub mod run_figures;
 pub mod sweep_figures;
+mod ticks;
 
 pub use figure::{Figure, Format};
 

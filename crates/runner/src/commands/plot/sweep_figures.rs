@@ -5,9 +5,9 @@
 //!
 //! The x axis is `eps` when the sweep varies it, else the first parameter
 //! it varies (the seed is a replica, never an axis). Each point of phi(x)
-//! averages the seeds' steady means; its error bar is the standard error
-//! of that average over the seeds when there are several, otherwise the
-//! run's block-averaging error. Other parameters the sweep varies make one
+//! averages the seeds' steady means; its error bar is that of
+//! `analysis::mean_over_seeds`, the rule every report of a mean over seeds
+//! takes. Other parameters the sweep varies make one
 //! curve per combination of their values.
 
 use super::figure::{Body, Figure, Series};
@@ -260,15 +260,8 @@ fn curves(pts: &[Point], value: impl Fn(&Point) -> Option<(f64, f64)>) -> Vec<Se
             let mut rows: Vec<(f64, f64, f64)> = at
                 .into_values()
                 .map(|(x, v)| {
-                    let n = v.len() as f64;
-                    let mean = v.iter().map(|p| p.0).sum::<f64>() / n;
-                    let err = if v.len() >= 2 {
-                        let var = v.iter().map(|p| (p.0 - mean).powi(2)).sum::<f64>() / (n - 1.0);
-                        (var / n).sqrt()
-                    } else {
-                        v[0].1
-                    };
-                    (x, mean, err)
+                    let m = analysis::mean_over_seeds(&v).expect("a point per x");
+                    (x, m.mean, m.error)
                 })
                 .collect();
             rows.sort_by(|a, b| a.0.total_cmp(&b.0));

@@ -222,25 +222,11 @@ fn measure(root: &Path) -> Result<BTreeMap<Setting, Vec<Measures>>> {
     Ok(out)
 }
 
-/// The mean over seeds of a quantity and its error: the larger of the
-/// standard error over the seeds and the runs' block errors combined
-/// (their root mean square over the square root of the count), so that
-/// neither a lucky agreement of two seeds nor block errors that miss the
-/// seed-to-seed spread make the error small.
+/// The mean over seeds of a quantity, its error
+/// ([`analysis::mean_over_seeds`]) and the number of seeds.
 fn over_seeds(runs: &[Measures], q: &str) -> Option<(f64, f64, usize)> {
     let v: Vec<(f64, f64)> = runs.iter().filter_map(|m| m.get(q).copied()).collect();
-    if v.is_empty() {
-        return None;
-    }
-    let n = v.len() as f64;
-    let mean = v.iter().map(|x| x.0).sum::<f64>() / n;
-    let block = (v.iter().map(|x| x.1 * x.1).sum::<f64>() / n).sqrt() / n.sqrt();
-    let spread = if v.len() >= 2 {
-        (v.iter().map(|x| (x.0 - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
-    } else {
-        0.0
-    };
-    Some((mean, block.max(spread), v.len()))
+    analysis::mean_over_seeds(&v).map(|m| (m.mean, m.error, m.count))
 }
 
 /// The study's rows: (setting, quantity, mean, error, seeds).

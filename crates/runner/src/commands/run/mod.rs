@@ -421,14 +421,14 @@ fn print_summary(scene: &Scene, dir: &Path, rows: &[CycleRow]) {
             br
         );
     }
-    let mut first = 1u64;
-    for (k, st) in scene.stages.iter().enumerate() {
-        let cut = transient_cut(st.cycles as usize) as u64;
+    let stage_cycles: Vec<u64> = scene.stages.iter().map(|s| s.cycles).collect();
+    let windows = analysis::stage_windows(&stage_cycles);
+    for (k, (st, window)) in scene.stages.iter().zip(&windows).enumerate() {
+        let cut = transient_cut(st.cycles as usize);
         let sel: Vec<&CycleRow> = rows
             .iter()
-            .filter(|r| r.report.is_some() && r.stage as usize == k && r.cycle >= first + cut)
+            .filter(|r| r.report.is_some() && r.stage as usize == k && window.contains(&r.cycle))
             .collect();
-        first += st.cycles;
         let phi: Vec<f64> = sel.iter().filter_map(|r| r.phi_bulk).collect();
         let co: Vec<f64> = sel.iter().filter_map(|r| r.coordination_bulk).collect();
         if phi.len() < 2 {
@@ -455,8 +455,8 @@ fn print_summary(scene: &Scene, dir: &Path, rows: &[CycleRow]) {
             "  bulk homogeneity: phi of the lower half {:.4} +/- {:.4}, upper half {:.4} +/- {:.4}; slope d phi / dz = {:+.5} +/- {:.5} per diameter",
             lower.mean, lower.error, upper.mean, upper.error, slope.mean, slope.error
         );
-        if let Some(w) = homogeneity_warning(slope.mean, slope.error) {
-            println!("  {w}");
+        if analysis::inhomogeneous(slope) {
+            println!("  {}", homogeneity_warning(slope.mean, slope.error));
         }
     }
     println!(
@@ -465,16 +465,12 @@ fn print_summary(scene: &Scene, dir: &Path, rows: &[CycleRow]) {
     );
 }
 
-/// A warning when the steady slope of phi against height is significantly
-/// non-zero (more than three error bars): the bulk value then depends on
-/// where the slab is.
-fn homogeneity_warning(slope: f64, error: f64) -> Option<String> {
-    (error > 0.0 && slope.abs() > 3.0 * error).then(|| {
-        format!(
-            "warning: the bulk is not homogeneous: phi {} by {:.4} per diameter of height ({:.1} error bars from flat), so its mean depends on where the bulk slab is (docs/model.md section 7.1)",
-            if slope < 0.0 { "falls" } else { "rises" },
-            slope.abs(),
-            slope.abs() / error
-        )
-    })
+/// The warning of a bulk that is not homogeneous ([`analysis::inhomogeneous`]).
+fn homogeneity_warning(slope: f64, error: f64) -> String {
+    format!(
+        "warning: the bulk is not homogeneous: phi {} by {:.4} per diameter of height ({:.1} error bars from flat), so its mean depends on where the bulk slab is (docs/model.md section 7.1)",
+        if slope < 0.0 { "falls" } else { "rises" },
+        slope.abs(),
+        slope.abs() / error
+    )
 }
