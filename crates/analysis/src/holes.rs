@@ -316,23 +316,17 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
             (ix, iy, iz)
         };
         let flat = |(ix, iy, iz): (usize, usize, usize)| (iz * n + iy) * n + ix;
-        // Counting sort of the holes by cell.
-        let mut start = vec![0u32; n * n * nz + 1];
-        for h in holes.iter() {
-            start[flat(cell_of(h)) + 1] += 1;
-        }
-        for k in 1..start.len() {
-            start[k] += start[k - 1];
-        }
-        let mut fill = start.clone();
-        // The holes in cell order, centre and radius side by side, so a
-        // cell's candidates are read contiguously.
-        let mut sorted = vec![(0u32, [0.0f64; 4]); holes.len()];
-        for (i, h) in holes.iter().enumerate() {
-            let c = flat(cell_of(h));
-            sorted[fill[c] as usize] = (i as u32, [h.centre.x, h.centre.y, h.centre.z, h.radius]);
-            fill[c] += 1;
-        }
+        // The holes in cell order (a counting sort, stable), centre and
+        // radius side by side, so a cell's candidates are read contiguously.
+        let cells: Vec<usize> = holes.iter().map(|h| flat(cell_of(h))).collect();
+        let (order, start) = packing_core::grid::counting_order(&cells, n * n * nz);
+        let sorted: Vec<(u32, [f64; 4])> = order
+            .iter()
+            .map(|&i| {
+                let h = &holes[i as usize];
+                (i, [h.centre.x, h.centre.y, h.centre.z, h.radius])
+            })
+            .collect();
         // Each pair of neighbouring cells once: the cell itself and the 13
         // neighbours of a half shell, with the periodic shift of the
         // neighbour's holes in x and y.
@@ -366,7 +360,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
             for iy in 0..n {
                 for ix in 0..n {
                     let c = flat((ix, iy, iz));
-                    let here = &sorted[start[c] as usize..start[c + 1] as usize];
+                    let here = &sorted[start[c]..start[c + 1]];
                     for (k, (i, p)) in here.iter().enumerate() {
                         for (j, q) in &here[k + 1..] {
                             if close(p, q, 0.0, 0.0) {
@@ -381,7 +375,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
                         }
                         let ((jx, wx), (jy, wy)) = (wrap(ix, dx), wrap(iy, dy));
                         let c2 = flat((jx, jy, z as usize));
-                        let there = &sorted[start[c2] as usize..start[c2 + 1] as usize];
+                        let there = &sorted[start[c2]..start[c2 + 1]];
                         for (i, p) in here {
                             for (j, q) in there {
                                 if close(p, q, wx, wy) {
@@ -420,7 +414,7 @@ fn label_clusters(packing: &Packing, holes: &mut [Hole]) {
                     for dx in -k..=k {
                         let (jx, wx) = wrap(ix, dx);
                         let c = flat((jx, jy, z as usize));
-                        for (j, q) in &sorted[start[c] as usize..start[c + 1] as usize] {
+                        for (j, q) in &sorted[start[c]..start[c + 1]] {
                             if *j as usize != i && close(&p, q, wx, wy) {
                                 sets.union(i as u32, *j);
                             }

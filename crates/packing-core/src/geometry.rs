@@ -88,6 +88,18 @@ pub fn in_contact(d2: f64) -> bool {
     d2 <= CONTACT_RANGE * CONTACT_RANGE
 }
 
+/// Whether two spheres whose centres are `d2` apart (squared) overlap:
+/// `d2 < 1`, exactly, with no tolerance. The rule of a trial move: the Monte
+/// Carlo (both schemes) and the dilation's lateral shifts refuse a move that
+/// would make it true, and spheres that touch (`d2 = 1`) do not overlap.
+/// Where [`in_contact`] decides what supports what, this decides what may
+/// move; the stored configurations are checked against
+/// [`crate::tolerance::OVERLAP_TOL`] besides.
+#[inline]
+pub fn overlapping(d2: f64) -> bool {
+    d2 < 1.0
+}
+
 /// Whether a sphere with centre height `z` touches (or overlaps) the base,
 /// which it touches at `z = 1/2`: `z <= 1/2 + CONTACT_TOL`.
 #[inline]

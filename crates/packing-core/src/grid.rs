@@ -24,7 +24,7 @@
 //! the sequence of inserts and removals. Every move of a sphere must go
 //! through [`CellGrid::update`] to keep the copy exact.
 
-use crate::geometry::{CONTACT_RANGE, PeriodicBox, Vec3, in_contact};
+use crate::geometry::{CONTACT_RANGE, PeriodicBox, Vec3, in_contact, overlapping};
 
 #[derive(Debug, Clone, Copy, Default)]
 struct Entry {
@@ -472,14 +472,13 @@ impl CellGrid {
         false
     }
 
-    /// Whether any sphere image other than `skip` has its centre closer than
-    /// `r` to `c` (strictly): the overlap test of trial moves.
+    /// Whether a sphere at `c` would overlap any sphere image other than
+    /// `skip` ([`overlapping`]): the overlap test of the dilation's shifts.
     #[inline]
-    pub fn any_closer_than(&self, c: Vec3, r: f64, skip: u32) -> bool {
-        let d = Vec3::new(r, r, r);
-        let r2 = r * r;
+    pub fn overlaps_any(&self, c: Vec3, skip: u32) -> bool {
+        let d = Vec3::repeat(1.0);
         self.find_in_box(c - d, c + d, |id, q| {
-            id != skip && (q - c).norm_squared() < r2
+            id != skip && overlapping((q - c).norm_squared())
         })
     }
 

@@ -26,6 +26,14 @@ pub const CONTACT_TOL: f64 = 1e-10 * CONTACT_SCALE;
 /// round-off level; this is the bound every stored configuration is held to.
 pub const OVERLAP_TOL: f64 = 1e-9;
 
+/// Widening of a neighbour search's reach beyond what its exactness
+/// argument needs (the Monte Carlo's lists and grid, the checkerboard's
+/// columns), so that the round-off of the squared distances it compares
+/// (1e-15) can never leave out a sphere it must find. Not a tolerance of
+/// the physics: a wider search finds more candidates, and each is then
+/// tested by [`crate::geometry::overlapping`], at distance exactly 1.
+pub const SEARCH_MARGIN: f64 = 1e-9;
+
 /// A settle that moves a sphere less than this is no move: the stabilization
 /// does not re-queue the spheres resting on it, so round-off (1e-15) cannot
 /// keep the queue going. Two orders below [`CONTACT_TOL`], so that the

@@ -45,11 +45,12 @@
 //! Measured against the serial scheme on the paper's bed in docs/scale.md.
 
 use crate::bed::Bed;
-use crate::consolidate::{Consolidation, draw_trial};
 use crate::phase::{ConsolidationReport, CycleError};
 use crate::rng::{Stream, index, stream};
-use packing_core::geometry::Vec3;
+use crate::trial::{Trials, draw_trial};
+use packing_core::geometry::{Vec3, overlapping};
 use packing_core::grid::counting_order;
+use packing_core::tolerance::SEARCH_MARGIN;
 use rand::RngExt;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicI32, AtomicU32, AtomicU64, Ordering::Relaxed};
@@ -123,7 +124,7 @@ pub fn board_bytes(l: f64, top: f64) -> f64 {
 
 /// The consolidation by the checkerboard scheme (see the module).
 pub(crate) fn consolidate(
-    c: &Consolidation,
+    c: &Trials,
     bed: &mut Bed,
     rng: &mut Stream,
 ) -> Result<ConsolidationReport, CycleError> {
@@ -608,7 +609,7 @@ impl Board {
         }
         let p = self.get(h);
         let (dx, dy, dz) = (rx - p.x, ry - p.y, r.z - p.z);
-        dx * dx + dy * dy + dz * dz < 1.0
+        overlapping(dx * dx + dy * dy + dz * dz)
     }
 
     /// A sphere that a sphere (slot `me`) at `r` would overlap, if any, as a
@@ -618,7 +619,7 @@ impl Board {
     /// of `r.z`.
     #[inline]
     fn overlaps(&self, me: usize, r: &Vec3, xs: &Axis, ys: &Axis) -> Option<Hint> {
-        const REACH: f64 = 1.0 + 1e-9;
+        const REACH: f64 = 1.0 + SEARCH_MARGIN;
         let n = self.n;
         // `layer_of` of a negative height is 0 (the cast saturates).
         let (z0, z1) = (self.layer_of(r.z - REACH), self.layer_of(r.z + REACH) + 1);
@@ -635,7 +636,7 @@ impl Board {
                     }
                     let p = self.get(t);
                     let (dx, dy, dz) = (rx - p.x, ry - p.y, r.z - p.z);
-                    if dx * dx + dy * dy + dz * dz < 1.0 {
+                    if overlapping(dx * dx + dy * dy + dz * dz) {
                         return Some(Hint::new(kx, ky, t - base));
                     }
                 }

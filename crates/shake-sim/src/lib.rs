@@ -17,10 +17,12 @@ pub mod deposit;
 pub mod dilate;
 pub mod floor;
 pub mod footprint;
+mod neighbours;
 pub mod phase;
 pub mod rng;
 pub mod schedule;
 pub mod stabilize;
+mod trial;
 
 pub use bed::Bed;
 pub use cycle::{CycleReport, ShakeCycle, StageParams};
