@@ -609,17 +609,17 @@ fn analyze(run: &Path, extra: &[&str]) -> String {
 
 /// Every pass's name, in running order, as the analysis crate lists them.
 fn passes() -> Vec<&'static str> {
-    analysis::PassKind::ALL.iter().map(|p| p.name()).collect()
+    analysis::PASSES.iter().map(|p| p.name).collect()
 }
 
 /// Every table and the version of the pass that writes it.
 fn table_versions() -> Vec<(String, u32)> {
-    analysis::PassKind::ALL
+    analysis::PASSES
         .iter()
         .flat_map(|p| {
-            p.tables()
+            p.tables
                 .iter()
-                .map(move |t| (format!("{t}.parquet"), p.version()))
+                .map(move |t| (format!("{t}.parquet"), p.version))
         })
         .collect()
 }

@@ -549,7 +549,7 @@ fn analysis_table() {
             let r = guarded(move || {
                 analyze::run(&analyze::Args {
                     run_dir: o,
-                    passes: vec![analyze::PassName::Steady],
+                    passes: vec![&analysis::steady::PASS],
                     force: false,
                     from_cycle: None,
                     threads: None,

@@ -80,8 +80,7 @@ fn common(a: &[u32], b: &[u32]) -> usize {
 }
 
 /// Parameters of z(t).
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ContactParams {
     /// Largest lag t, in cycles.
     pub max_lag: usize,

@@ -18,8 +18,7 @@ use crate::slab::{Slab, SlabError};
 use packing_core::Packing;
 
 /// Parameters of the displacement correlations.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct DisplacementParams {
     /// Bin width in r and z.
     pub bin: f64,

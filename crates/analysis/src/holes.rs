@@ -22,8 +22,7 @@ use packing_core::tolerance::CIRCUMCENTRE_TOL;
 pub const SMALLEST_HOLE: f64 = 0.112_372_435_695_794_5;
 
 /// Parameters of the holes pass.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct HoleParams {
     /// Margin of the bulk slab (see [`crate::BULK_MARGIN`]); a hole is in the
     /// bulk when its centre is.

@@ -246,8 +246,7 @@ fn ideal_totals(p: &Packing, slab: &Slab, bin: f64, nz: usize) -> (u64, Vec<u64>
 }
 
 /// Parameters of the pair-distribution pass.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct PairParams {
     /// Bin width in r and z. The height of the contact peak depends on it.
     pub bin: f64,

@@ -1,110 +1,140 @@
-//! Each pass's identity: its name, the version of what it computes, the
-//! tables it fills and the parameters its result depends on. A cache (the
-//! runner's) keys every table on these, so they live here, beside the
-//! passes, and nowhere else.
+//! The registry of passes: each pass's identity (its name, the version of
+//! what it computes, the tables it fills, the parameters its result
+//! depends on), the stored frames it can use and its computation, in one
+//! [`Pass`] value. The runner keys every table on these and derives its
+//! command line, its plans and its dataset's tables from [`PASSES`]; adding
+//! a pass is its file of computation with its `Pass` and one line here.
 //!
 //! Parameters are plain structs with a `Default` that says why each value
-//! is what it is. With the `serde` feature they serialize from the struct
-//! itself, so that a field added to a pass's parameters changes the key of
-//! its tables without anyone having to remember to.
+//! is what it is, serialized into the key from the struct itself, so that a
+//! field added to a pass's parameters changes the key of its tables without
+//! anyone having to remember to.
 
+use crate::compute::{PassError, Progress};
 use crate::slab::BULK_MARGIN;
-use crate::{ContactParams, DisplacementParams, HoleParams, PairParams};
+use crate::table::PassOutput;
+use packing_core::Packing;
 
-/// The passes, in the order they run (the steady-state summary last, since
-/// it reads the others' tables).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum PassKind {
-    /// Bulk volume fraction and its height profile.
-    Volume,
-    /// Bulk coordination and P(n).
-    Coordination,
-    /// The contact autocorrelation z(t).
-    Contacts,
-    /// h(r) and g(z).
-    Pairs,
-    /// H(r) and G(z).
-    Displacement,
-    /// Delaunay holes, their clusters and a slice.
-    Holes,
-    /// Surface width and bed height.
-    Surface,
-    /// Bridges (mutual supports).
-    Bridges,
-    /// Steady-state means with block-averaging errors.
-    Steady,
+/// A pass: what it is called and computes, and what from.
+pub struct Pass {
+    /// Its name, as tables and the command line spell it.
+    pub name: &'static str,
+    /// What it measures, in a line (the command line's help).
+    pub about: &'static str,
+    /// The version of what it computes: bumped whenever its results
+    /// change, which makes every table it wrote stale.
+    pub version: u32,
+    /// The tables it writes, its main table first.
+    pub tables: &'static [&'static str],
+    /// Its parameters, as the key of its tables, given the first cycle of
+    /// the steady window ([`key`] of its parameter struct).
+    pub params: fn(u64) -> serde_json::Value,
+    /// The stored frames it can use.
+    pub frames: FrameNeed,
+    /// What it is computed from, and how.
+    pub source: Source,
 }
 
-impl PassKind {
-    /// Every pass, in running order.
-    pub const ALL: [PassKind; 9] = [
-        PassKind::Volume,
-        PassKind::Coordination,
-        PassKind::Contacts,
-        PassKind::Pairs,
-        PassKind::Displacement,
-        PassKind::Holes,
-        PassKind::Surface,
-        PassKind::Bridges,
-        PassKind::Steady,
-    ];
-
-    /// The passes the steady-state summary reads.
-    pub const SUMMARIZED: [PassKind; 5] = [
-        PassKind::Volume,
-        PassKind::Coordination,
-        PassKind::Holes,
-        PassKind::Surface,
-        PassKind::Bridges,
-    ];
-
-    /// The pass's name, as tables and the command line spell it.
-    pub fn name(self) -> &'static str {
-        match self {
-            PassKind::Volume => "volume",
-            PassKind::Coordination => "coordination",
-            PassKind::Contacts => "contacts",
-            PassKind::Pairs => "pairs",
-            PassKind::Displacement => "displacement",
-            PassKind::Holes => "holes",
-            PassKind::Surface => "surface",
-            PassKind::Bridges => "bridges",
-            PassKind::Steady => "steady",
-        }
+impl Pass {
+    /// The parameters' key as canonical JSON (what table metadata holds).
+    pub fn params_key(&self, from_cycle: u64) -> String {
+        (self.params)(from_cycle).to_string()
     }
+}
 
-    /// The version of what the pass computes: bumped whenever its results
-    /// change, which makes every table it wrote stale.
-    pub fn version(self) -> u32 {
-        match self {
-            PassKind::Volume => crate::volume::VERSION,
-            PassKind::Pairs => crate::pairs::VERSION,
-            PassKind::Holes => crate::holes::VERSION,
-            PassKind::Steady => crate::steady::VERSION,
-            _ => 1,
-        }
+impl PartialEq for Pass {
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name
     }
+}
 
-    /// The tables the pass writes, its main table first.
-    pub fn tables(self) -> &'static [&'static str] {
-        match self {
-            PassKind::Volume => &["volume", "volume_profile"],
-            PassKind::Coordination => &["coordination", "coordination_pn"],
-            PassKind::Contacts => &["contacts"],
-            PassKind::Pairs => &["pairs"],
-            PassKind::Displacement => &["displacement"],
-            PassKind::Holes => &["holes", "hole_clusters", "hole_slice"],
-            PassKind::Surface => &["surface"],
-            PassKind::Bridges => &["bridges", "bridge_sizes"],
-            PassKind::Steady => &["steady"],
-        }
+impl std::fmt::Debug for Pass {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Pass({})", self.name)
     }
+}
+
+/// Which of a run's stored frames a pass can measure.
+#[derive(Debug, Clone, Copy)]
+pub enum FrameNeed {
+    /// Any stored frames.
+    Any,
+    /// Pairs of stored frames at most this many cycles apart (the
+    /// correlations over cycles): a run storing sparser frames cannot feed it.
+    PairsWithin(fn() -> u64),
+}
+
+/// The frames a pass computes from, in cycle order, with their cycles.
+pub type Frames<'a> = &'a [(u64, Packing)];
+
+/// What a pass is computed from.
+#[derive(Clone, Copy)]
+pub enum Source {
+    /// The run's stored frames (in cycle order) and the first cycle of the
+    /// steady window, which the passes that average over cycles start from.
+    Frames(fn(Frames, u64, &dyn Progress) -> Result<PassOutput, PassError>),
+    /// The main tables of these passes, read back by the runner: the
+    /// steady-state summary ([`crate::steady::output`]), which runs after them.
+    Summary(&'static [&'static str]),
+}
+
+/// Every pass, in the order they run (the steady-state summary last, since
+/// it reads the others' tables).
+pub static PASSES: [&Pass; 9] = [
+    &crate::compute::VOLUME,
+    &crate::compute::COORDINATION,
+    &crate::compute::CONTACTS,
+    &crate::compute::PAIRS,
+    &crate::compute::DISPLACEMENT,
+    &crate::compute::HOLES,
+    &crate::compute::SURFACE,
+    &crate::compute::BRIDGES,
+    &crate::steady::PASS,
+];
+
+/// The pass of that name.
+pub fn by_name(name: &str) -> Option<&'static Pass> {
+    PASSES.iter().copied().find(|p| p.name == name)
+}
+
+/// A pass's place in the running order.
+pub fn rank(pass: &Pass) -> usize {
+    PASSES
+        .iter()
+        .position(|p| p.name == pass.name)
+        .unwrap_or(PASSES.len())
+}
+
+/// The passes whose tables the steady-state summary reads.
+pub fn summarized() -> Vec<&'static Pass> {
+    PASSES
+        .iter()
+        .flat_map(|p| match p.source {
+            Source::Summary(of) => of.to_vec(),
+            Source::Frames(_) => Vec::new(),
+        })
+        .filter_map(by_name)
+        .collect()
+}
+
+/// A parameter struct as the key of a pass's tables: a JSON object of its
+/// fields, with the fields of `extra` (an object) added.
+pub fn key<T: serde::Serialize>(params: &T, extra: serde_json::Value) -> serde_json::Value {
+    let mut v = serde_json::to_value(params).expect("parameters serialize to JSON");
+    if let (Some(obj), serde_json::Value::Object(more)) = (v.as_object_mut(), extra) {
+        obj.extend(more);
+    }
+    v
+}
+
+/// No fields to add to a key.
+pub fn nothing() -> serde_json::Value {
+    serde_json::Value::Null
 }
 
 /// Parameters of the passes that measure the bulk slab and nothing else
 /// (coordination, surface, bridges).
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct BulkParams {
     /// Distance of the bulk slab from the base and from the surface.
     pub margin: f64,
@@ -120,8 +150,7 @@ impl Default for BulkParams {
 }
 
 /// Parameters of the volume pass.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct VolumeParams {
     /// Distance of the bulk slab from the base and from the surface.
     pub margin: f64,
@@ -141,20 +170,59 @@ impl Default for VolumeParams {
     }
 }
 
-/// The parameters of every pass, as one value: what the runner computes
-/// with and what it keys the tables on.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct PassParams {
-    /// Volume.
-    pub volume: VolumeParams,
-    /// Coordination, surface and bridges.
-    pub bulk: BulkParams,
-    /// Contacts.
-    pub contacts: ContactParams,
-    /// Pairs.
-    pub pairs: PairParams,
-    /// Displacement.
-    pub displacement: DisplacementParams,
-    /// Holes.
-    pub holes: HoleParams,
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The key of a pass's tables is its parameter struct serialized field
+    /// by field: a field added to the struct changes the key by itself.
+    #[test]
+    fn a_field_added_to_a_pass_parameters_changes_its_key() {
+        #[derive(serde::Serialize)]
+        struct PairParamsWithMore {
+            bin: f64,
+            z_max: f64,
+            r_max: f64,
+            margin: f64,
+            smoothing: f64,
+        }
+        let p = crate::PairParams::default();
+        let now = key(&p, nothing());
+        let keys: Vec<&String> = now.as_object().unwrap().keys().collect();
+        assert_eq!(keys, ["bin", "margin", "r_max", "z_max"]);
+        let more = key(
+            &PairParamsWithMore {
+                bin: p.bin,
+                z_max: p.z_max,
+                r_max: p.r_max,
+                margin: p.margin,
+                smoothing: 0.0,
+            },
+            nothing(),
+        );
+        assert_ne!(now.to_string(), more.to_string());
+        // A changed value changes it too.
+        let wider = key(&crate::PairParams { bin: 0.05, ..p }, nothing());
+        assert_ne!(now.to_string(), wider.to_string());
+    }
+
+    /// Names are unique, every pass has tables, no two passes write the
+    /// same table, and the summary reads passes that run before it.
+    #[test]
+    fn the_registry_is_consistent() {
+        let mut names: Vec<&str> = PASSES.iter().map(|p| p.name).collect();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), PASSES.len());
+        let mut tables: Vec<&str> = PASSES.iter().flat_map(|p| p.tables.to_vec()).collect();
+        let all = tables.len();
+        tables.sort();
+        tables.dedup();
+        assert_eq!(tables.len(), all);
+        let steady = by_name("steady").unwrap();
+        for p in summarized() {
+            assert!(rank(p) < rank(steady), "{}", p.name);
+        }
+        assert_eq!(summarized().len(), 5);
+    }
 }

@@ -10,10 +10,28 @@
 //! [`MIN_BLOCKS`] blocks (the plateau, or its best lower bound when the
 //! series is too short to reach one).
 
+use crate::pass::{FrameNeed, Pass, Source};
 use crate::table::{Column, PassOutput, Table};
 
+/// Steady-state means with block-averaging errors, from the main tables of
+/// the passes it names (which the runner reads back: [`output`]).
+pub const PASS: Pass = Pass {
+    name: "steady",
+    about: "Steady-state means with block-averaging error bars",
+    version: VERSION,
+    tables: &["steady"],
+    params: |from| {
+        serde_json::json!({
+            "from_cycle": from,
+            "error": "block averaging, blocks doubled while at least 8 remain",
+        })
+    },
+    frames: FrameNeed::Any,
+    source: Source::Summary(&["volume", "coordination", "holes", "surface", "bridges"]),
+};
+
 /// The version of the steady-state summary (see
-/// [`crate::PassKind::version`]). 2: the halves of the bulk slab and the
+/// [`crate::pass::Pass::version`]). 2: the halves of the bulk slab and the
 /// slope of phi against height.
 pub const VERSION: u32 = 2;
 

@@ -39,7 +39,7 @@ impl Column {
 /// One table of a pass: its name (the file's stem) and its columns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Table {
-    /// The table's name, one of the pass's [`crate::PassKind::tables`].
+    /// The table's name, one of the pass's [`crate::pass::Pass::tables`].
     pub name: &'static str,
     /// Its columns, in stored order; all of one length.
     pub columns: Vec<(&'static str, Column)>,
@@ -70,7 +70,7 @@ impl Table {
 }
 
 /// What a pass computed: its tables, in the order of
-/// [`crate::PassKind::tables`], and one line that sums it up for people.
+/// [`crate::pass::Pass::tables`], and one line that sums it up for people.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PassOutput {
     /// The tables.

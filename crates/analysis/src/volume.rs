@@ -21,7 +21,7 @@ pub fn sphere_volume_between(zc: f64, lo: f64, hi: f64) -> f64 {
 }
 
 /// The version of what the volume pass computes (see
-/// [`crate::PassKind::version`]). 2: the halves of the slab and the slope
+/// [`crate::pass::Pass::version`]). 2: the halves of the slab and the slope
 /// of phi against height.
 pub const VERSION: u32 = 2;
 

@@ -3,11 +3,55 @@
 //! a row; the summary averages the steady window.
 
 use super::common::*;
+use crate::pass::{BulkParams, FrameNeed, Frames, Pass, Source, key, nothing};
 use crate::table::{Column, PassOutput, Table};
 use crate::{Coordination, SurfaceWidth, VolumeFraction, VolumeParams, bridges_of, volume_profile};
-use packing_core::Packing;
 
-type Frames<'a> = &'a [(u64, Packing)];
+/// Bulk volume fraction and its height profile.
+pub const VOLUME: Pass = Pass {
+    name: "volume",
+    about: "Bulk volume fraction per frame, and its height profile",
+    version: crate::volume::VERSION,
+    tables: &["volume", "volume_profile"],
+    params: |_| key(&VolumeParams::default(), nothing()),
+    frames: FrameNeed::Any,
+    source: Source::Frames(|f, from, progress| volume(f, &VolumeParams::default(), from, progress)),
+};
+
+/// Bulk coordination and P(n).
+pub const COORDINATION: Pass = Pass {
+    name: "coordination",
+    about: "Bulk coordination: mean c and P(n) per frame",
+    version: 1,
+    tables: &["coordination", "coordination_pn"],
+    params: |_| key(&BulkParams::default(), nothing()),
+    frames: FrameNeed::Any,
+    source: Source::Frames(|f, from, progress| {
+        coordination(f, BulkParams::default().margin, from, progress)
+    }),
+};
+
+/// Surface width and bed height.
+pub const SURFACE: Pass = Pass {
+    name: "surface",
+    about: "Surface width sigma^2 and bed height z0 per frame",
+    version: 1,
+    tables: &["surface"],
+    params: |_| key(&BulkParams::default(), nothing()),
+    frames: FrameNeed::Any,
+    source: Source::Frames(surface),
+};
+
+/// Bridges (mutual supports).
+pub const BRIDGES: Pass = Pass {
+    name: "bridges",
+    about: "Bridges (spheres that support each other) per frame",
+    version: 1,
+    tables: &["bridges", "bridge_sizes"],
+    params: |_| key(&BulkParams::default(), nothing()),
+    frames: FrameNeed::Any,
+    source: Source::Frames(bridges),
+};
 
 /// `volume` (bulk phi per frame) and `volume_profile` (phi per layer).
 pub(super) fn volume(

@@ -1,7 +1,8 @@
-//! A pass run over a run's frames: its tables and its summary line, for
-//! every pass but the steady-state summary (which reads the others' tables:
-//! [`crate::steady::output`]). The runner loops over passes and writes what
-//! comes back; what a pass computes, and what its tables hold, is here.
+//! The passes computed from a run's frames, each with its [`crate::Pass`]:
+//! their tables and summary lines (the steady-state summary reads the
+//! others' tables instead: [`crate::steady::output`]). The runner loops over
+//! [`crate::PASSES`] and writes what comes back; what a pass computes, and
+//! what its tables hold, is here.
 //!
 //! Per-frame work runs in parallel over frames (rayon) and sums partial
 //! results in frame order, so the tables have the same bits on any number
@@ -13,44 +14,15 @@ mod windowed;
 
 pub use common::{PassError, Progress, Silent};
 
-use crate::PassKind;
-use crate::pass::PassParams;
-use crate::table::PassOutput;
-use packing_core::Packing;
-
-/// Computes `pass` over `frames` (in cycle order) with `params`; the
-/// passes that average over cycles read those from `from_cycle` on.
-///
-/// # Panics
-/// For [`PassKind::Steady`], which is computed from tables, not frames.
-pub fn run(
-    pass: PassKind,
-    frames: &[(u64, Packing)],
-    params: &PassParams,
-    from_cycle: u64,
-    progress: &dyn Progress,
-) -> Result<PassOutput, PassError> {
-    match pass {
-        PassKind::Volume => frames::volume(frames, &params.volume, from_cycle, progress),
-        PassKind::Coordination => {
-            frames::coordination(frames, params.bulk.margin, from_cycle, progress)
-        }
-        PassKind::Surface => frames::surface(frames, from_cycle, progress),
-        PassKind::Bridges => frames::bridges(frames, from_cycle, progress),
-        PassKind::Contacts => windowed::contacts(frames, params.contacts, from_cycle, progress),
-        PassKind::Pairs => windowed::pairs(frames, params.pairs, from_cycle, progress),
-        PassKind::Displacement => windowed::displacement(frames, params.displacement, from_cycle),
-        PassKind::Holes => windowed::holes(frames, params.holes, from_cycle, progress),
-        PassKind::Steady => panic!("the steady summary is computed from tables (steady::output)"),
-    }
-}
+pub use frames::{BRIDGES, COORDINATION, SURFACE, VOLUME};
+pub use windowed::{CONTACTS, DISPLACEMENT, HOLES, PAIRS};
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use packing_core::geometry::Vec3;
     use packing_core::test_util::lcg;
-    use packing_core::{PeriodicBox, Support};
+    use packing_core::{Packing, PeriodicBox, Support};
 
     /// A loose jittered lattice (spacing 1.2, no contacts) in L = 6,
     /// ten layers high, shaken a little from frame to frame.
@@ -82,22 +54,22 @@ mod tests {
     #[test]
     fn every_pass_makes_the_tables_it_names() {
         let frames = frames(6);
-        let params = PassParams::default();
-        for kind in PassKind::ALL {
-            if kind == PassKind::Steady {
+        for pass in crate::PASSES {
+            let crate::Source::Frames(compute) = pass.source else {
                 continue;
-            }
-            let out = run(kind, &frames, &params, 2, &Silent).unwrap();
+            };
+            let out = compute(&frames, 2, &Silent).unwrap();
             let names: Vec<&str> = out.tables.iter().map(|t| t.name).collect();
-            assert_eq!(names, kind.tables(), "{kind:?}");
+            assert_eq!(names, pass.tables, "{}", pass.name);
             assert!(
                 out.tables[0].rows() > 0,
-                "{kind:?} wrote an empty main table"
+                "{} wrote an empty main table",
+                pass.name
             );
         }
         let series = vec![("phi".to_string(), vec![(1, 0.5), (2, 0.7), (3, 0.6)])];
         let steady = crate::steady::output(series, &[], &[], 2);
-        assert_eq!(steady.tables[0].name, PassKind::Steady.tables()[0]);
+        assert_eq!(steady.tables[0].name, crate::steady::PASS.tables[0]);
         assert!(
             steady.summary.starts_with("phi = 0.6500"),
             "{}",
@@ -110,14 +82,10 @@ mod tests {
     fn a_frame_without_bulk_is_named_by_its_cycle() {
         let mut frames = frames(3);
         frames[2].1 = Packing::new(PeriodicBox::new(6.0).unwrap());
-        let err = run(
-            PassKind::Volume,
-            &frames,
-            &PassParams::default(),
-            0,
-            &Silent,
-        )
-        .unwrap_err();
+        let crate::Source::Frames(volume) = VOLUME.source else {
+            unreachable!("volume is computed from frames")
+        };
+        let err = volume(&frames, 0, &Silent).unwrap_err();
         assert!(err.to_string().starts_with("cycle 2: "), "{err}");
     }
 }

@@ -7,12 +7,66 @@ use crate::contacts::{ContactAutocorrelation, ContactFrame};
 use crate::displacement::Displacements;
 use crate::holes::slice;
 use crate::pairs::Pairs;
+use crate::pass::{FrameNeed, Frames, Pass, Source, key};
 use crate::table::{Column, PassOutput, Table};
 use crate::{ContactParams, DisplacementParams, HoleParams, Holes, PairParams, SMALLEST_HOLE};
-use packing_core::Packing;
-use rayon::prelude::*;
 
-type Frames<'a> = &'a [(u64, Packing)];
+/// The first cycle of the steady window, as the key of a windowed pass.
+fn window_key(from_cycle: u64) -> serde_json::Value {
+    serde_json::json!({ "from_cycle": from_cycle })
+}
+
+/// The contact autocorrelation z(t).
+pub const CONTACTS: Pass = Pass {
+    name: "contacts",
+    about: "Contact autocorrelation z(t)",
+    version: 1,
+    tables: &["contacts"],
+    params: |from| key(&ContactParams::default(), window_key(from)),
+    frames: FrameNeed::PairsWithin(|| ContactParams::default().max_lag as u64),
+    source: Source::Frames(|f, from, progress| {
+        contacts(f, ContactParams::default(), from, progress)
+    }),
+};
+
+/// h(r) and g(z).
+pub const PAIRS: Pass = Pass {
+    name: "pairs",
+    about: "Pair distributions h(r) and g(z)",
+    version: crate::pairs::VERSION,
+    tables: &["pairs"],
+    params: |from| key(&PairParams::default(), window_key(from)),
+    frames: FrameNeed::Any,
+    source: Source::Frames(|f, from, progress| pairs(f, PairParams::default(), from, progress)),
+};
+
+/// H(r) and G(z).
+pub const DISPLACEMENT: Pass = Pass {
+    name: "displacement",
+    about: "Displacement correlations H(r) and G(z) over one cycle",
+    version: 1,
+    tables: &["displacement"],
+    params: |from| key(&DisplacementParams::default(), window_key(from)),
+    frames: FrameNeed::PairsWithin(|| 1),
+    source: Source::Frames(|f, from, _| displacement(f, DisplacementParams::default(), from)),
+};
+
+/// Delaunay holes, their clusters and a slice.
+pub const HOLES: Pass = Pass {
+    name: "holes",
+    about: "Delaunay holes, their clusters, and a slice for pictures",
+    version: crate::holes::VERSION,
+    tables: &["holes", "hole_clusters", "hole_slice"],
+    params: |_| {
+        key(
+            &HoleParams::default(),
+            serde_json::json!({ "slice_y": "L/2 of the last frame" }),
+        )
+    },
+    frames: FrameNeed::Any,
+    source: Source::Frames(|f, from, progress| holes(f, HoleParams::default(), from, progress)),
+};
+use rayon::prelude::*;
 
 /// The frames from `from_cycle` on: frames are in cycle order, so a tail.
 fn window(frames: Frames, from_cycle: u64) -> Frames {

@@ -147,19 +147,19 @@ impl Scene {
 
     /// Re-checks what [`parse`] guarantees, for a scene read back from
     /// elsewhere (a run's manifest), by the same rules: the error names the
-    /// key as a scene file does and gives its allowed range.
+    /// field as the manifest spells it and gives its allowed range.
     pub fn check(&self) -> std::result::Result<(), String> {
         let refused = |key: &str, v: &dyn std::fmt::Display, why: rules::Refusal| {
             format!("{key} = {v}: {why}")
         };
-        rules::n(self.n as i128).map_err(|w| refused("system.n", &self.n, w))?;
+        rules::n(self.n as i128).map_err(|w| refused("n", &self.n, w))?;
         rules::box_length(self.box_length)
-            .map_err(|w| refused("system.box", &self.box_length, w))?;
+            .map_err(|w| refused("box_length", &self.box_length, w))?;
         if self.stages.is_empty() {
-            return Err("stage: a scene needs at least one [[stage]]".into());
+            return Err("stages: a scene needs at least one stage".into());
         }
         for (k, st) in self.stages.iter().enumerate() {
-            let key = |field: &str| format!("stage[{k}].{field}");
+            let key = |field: &str| format!("stages[{k}].{field}");
             rules::eps(st.eps).map_err(|w| refused(&key("eps"), &st.eps, w))?;
             rules::cycles(st.cycles.into()).map_err(|w| refused(&key("cycles"), &st.cycles, w))?;
             rules::d(st.d).map_err(|w| refused(&key("d"), &format!("{:?}", st.d), w))?;
@@ -170,9 +170,9 @@ impl Scene {
                 .map_err(|w| refused(&key("mc"), &format!("{:?}", st.mc.name()), w))?;
         }
         rules::total_cycles(self.stages.iter().map(|s| s.cycles))
-            .map_err(|w| format!("stage[].cycles: {w}"))?;
+            .map_err(|w| format!("stages: {w}"))?;
         rules::store_every(self.store_every.into())
-            .map_err(|w| refused("output.store_every", &self.store_every, w))?;
+            .map_err(|w| refused("store_every", &self.store_every, w))?;
         Ok(())
     }
 

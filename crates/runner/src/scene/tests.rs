@@ -84,14 +84,14 @@ fn a_scene_read_back_is_checked_as_a_parsed_one_is() {
     assert_eq!(ok.check(), Ok(()));
     let mut s = ok.clone();
     s.stages[0].d = 1e-300;
-    assert!(s.check().unwrap_err().starts_with("stage[0].d"));
+    assert!(s.check().unwrap_err().starts_with("stages[0].d"));
     let mut s = ok.clone();
     s.stages[0].batch = u64::MAX;
-    assert!(s.check().unwrap_err().starts_with("stage[0].batch"));
+    assert!(s.check().unwrap_err().starts_with("stages[0].batch"));
     let mut s = ok.clone();
     s.box_length = 3.5;
     s.stages[0].mc = shake_sim::consolidate::Scheme::Checkerboard;
-    assert!(s.check().unwrap_err().starts_with("stage[0].mc"));
+    assert!(s.check().unwrap_err().starts_with("stages[0].mc"));
 }
 
 #[test]

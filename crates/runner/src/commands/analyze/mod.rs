@@ -15,7 +15,7 @@
 
 use crate::commands::run::{Manifest, RunStatus, read_manifest};
 use crate::store::{self, keys};
-use analysis::PassParams;
+use analysis::{FrameNeed, Pass, Source, pass::summarized};
 use anyhow::{Context, Result, anyhow, bail};
 use packing_core::Packing;
 use std::path::{Path, PathBuf};
@@ -26,7 +26,7 @@ mod inputs;
 mod passes;
 mod steady;
 mod tables;
-pub use inputs::PassName;
+pub use inputs::pass_parser;
 use inputs::*;
 use passes::*;
 
@@ -36,8 +36,8 @@ pub struct Args {
     /// A run folder written by `powder run` (with its frames.parquet).
     pub run_dir: PathBuf,
     /// Passes to run (default: all). Repeat the flag for several.
-    #[arg(long = "pass", value_enum)]
-    pub passes: Vec<PassName>,
+    #[arg(long = "pass", value_parser = pass_parser())]
+    pub passes: Vec<&'static Pass>,
     /// Recompute even the passes that are up to date.
     #[arg(long)]
     pub force: bool,
@@ -67,7 +67,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
 #[derive(Debug, Clone, Default)]
 pub struct Options {
     /// Passes to run (empty: all).
-    pub passes: Vec<PassName>,
+    pub passes: Vec<&'static Pass>,
     /// Recompute even the passes that are up to date.
     pub force: bool,
     /// First cycle of the steady state (default: `analysis::default_window`).
@@ -90,7 +90,7 @@ struct Opened {
     manifest: Manifest,
     frames_path: PathBuf,
     ctx: RunInputs,
-    chosen: Vec<PassName>,
+    chosen: Vec<&'static Pass>,
 }
 
 fn open(dir: &Path, o: &Options) -> Result<Opened> {
@@ -122,18 +122,20 @@ fn open(dir: &Path, o: &Options) -> Result<Opened> {
         from_cycle,
         box_length: manifest.scene.box_length,
         frames: None,
-        params: PassParams::default(),
     };
-    let mut chosen: Vec<PassName> = if o.passes.is_empty() {
-        PassName::all().to_vec()
+    let mut chosen: Vec<&'static Pass> = if o.passes.is_empty() {
+        analysis::PASSES.to_vec()
     } else {
         o.passes.clone()
     };
-    if chosen.contains(&PassName::Steady) {
-        // steady summarizes these tables: bring them up to date first.
+    if chosen
+        .iter()
+        .any(|p| matches!(p.source, Source::Summary(_)))
+    {
+        // A summary reads these tables: bring them up to date first.
         chosen.extend(summarized());
     }
-    chosen.sort();
+    chosen.sort_by_key(|p| analysis::pass::rank(p));
     chosen.dedup();
     Ok(Opened {
         manifest,
@@ -144,10 +146,10 @@ fn open(dir: &Path, o: &Options) -> Result<Opened> {
 }
 
 /// The plan of one pass (its key and what it would do).
-fn plan_of(op: &Opened, pass: PassName, force: bool) -> Result<(Key, PassPlan)> {
+fn plan_of(op: &Opened, pass: &Pass, force: bool) -> Result<(Key, PassPlan)> {
     let key = Key {
-        version: pass.version(),
-        params: params_of(pass, &op.ctx)?,
+        version: pass.version,
+        params: pass.params_key(op.ctx.from_cycle),
         input: input_of(pass, &op.ctx)?,
     };
     let scene = &op.manifest.scene;
@@ -173,19 +175,20 @@ fn plan_of(op: &Opened, pass: PassName, force: bool) -> Result<(Key, PassPlan)> 
             }
         )
     };
-    let max_lag = op.ctx.params.contacts.max_lag as u64;
+    let within = match pass.frames {
+        FrameNeed::PairsWithin(within) => Some(within()),
+        FrameNeed::Any => None,
+    };
     let plan = match stale_reason(&op.ctx.dir, pass, &key) {
         None if !force => PassPlan::UpToDate,
-        _ if sparse && pass == PassName::Displacement && !gaps.contains(&1) => {
+        _ if sparse && within.is_some_and(|w| !gaps.iter().any(|&g| g <= w)) => {
+            let what = match within {
+                Some(1) => "no two consecutive cycles".to_string(),
+                Some(w) => format!("no two stored cycles within {w} of each other"),
+                None => unreachable!("only a pass that needs pairs is skipped"),
+            };
             PassPlan::Skipped(format!(
-                "no two consecutive cycles stored from cycle {} on ({})",
-                op.ctx.from_cycle,
-                stores()
-            ))
-        }
-        _ if sparse && pass == PassName::Contacts && !gaps.iter().any(|&g| g <= max_lag) => {
-            PassPlan::Skipped(format!(
-                "no two stored cycles within {max_lag} of each other from cycle {} on ({})",
+                "{what} stored from cycle {} on ({})",
                 op.ctx.from_cycle,
                 stores()
             ))
@@ -199,13 +202,14 @@ fn plan_of(op: &Opened, pass: PassName, force: bool) -> Result<(Key, PassPlan)> 
 /// What each pass would do on the run in `dir`, without doing it. The plan
 /// of `steady` assumes the passes before it have run (their new keys are
 /// what it would be keyed on), so after a stale pass it says so.
-pub fn plan(dir: &Path, o: &Options) -> Result<Vec<(PassName, PassPlan)>> {
+pub fn plan(dir: &Path, o: &Options) -> Result<Vec<(&'static Pass, PassPlan)>> {
     let op = open(dir, o)?;
     let mut out = Vec::new();
     let mut any_stale = false;
     for &pass in &op.chosen {
         let (_, mut p) = plan_of(&op, pass, o.force)?;
-        if pass == PassName::Steady && any_stale && p == PassPlan::UpToDate {
+        let summary = matches!(pass.source, Source::Summary(_));
+        if summary && any_stale && p == PassPlan::UpToDate {
             p = PassPlan::Stale("a table it summarizes will change".into());
         }
         any_stale |= matches!(p, PassPlan::Stale(_)) && summarized().contains(&pass);
@@ -227,30 +231,31 @@ pub fn analyze_dir(dir: &Path, o: &Options, say: &mut dyn FnMut(String)) -> Resu
         let (key, plan) = plan_of(&op, pass, o.force)?;
         let why = match plan {
             PassPlan::UpToDate => {
-                say(format!("{:<13} up to date", pass.name()));
+                say(format!("{:<13} up to date", pass.name));
                 continue;
             }
             PassPlan::Skipped(why) => {
-                say(format!("{:<13} skipped: {why}", pass.name()));
+                say(format!("{:<13} skipped: {why}", pass.name));
                 continue;
             }
             PassPlan::Stale(why) => why,
         };
         let t = Instant::now();
-        if pass != PassName::Steady && op.ctx.frames.is_none() {
+        let from_frames = matches!(pass.source, Source::Frames(_));
+        if from_frames && op.ctx.frames.is_none() {
             op.ctx.frames = Some(load_frames(&op.frames_path, &op.manifest)?);
         }
         // A pass that fails on the frames says which file it read.
-        let summary = if pass == PassName::Steady {
-            compute(pass, &op.ctx, &key)?
-        } else {
+        let summary = if from_frames {
             compute(pass, &op.ctx, &key)
-                .with_context(|| format!("{}: pass {}", op.frames_path.display(), pass.name()))?
+                .with_context(|| format!("{}: pass {}", op.frames_path.display(), pass.name))?
+        } else {
+            compute(pass, &op.ctx, &key)?
         };
         ran += 1;
         say(format!(
             "{:<13} {why}: recomputed in {:.2} s{}",
-            pass.name(),
+            pass.name,
             t.elapsed().as_secs_f64(),
             if summary.is_empty() {
                 String::new()
@@ -288,51 +293,15 @@ fn load_frames(path: &Path, m: &Manifest) -> Result<Vec<(u64, Packing)>> {
     Ok(stored.frames.into_iter().map(|(_, c, p)| (c, p)).collect())
 }
 
-/// The parameters of a pass as canonical JSON: the pass's parameter struct
-/// serialized field by field (so a field added to it changes the key), and
-/// what the runner adds (the steady window, the slice's place).
-fn params_of(pass: PassName, ctx: &RunInputs) -> Result<String> {
-    let p = &ctx.params;
-    let from_cycle = serde_json::json!({ "from_cycle": ctx.from_cycle });
-    let v = match pass {
-        PassName::Volume => key_json(&p.volume, None)?,
-        PassName::Coordination | PassName::Surface | PassName::Bridges => key_json(&p.bulk, None)?,
-        PassName::Contacts => key_json(&p.contacts, Some(from_cycle))?,
-        PassName::Pairs => key_json(&p.pairs, Some(from_cycle))?,
-        PassName::Displacement => key_json(&p.displacement, Some(from_cycle))?,
-        PassName::Holes => key_json(
-            &p.holes,
-            Some(serde_json::json!({ "slice_y": "L/2 of the last frame" })),
-        )?,
-        PassName::Steady => serde_json::json!({
-            "from_cycle": ctx.from_cycle,
-            "error": "block averaging, blocks doubled while at least 8 remain",
-        }),
-    };
-    Ok(serde_json::to_string(&v)?)
-}
-
-/// A parameter struct as a JSON object, with the fields of `extra` added.
-fn key_json<T: serde::Serialize>(
-    params: &T,
-    extra: Option<serde_json::Value>,
-) -> Result<serde_json::Value> {
-    let mut v = serde_json::to_value(params)?;
-    if let (Some(obj), Some(serde_json::Value::Object(more))) = (v.as_object_mut(), extra) {
-        obj.extend(more);
-    }
-    Ok(v)
-}
-
 /// The input a pass's tables must have been made from.
-fn input_of(pass: PassName, ctx: &RunInputs) -> Result<String> {
-    if pass != PassName::Steady {
+fn input_of(pass: &Pass, ctx: &RunInputs) -> Result<String> {
+    let Source::Summary(of) = pass.source else {
         return Ok(format!("frames:{}", ctx.fingerprint));
-    }
+    };
     // The keys of the tables it summarizes: fresh ones are computed first.
     let mut parts = Vec::new();
-    for p in summarized() {
-        let md = store::read_metadata(&table_path(&ctx.dir, p.tables()[0])).ok();
+    for p in of.iter().filter_map(|name| analysis::pass::by_name(name)) {
+        let md = store::read_metadata(&table_path(&ctx.dir, p.tables[0])).ok();
         let get = |k: &str| {
             md.as_ref()
                 .and_then(|m| m.get(k).cloned())
@@ -340,7 +309,7 @@ fn input_of(pass: PassName, ctx: &RunInputs) -> Result<String> {
         };
         parts.push(format!(
             "{}:{}:{}:{}",
-            p.name(),
+            p.name,
             get(keys::PASS_VERSION),
             get(keys::PARAMS),
             get(keys::INPUT)
@@ -350,8 +319,8 @@ fn input_of(pass: PassName, ctx: &RunInputs) -> Result<String> {
 }
 
 /// Why a pass must run, or None if all its tables match `key`.
-fn stale_reason(dir: &Path, pass: PassName, key: &Key) -> Option<String> {
-    for table in pass.tables() {
+fn stale_reason(dir: &Path, pass: &Pass, key: &Key) -> Option<String> {
+    for table in pass.tables {
         let path = table_path(dir, table);
         if !path.exists() {
             return Some(format!("no {table} table yet"));
@@ -376,43 +345,4 @@ fn stale_reason(dir: &Path, pass: PassName, key: &Key) -> Option<String> {
         }
     }
     None
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use analysis::PairParams;
-
-    /// The key of a pass's tables is its parameter struct serialized field
-    /// by field: a field added to the struct changes the key by itself.
-    #[test]
-    fn a_field_added_to_a_pass_parameters_changes_its_key() {
-        #[derive(serde::Serialize)]
-        struct PairParamsWithMore {
-            bin: f64,
-            z_max: f64,
-            r_max: f64,
-            margin: f64,
-            smoothing: f64,
-        }
-        let p = PairParams::default();
-        let now = key_json(&p, None).unwrap();
-        let keys: Vec<&String> = now.as_object().unwrap().keys().collect();
-        assert_eq!(keys, ["bin", "margin", "r_max", "z_max"]);
-        let more = key_json(
-            &PairParamsWithMore {
-                bin: p.bin,
-                z_max: p.z_max,
-                r_max: p.r_max,
-                margin: p.margin,
-                smoothing: 0.0,
-            },
-            None,
-        )
-        .unwrap();
-        assert_ne!(now.to_string(), more.to_string());
-        // A changed value changes it too.
-        let wider = key_json(&PairParams { bin: 0.05, ..p }, None).unwrap();
-        assert_ne!(now.to_string(), wider.to_string());
-    }
 }

@@ -5,28 +5,24 @@
 use super::inputs::*;
 use super::steady::steady;
 use super::tables::{Bar, write};
+use analysis::{Pass, Source};
 use anyhow::{Result, bail};
 
 /// Computes a pass and writes its tables; returns a one-line summary.
-pub(super) fn compute(pass: PassName, ctx: &RunInputs, key: &Key) -> Result<String> {
-    let out = if pass == PassName::Steady {
-        steady(ctx)?
-    } else {
-        let frames = ctx.frames.as_ref().expect("frames are loaded");
-        analysis::compute::run(
-            pass.kind(),
-            frames,
-            &ctx.params,
-            ctx.from_cycle,
-            &Bar::default(),
-        )?
+pub(super) fn compute(pass: &Pass, ctx: &RunInputs, key: &Key) -> Result<String> {
+    let out = match pass.source {
+        Source::Summary(_) => steady(ctx)?,
+        Source::Frames(compute) => {
+            let frames = ctx.frames.as_ref().expect("frames are loaded");
+            compute(frames, ctx.from_cycle, &Bar::default())?
+        }
     };
     let names: Vec<&str> = out.tables.iter().map(|t| t.name).collect();
-    if names != pass.tables() {
+    if names != pass.tables {
         bail!(
             "pass {} made the tables {names:?}, not {:?} (a bug)",
-            pass.name(),
-            pass.tables()
+            pass.name,
+            pass.tables
         );
     }
     for table in &out.tables {

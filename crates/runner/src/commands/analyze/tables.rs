@@ -5,14 +5,14 @@
 use super::inputs::*;
 use crate::progress::Progress;
 use crate::store::{self, batch_of, keys};
-use analysis::{Column, Table};
+use analysis::{Column, Pass, Table};
 use anyhow::Result;
 use arrow::array::{
     ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
 };
 use std::sync::{Arc, Mutex};
 
-fn metadata(ctx: &RunInputs, pass: PassName, table: &str, key: &Key) -> Vec<(String, String)> {
+fn metadata(ctx: &RunInputs, pass: &Pass, table: &str, key: &Key) -> Vec<(String, String)> {
     vec![
         (
             keys::SCHEMA_VERSION.into(),
@@ -22,7 +22,7 @@ fn metadata(ctx: &RunInputs, pass: PassName, table: &str, key: &Key) -> Vec<(Str
         (keys::PROGRAM.into(), store::program()),
         (keys::RUN_ID.into(), ctx.run_id.clone()),
         (keys::BOX_LENGTH.into(), format!("{:?}", ctx.box_length)),
-        (keys::PASS.into(), pass.name().into()),
+        (keys::PASS.into(), pass.name.into()),
         (keys::PASS_VERSION.into(), key.version.to_string()),
         (keys::PARAMS.into(), key.params.clone()),
         (keys::INPUT.into(), key.input.clone()),
@@ -41,7 +41,7 @@ fn array(c: &Column) -> ArrayRef {
 }
 
 /// Writes one table of a pass, atomically, with the pass's key.
-pub(super) fn write(ctx: &RunInputs, pass: PassName, table: &Table, key: &Key) -> Result<()> {
+pub(super) fn write(ctx: &RunInputs, pass: &Pass, table: &Table, key: &Key) -> Result<()> {
     let mut all: Vec<(&str, ArrayRef)> = vec![(
         "run_id",
         Arc::new(StringArray::from(vec![ctx.run_id.as_str(); table.rows()])),

@@ -7,7 +7,6 @@
 
 use super::spec::{Point, Sweep};
 use crate::store::{self, keys};
-use analysis::PassKind;
 use anyhow::{Context, Result, anyhow};
 use arrow::array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array};
 use arrow::datatypes::{Field, Schema};
@@ -18,8 +17,8 @@ use std::sync::Arc;
 /// every analysis table.
 pub fn tables() -> Vec<&'static str> {
     let mut t = vec!["cycles", "timings"];
-    for p in PassKind::ALL {
-        t.extend_from_slice(p.tables());
+    for p in analysis::PASSES {
+        t.extend_from_slice(p.tables);
     }
     t
 }

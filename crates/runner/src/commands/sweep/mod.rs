@@ -179,7 +179,8 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         );
     }
     if failed.is_empty() {
-        if a.point.is_none() {
+        // (A sweep with nothing to do stays one line.)
+        if a.point.is_none() && !idle {
             // Where the dataset is and the one line that loads it: what a
             // user of the sweep does next (docs/data-format.md, "Sweeps").
             println!(
@@ -413,7 +414,7 @@ fn explain(root: &Path, sweep: &Sweep) -> Result<()> {
                 PassPlan::Stale(why) => format!("runs: {why}"),
                 PassPlan::Skipped(why) => format!("skipped: {why}"),
             };
-            println!("  {:<13} {what}", pass.name());
+            println!("  {:<13} {what}", pass.name);
         }
     }
     Ok(())
