@@ -46,7 +46,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     let out = a
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("data/deposits/{run_id}.parquet")));
+        .unwrap_or_else(|| crate::store::default_deposit(&run_id));
     let mut bar = Progress::new("deposit", params.n as u64);
     let t0 = Instant::now();
     let packing = deposit(&params, |k| bar.update(k as u64, None)).context("deposit failed")?;

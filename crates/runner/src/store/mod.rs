@@ -27,9 +27,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 mod format;
+mod layout;
 mod read;
+mod tab;
 pub use format::*;
+pub use layout::{DatasetDir, FIGURES, RunDir, default_dataset, default_deposit, default_run_dir};
 pub use read::*;
+pub use tab::Tab;
 
 /// The program string stored in every file.
 pub fn program() -> String {

@@ -37,5 +37,5 @@ pub(super) struct Key {
 }
 
 pub(super) fn table_path(dir: &Path, table: &str) -> PathBuf {
-    dir.join("analysis").join(format!("{table}.parquet"))
+    crate::store::RunDir(dir).analysis_table(table)
 }

@@ -96,7 +96,7 @@ struct Opened {
 fn open(dir: &Path, o: &Options) -> Result<Opened> {
     let manifest = read_manifest(dir)?
         .ok_or_else(|| anyhow!("{}: not a run folder (no manifest.json)", dir.display()))?;
-    let frames_path = dir.join("frames.parquet");
+    let frames_path = store::RunDir(dir).frames();
     if manifest.status != RunStatus::Complete || !frames_path.exists() {
         bail!(
             "{}: the run is not complete ({} of {} cycles; `powder run` resumes it)",
@@ -223,7 +223,7 @@ pub fn plan(dir: &Path, o: &Options) -> Result<Vec<(&'static Pass, PassPlan)>> {
 pub fn analyze_dir(dir: &Path, o: &Options, say: &mut dyn FnMut(String)) -> Result<usize> {
     // An analysis that was killed leaves temporary files: litter, never
     // under a final name.
-    store::remove_stale_temps(&dir.join("analysis"))?;
+    store::remove_stale_temps(&store::RunDir(dir).analysis())?;
     let mut op = open(dir, o)?;
     let started = Instant::now();
     let mut ran = 0;
@@ -270,7 +270,7 @@ pub fn analyze_dir(dir: &Path, o: &Options, say: &mut dyn FnMut(String)) -> Resu
         say(format!(
             "{ran} pass(es) in {:.2} s; tables in {}",
             started.elapsed().as_secs_f64(),
-            op.ctx.dir.join("analysis").display()
+            store::RunDir(&op.ctx.dir).analysis().display()
         ));
     }
     Ok(ran)

@@ -39,9 +39,9 @@ enum Input {
 }
 
 fn kind(input: &Path) -> Result<Input> {
-    if input.join("manifest.json").is_file() {
+    if crate::store::RunDir(input).is_run() {
         Ok(Input::Run)
-    } else if input.join("points.parquet").is_file() || input.join("sweep.toml").is_file() {
+    } else if crate::store::DatasetDir(input).is_dataset() {
         Ok(Input::Dataset)
     } else if !input.is_dir() {
         bail!("{}: no such folder", input.display())
@@ -98,7 +98,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| args.input.join("figures"));
+        .unwrap_or_else(|| args.input.join(crate::store::FIGURES));
     let Drawn { written, skipped } = draw_all(&args.input, &out, args.format)?;
     for (name, why) in &skipped {
         eprintln!("skipped {name}: {why}");

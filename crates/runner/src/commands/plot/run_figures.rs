@@ -3,83 +3,10 @@
 //! table is missing (a pass not run) is skipped with the reason.
 
 use super::figure::{Body, Disc, Figure, Series};
-use crate::store::{self, column, numeric_values};
-use anyhow::{Result, anyhow, bail};
-use arrow::array::{Array, StringArray};
-use arrow::record_batch::RecordBatch;
-use arrow::util::display::array_value_to_string;
+pub(crate) use crate::store::Tab;
+use anyhow::{Result, bail};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-
-/// A stored table's columns, read once.
-pub(crate) struct Tab {
-    path: PathBuf,
-    batches: Vec<RecordBatch>,
-}
-
-impl Tab {
-    /// The table at `path`, or `None` when there is no such file.
-    pub(crate) fn load(path: &Path) -> Result<Option<Tab>> {
-        if !path.exists() {
-            return Ok(None);
-        }
-        let (_, batches) = store::read_table(path)?;
-        Ok(Some(Tab {
-            path: path.to_path_buf(),
-            batches,
-        }))
-    }
-
-    /// A numeric column, as floats.
-    pub(crate) fn num(&self, name: &str) -> Result<Vec<f64>> {
-        let mut v = Vec::new();
-        for b in &self.batches {
-            v.extend(numeric_values(&self.path, b, name)?);
-        }
-        Ok(v)
-    }
-
-    /// A text column.
-    pub(crate) fn text(&self, name: &str) -> Result<Vec<String>> {
-        let mut v = Vec::new();
-        for b in &self.batches {
-            let c = column::<StringArray>(&self.path, b, name)?;
-            v.extend((0..c.len()).map(|r| c.value(r).to_string()));
-        }
-        Ok(v)
-    }
-
-    /// The column names, in the table's order.
-    pub(crate) fn columns(&self) -> Vec<String> {
-        self.batches.first().map_or(Vec::new(), |b| {
-            b.schema()
-                .fields()
-                .iter()
-                .map(|f| f.name().clone())
-                .collect()
-        })
-    }
-
-    /// Any column, each value as text (nulls empty): for grouping by values
-    /// of any type.
-    pub(crate) fn display(&self, name: &str) -> Result<Vec<String>> {
-        let mut v = Vec::new();
-        for b in &self.batches {
-            let c = b
-                .column_by_name(name)
-                .ok_or_else(|| anyhow!("{}: column `{name}` is missing", self.path.display()))?;
-            for r in 0..c.len() {
-                v.push(array_value_to_string(c, r).unwrap_or_default());
-            }
-        }
-        Ok(v)
-    }
-
-    /// Rows.
-    pub(crate) fn rows(&self) -> usize {
-        self.batches.iter().map(|b| b.num_rows()).sum()
-    }
-}
+use std::path::Path;
 
 /// The steady summary of a run: quantity -> (mean, error), and the window.
 pub(super) struct Steady {
@@ -90,7 +17,7 @@ pub(super) struct Steady {
 
 impl Steady {
     pub(super) fn load(run: &Path) -> Result<Option<Steady>> {
-        let Some(t) = Tab::load(&run.join("analysis/steady.parquet"))? else {
+        let Some(t) = Tab::load(&crate::store::RunDir(run).analysis_table("steady"))? else {
             return Ok(None);
         };
         let (q, m, e) = (t.text("quantity")?, t.num("mean")?, t.num("error")?);
@@ -121,7 +48,7 @@ pub struct RunFigures {
 
 /// The figures of the run in `run`, titled with `name`.
 pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
-    let cycles_path = run.join("cycles.parquet");
+    let cycles_path = crate::store::RunDir(run).cycles();
     let Some(cycles) = Tab::load(&cycles_path)? else {
         bail!(
             "{}: no cycles.parquet: not a finished run (a run in progress or failed has its cycles in parts/)",
@@ -140,7 +67,7 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
     let when = steady
         .as_ref()
         .map_or("every frame".to_string(), |s| s.window());
-    let analysis = |t: &str| run.join("analysis").join(format!("{t}.parquet"));
+    let analysis = |t: &str| crate::store::RunDir(run).analysis_table(t);
     let missing = |out: &mut RunFigures, fig: &str, table: &str| {
         out.skipped.push((
             fig.to_string(),

@@ -36,8 +36,9 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
     let name = root
         .file_name()
         .map_or("sweep".into(), |n| n.to_string_lossy().to_string());
-    let Some(points) = Tab::load(&root.join("points.parquet"))? else {
-        if root.join("sweep.toml").is_file() {
+    let dataset = crate::store::DatasetDir(root);
+    let Some(points) = Tab::load(&dataset.points())? else {
+        if dataset.sweep_copy().is_file() {
             bail!(
                 "{}: no points.parquet yet: the sweep has not finished (give `powder sweep` again to finish it)",
                 root.display()
@@ -110,7 +111,7 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
         lo > 0.0 && hi / lo >= 20.0
     };
     // Steady phi and c against the axis.
-    match Tab::load(&root.join("summary.parquet"))? {
+    match Tab::load(&dataset.summary())? {
         Some(summary) => {
             let (run, q, m, e) = (
                 summary.text("run_id")?,
@@ -159,7 +160,7 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
     for (fig, table, xcol, ycol, filter, x_label, y_label) in [
         (
             "z_t",
-            "analysis/contacts",
+            "contacts",
             "lag",
             "z",
             None,
@@ -177,7 +178,7 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
         ),
         (
             "h_r",
-            "analysis/pairs",
+            "pairs",
             "separation",
             "value",
             Some(("distribution", "h")),
@@ -188,10 +189,7 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
         let mut curves: BTreeMap<u64, (f64, Sums)> = BTreeMap::new();
         let mut any = false;
         for p in &chosen {
-            let path = root
-                .join("runs")
-                .join(&p.run_id)
-                .join(format!("{table}.parquet"));
+            let path = crate::store::RunDir(&dataset.run(&p.run_id)).table(table);
             let Some(t) = Tab::load(&path)? else { continue };
             any = true;
             let (x, y) = (t.num(xcol)?, t.num(ycol)?);

@@ -7,7 +7,7 @@
 //! its figures. It reads only stored tables.
 
 use crate::commands::plot::figure::{self, Body, Figure, Format, Series};
-use crate::commands::plot::run_figures::Tab;
+use crate::store::Tab;
 use crate::store::{self, batch_of, keys};
 use anyhow::{Result, bail};
 use arrow::array::{ArrayRef, Float64Array, StringArray, UInt64Array};
@@ -153,7 +153,7 @@ fn measure(root: &Path) -> Result<BTreeMap<Setting, Vec<Measures>>> {
         let in_window = |c: f64| c >= window.0 && c <= window.1;
         // The consolidation's length and the transient check, from the
         // run's per-cycle table.
-        let cycles_path = root.join("tables/cycles").join(format!("{run_id}.parquet"));
+        let cycles_path = store::DatasetDir(root).point_table("cycles", &run_id);
         if let Some(t) = Tab::load(&cycles_path)? {
             let (c, phi, nmc) = (
                 t.num("cycle")?,
@@ -186,9 +186,7 @@ fn measure(root: &Path) -> Result<BTreeMap<Setting, Vec<Measures>>> {
                 );
             }
         }
-        let timings_path = root
-            .join("tables/timings")
-            .join(format!("{run_id}.parquet"));
+        let timings_path = store::DatasetDir(root).point_table("timings", &run_id);
         if let Some(t) = Tab::load(&timings_path)? {
             let c = t.num("cycle")?;
             for (col, name) in [
@@ -257,10 +255,9 @@ fn accuracy(root: &Path, extra: &[&Path], size: Option<&Path>) -> Result<ExitCod
     for f in &figs {
         for format in [Format::Svg, Format::Png] {
             let bytes = figure::render(f, format)?;
-            let path = root
-                .join("figures")
-                .join(format!("{}.{}", f.name, format.extension()));
-            std::fs::create_dir_all(root.join("figures"))?;
+            let dir = store::DatasetDir(root).figures();
+            let path = dir.join(format!("{}.{}", f.name, format.extension()));
+            std::fs::create_dir_all(&dir)?;
             store::write_bytes(&path, &bytes, false)?;
         }
     }
@@ -269,9 +266,9 @@ fn accuracy(root: &Path, extra: &[&Path], size: Option<&Path>) -> Result<ExitCod
         "{} settings, {} rows in {}; {} figures (SVG and PNG) in {}",
         settings.len(),
         rows.len(),
-        root.join("accuracy.parquet").display(),
+        store::DatasetDir(root).report("accuracy").display(),
         figs.len(),
-        root.join("figures").display()
+        store::DatasetDir(root).figures().display()
     );
     Ok(ExitCode::SUCCESS)
 }
@@ -317,7 +314,7 @@ fn write_table(root: &Path, rows: &[Row]) -> Result<()> {
         (keys::PROGRAM.to_string(), store::program()),
     ];
     store::write_table_atomic(
-        &root.join("accuracy.parquet"),
+        &store::DatasetDir(root).report("accuracy"),
         batch.schema(),
         &[batch],
         &md,
@@ -478,12 +475,9 @@ struct RunSeries {
 }
 
 fn run_series(root: &Path, run_id: &str, first: f64) -> Result<Option<RunSeries>> {
-    let cycles = Tab::load(&root.join("tables/cycles").join(format!("{run_id}.parquet")))?;
-    let timings = Tab::load(
-        &root
-            .join("tables/timings")
-            .join(format!("{run_id}.parquet")),
-    )?;
+    let dataset = store::DatasetDir(root);
+    let cycles = Tab::load(&dataset.point_table("cycles", run_id))?;
+    let timings = Tab::load(&dataset.point_table("timings", run_id))?;
     let (Some(c), Some(t)) = (cycles, timings) else {
         return Ok(None);
     };

@@ -42,7 +42,7 @@ pub struct Manifest {
 }
 
 pub(super) fn manifest_path(dir: &Path) -> PathBuf {
-    dir.join("manifest.json")
+    store::RunDir(dir).manifest()
 }
 
 /// Replaces the manifest (atomic). `durable` for the last one, which
@@ -99,8 +99,7 @@ pub(super) fn check_manifest(m: &Manifest) -> std::result::Result<(), String> {
 }
 
 pub(super) fn part(dir: &Path, table: &str, cycle: u64) -> PathBuf {
-    dir.join("parts")
-        .join(format!("{table}-{cycle:06}.parquet"))
+    store::RunDir(dir).part(table, cycle)
 }
 
 /// Writes one cycle's part of a table (atomic; not synced: a killed process
@@ -133,7 +132,7 @@ pub(super) fn write_checkpoint(
 
 /// Cycles of the parts of `table` present in the run folder, sorted.
 pub(super) fn part_cycles(dir: &Path, table: &str) -> Result<Vec<u64>> {
-    let pdir = dir.join("parts");
+    let pdir = store::RunDir(dir).parts();
     let mut out = Vec::new();
     if !pdir.exists() {
         return Ok(out);
@@ -156,13 +155,13 @@ pub(super) fn part_cycles(dir: &Path, table: &str) -> Result<Vec<u64>> {
 /// and any temporary file. Also called when a run is found complete, in
 /// case the process that completed it was killed before it got here.
 pub(super) fn remove_leftovers(dir: &Path) -> Result<()> {
-    let parts = dir.join("parts");
+    let parts = store::RunDir(dir).parts();
     if parts.exists() {
         std::fs::remove_dir_all(&parts)
             .with_context(|| format!("cannot remove {}", parts.display()))?;
     }
     crash::point("run.parts-removed")?;
-    let checkpoint = dir.join("checkpoint.parquet");
+    let checkpoint = store::RunDir(dir).checkpoint();
     if checkpoint.exists() {
         std::fs::remove_file(&checkpoint)
             .with_context(|| format!("cannot remove {}", checkpoint.display()))?;
@@ -211,7 +210,7 @@ pub(super) fn consolidate(dir: &Path, md: &dyn Fn(&str) -> Vec<(String, String)>
         // Few large row groups: one batch per table.
         let all = arrow::compute::concat_batches(&schema, &batches)?;
         store::write_table(
-            &dir.join(format!("{table}.parquet")),
+            &store::RunDir(dir).run_table(table),
             schema,
             &[all],
             &md(table),

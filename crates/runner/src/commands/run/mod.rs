@@ -61,7 +61,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     let dir = a
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("data/runs").join(&run_id));
+        .unwrap_or_else(|| store::default_run_dir(&run_id));
     let rows = execute(&scene, &run_id, &dir, None)?;
     print_summary(&scene, &dir, &rows);
     Ok(ExitCode::SUCCESS)
@@ -194,17 +194,17 @@ pub fn execute(
         }
         if m.status == RunStatus::Complete {
             remove_leftovers(dir)?;
-            let path = dir.join("cycles.parquet");
+            let path = store::RunDir(dir).cycles();
             let rows = read_cycle_rows(&path)?;
             check_cycle_rows(&path, &rows, scene, total)?;
             return Ok(rows);
         }
     }
-    std::fs::create_dir_all(dir.join("parts"))
+    std::fs::create_dir_all(store::RunDir(dir).parts())
         .with_context(|| format!("cannot create {}", dir.display()))?;
     // A killed run leaves temporary files: never under a final name, but litter.
     store::remove_stale_temps(dir)?;
-    store::remove_stale_temps(&dir.join("parts"))?;
+    store::remove_stale_temps(&store::RunDir(dir).parts())?;
     let params_json = serde_json::to_string(scene)?;
     let md = |kind: &str| -> Vec<(String, String)> {
         let mut m = store::frame_metadata(run_id, scene.box_length, &params_json);
@@ -224,7 +224,7 @@ pub fn execute(
         total_cycles: total,
         scene: scene.clone(),
     };
-    let checkpoint = dir.join("checkpoint.parquet");
+    let checkpoint = store::RunDir(dir).checkpoint();
 
     // Where to start: the checkpoint if there is one, else the initial state.
     let (start, packing) = if checkpoint.exists() {

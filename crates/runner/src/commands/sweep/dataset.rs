@@ -25,16 +25,12 @@ pub fn tables() -> Vec<&'static str> {
 
 /// Where a run's table is.
 fn source(run_dir: &Path, table: &str) -> PathBuf {
-    if matches!(table, "cycles" | "timings") {
-        run_dir.join(format!("{table}.parquet"))
-    } else {
-        run_dir.join("analysis").join(format!("{table}.parquet"))
-    }
+    store::RunDir(run_dir).table(table)
 }
 
 /// The folder of a table in the dataset.
 pub fn table_dir(root: &Path, table: &str) -> PathBuf {
-    root.join("tables").join(table)
+    store::DatasetDir(root).table(table)
 }
 
 /// The parameter columns every dataset file leads with: the point's index,
@@ -98,7 +94,7 @@ fn metadata(table: &str, run_id: &str, input: &str) -> Vec<(String, String)> {
 /// Copies the point's tables into the dataset where the copy is missing or
 /// was made from another version of the run's table; returns how many.
 pub fn copy_point(root: &Path, p: &Point) -> Result<usize> {
-    let run_dir = root.join("runs").join(p.run_id());
+    let run_dir = store::DatasetDir(root).run(&p.run_id());
     let mut copied = 0;
     for table in tables() {
         let src = source(&run_dir, table);
@@ -107,7 +103,7 @@ pub fn copy_point(root: &Path, p: &Point) -> Result<usize> {
         }
         let input = format!("source:{}", store::fingerprint(&src)?);
         let dir = table_dir(root, table);
-        let dst = dir.join(format!("{}.parquet", p.run_id()));
+        let dst = store::DatasetDir(root).point_table(table, &p.run_id());
         if dst.exists()
             && store::read_metadata(&dst)
                 .ok()
@@ -212,7 +208,7 @@ pub fn write_tables(root: &Path, sweep: &Sweep, status: &[PointStatus]) -> Resul
     // column that differs between two sweeps of the same points.
     let mut seconds = Vec::with_capacity(n);
     for p in &sweep.points {
-        let path = root.join("runs").join(p.run_id()).join("timings.parquet");
+        let path = store::RunDir(&store::DatasetDir(root).run(&p.run_id())).timings();
         let total = if path.exists() {
             let mut t = 0.0;
             for b in &store::read_table(&path)?.1 {
@@ -236,7 +232,7 @@ pub fn write_tables(root: &Path, sweep: &Sweep, status: &[PointStatus]) -> Resul
     debug_assert_eq!(status.len(), n);
     let batch = store::batch_of(cols, &["seconds", "error"]);
     store::write_table_atomic(
-        &root.join("points.parquet"),
+        &store::DatasetDir(root).points(),
         batch.schema(),
         &[batch],
         &metadata("points", &sweep.name, "sweep"),
@@ -244,12 +240,12 @@ pub fn write_tables(root: &Path, sweep: &Sweep, status: &[PointStatus]) -> Resul
     // The summary: every point's steady table, in point order.
     let mut batches = Vec::new();
     for p in &sweep.points {
-        let path = table_dir(root, "steady").join(format!("{}.parquet", p.run_id()));
+        let path = store::DatasetDir(root).point_table("steady", &p.run_id());
         if path.exists() {
             batches.extend(store::read_table(&path)?.1);
         }
     }
-    let summary = root.join("summary.parquet");
+    let summary = store::DatasetDir(root).summary();
     if let Some(first) = batches.first() {
         let schema = first.schema();
         let all = arrow::compute::concat_batches(&schema, &batches)?;

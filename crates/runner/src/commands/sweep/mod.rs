@@ -87,7 +87,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     let root = a
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("data/sweeps").join(&sweep.name));
+        .unwrap_or_else(|| crate::store::default_dataset(&sweep.name));
     if a.dry_run {
         for p in &sweep.points {
             println!("{:>4} {}  {}", p.index, p.run_id(), p.label());
@@ -157,7 +157,11 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             })
             .collect();
         let removed = dataset::prune(&root, &sweep)?;
-        if !(idle && removed == 0 && root.join("points.parquet").exists() && failed.is_empty()) {
+        if !(idle
+            && removed == 0
+            && crate::store::DatasetDir(&root).points().exists()
+            && failed.is_empty())
+        {
             dataset::write_tables(&root, &sweep, &status)?;
         }
     }
@@ -206,12 +210,12 @@ pub fn run(a: &Args) -> Result<ExitCode> {
 /// works in the root (a sweep without `--point`; the tasks of a Slurm array
 /// share it), so temporary files found there are a dead one's and go.
 fn prepare_root(root: &Path, sweep: &Sweep, alone: bool) -> Result<()> {
-    std::fs::create_dir_all(root.join("runs"))
+    std::fs::create_dir_all(crate::store::DatasetDir(root).runs())
         .with_context(|| format!("cannot create {}", root.display()))?;
     if alone {
         crate::store::remove_stale_temps(root)?;
     }
-    let copy = root.join("sweep.toml");
+    let copy = crate::store::DatasetDir(root).sweep_copy();
     let same = std::fs::read_to_string(&copy).ok().as_deref() == Some(sweep.text.as_str());
     if !same {
         crate::store::write_atomic(&copy, true, |mut f| {
@@ -348,7 +352,7 @@ fn run_points(root: &Path, points: &[&Point], jobs: usize, bars: bool) -> Result
 /// One point: its run (skipped when complete, resumed when partial), its
 /// stale passes, its changed tables copied into the dataset.
 fn one_point(root: &Path, p: &Point, on_cycle: &dyn Fn(u64)) -> Outcome {
-    let dir = root.join("runs").join(p.run_id());
+    let dir = crate::store::DatasetDir(root).run(&p.run_id());
     let mut o = Outcome {
         index: p.index,
         simulated: false,
@@ -388,7 +392,7 @@ fn one_point(root: &Path, p: &Point, on_cycle: &dyn Fn(u64)) -> Outcome {
 /// `--explain`: per point, what its run and each pass would do and why.
 fn explain(root: &Path, sweep: &Sweep) -> Result<()> {
     for p in &sweep.points {
-        let dir = root.join("runs").join(p.run_id());
+        let dir = crate::store::DatasetDir(root).run(&p.run_id());
         let total = p.scene.total_cycles();
         println!("point {} {} ({})", p.index, p.run_id(), p.label());
         let m = read_manifest(&dir).ok().flatten();
