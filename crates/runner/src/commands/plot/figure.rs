@@ -10,11 +10,7 @@
 
 use anyhow::{Result, anyhow, bail};
 use plotters::coord::Shift;
-use plotters::coord::combinators::WithKeyPoints;
-use plotters::coord::ranged1d::{
-    AsRangedCoord, DefaultFormatting, KeyPointHint, Ranged, ValueFormatter,
-};
-use plotters::coord::types::RangedCoordf64;
+use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::prelude::*;
 use plotters::style::register_font as register_font_plotters;
 use std::sync::OnceLock;
@@ -309,7 +305,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure) -> Draw
                 let x = (xr.0..xr.1).log_scale().with_key_points(ticks);
                 chart(root, fig, series, marks, x, yr)
             } else {
-                let x = Ticked((xr.0..xr.1).with_key_points(ticks));
+                let x = super::ticks::Ticked((xr.0..xr.1).with_key_points(ticks));
                 chart(root, fig, series, marks, x, yr)
             }
         }
@@ -358,28 +354,6 @@ fn ranges(series: &[Series], marks: &[(f64, String)], log_x: bool) -> ((f64, f64
         (x0 - p, x1 + p)
     };
     (x, (y0 - pad, y1 + pad))
-}
-
-/// A linear axis with given ticks. plotters leaves a linear f64 axis with
-/// ticks of one's own without a label format, so this one takes the
-/// default (the labels come from `ticks::label` anyway).
-struct Ticked(WithKeyPoints<RangedCoordf64>);
-
-impl Ranged for Ticked {
-    type ValueType = f64;
-    type FormatOption = DefaultFormatting;
-
-    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
-        self.0.map(value, limit)
-    }
-
-    fn key_points<Hint: KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
-        self.0.key_points(hint)
-    }
-
-    fn range(&self) -> std::ops::Range<f64> {
-        self.0.range()
-    }
 }
 
 fn chart<DB: DrawingBackend, X>(
@@ -513,32 +487,4 @@ fn slice<DB: DrawingBackend>(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A disc a million diameters up (a tampered `hole_slice` table) made
-    /// the PNG's size overflow `u32` and plotters panic; it is refused, and
-    /// the ordinary bed is drawn.
-    #[test]
-    fn a_slice_too_tall_for_a_png_is_refused() {
-        let slice = |z: f64| Figure {
-            name: "bed_slice".into(),
-            title: "t".into(),
-            x_label: "x".into(),
-            y_label: "z".into(),
-            body: Body::Slice {
-                width: 4.0,
-                discs: vec![Disc {
-                    x: 1.0,
-                    z,
-                    radius: 0.5,
-                    hole: false,
-                }],
-            },
-        };
-        let e = render(&slice(1e6), Format::Png).unwrap_err().to_string();
-        assert!(e.contains("bed_slice") && e.contains("too large"), "{e}");
-        assert!(render(&slice(1e300), Format::Png).is_err());
-        assert!(!render(&slice(3.0), Format::Png).unwrap().is_empty());
-    }
-}
+mod tests;

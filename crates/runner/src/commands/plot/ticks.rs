@@ -2,7 +2,34 @@
 //! whose data are all whole (cycles, contact counts), 1, 2 and 5 in every
 //! decade of a logarithmic axis (so that even a range within one decade has
 //! ticks to read), and a step of 1, 2 or 5 times a power of ten otherwise;
-//! labels without trailing zeros ("20", not "20.0").
+//! labels without trailing zeros ("20", not "20.0"). plotters draws
+//! them; this only says where and how they read.
+
+use plotters::coord::combinators::WithKeyPoints;
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
+use plotters::coord::types::RangedCoordf64;
+
+/// A linear axis with given ticks. plotters leaves a linear f64 axis with
+/// ticks of one's own without a label format, so this one takes the
+/// default (the labels come from `ticks::label` anyway).
+pub struct Ticked(pub WithKeyPoints<RangedCoordf64>);
+
+impl Ranged for Ticked {
+    type ValueType = f64;
+    type FormatOption = DefaultFormatting;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.0.map(value, limit)
+    }
+
+    fn key_points<Hint: KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        self.0.key_points(hint)
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.0.range()
+    }
+}
 
 /// The ticks of an axis from `lo` to `hi` (`lo < hi`, both positive when
 /// `log`), at most about `most` of them.
