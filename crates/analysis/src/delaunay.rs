@@ -210,22 +210,41 @@ impl Builder {
             .unwrap_or(self.last)
     }
 
+    /// Inserts point `q`: removes the tetrahedra in conflict with it and
+    /// joins it to the boundary of that cavity.
     fn insert(&mut self, q: usize) -> Result<(), DelaunayError> {
         let t0 = self.locate(q);
         if !self.in_conflict(t0, q) {
-            // Inside (or on) a tetrahedron but not strictly inside its
-            // circumsphere: only a vertex of it can be there.
-            let v = self.tets[t0 as usize].v;
-            let first = v
-                .iter()
-                .copied()
-                .find(|&w| self.pts[w as usize] == self.pts[q])
-                .unwrap_or(v[0]);
-            return Err(DelaunayError::Duplicate {
-                first: first as usize - 4,
-                second: q - 4,
-            });
+            return Err(self.duplicate_of(t0, q));
         }
+        self.dig_cavity(t0, q)?;
+        for i in 0..self.cavity.len() {
+            let c = self.cavity[i];
+            self.tets[c as usize].v = [NONE; 4];
+            self.free.push(c);
+        }
+        self.fill_cavity();
+        Ok(())
+    }
+
+    /// The error of a point `q` inside (or on) tetrahedron `t0` but not
+    /// strictly inside its circumsphere: only a vertex of it can be there.
+    fn duplicate_of(&self, t0: u32, q: usize) -> DelaunayError {
+        let v = self.tets[t0 as usize].v;
+        let first = v
+            .iter()
+            .copied()
+            .find(|&w| self.pts[w as usize] == self.pts[q])
+            .unwrap_or(v[0]);
+        DelaunayError::Duplicate {
+            first: first as usize - 4,
+            second: q - 4,
+        }
+    }
+
+    /// Collects the conflict region of `q` from `t0` into `cavity`, and the
+    /// faces of its boundary into `boundary`.
+    fn dig_cavity(&mut self, t0: u32, q: usize) -> Result<(), DelaunayError> {
         self.generation += 1;
         let (hit, miss) = (2 * self.generation, 2 * self.generation + 1);
         self.stack.clear();
@@ -272,11 +291,12 @@ impl Builder {
                 });
             }
         }
-        for i in 0..self.cavity.len() {
-            let c = self.cavity[i];
-            self.tets[c as usize].v = [NONE; 4];
-            self.free.push(c);
-        }
+        Ok(())
+    }
+
+    /// Makes a new tetrahedron of each boundary face and links them to the
+    /// outside and to each other.
+    fn fill_cavity(&mut self) {
         // Room for every edge (1.5 per face) at a load of at most 1/4.
         let need = (6 * self.boundary.len()).next_power_of_two().max(64);
         if self.edges.len() < need {
@@ -285,7 +305,6 @@ impl Builder {
         // Hash into the first `need` slots only: a small table stays in cache
         // even after one large cavity made the vector long.
         let mask = need - 1;
-        let stamp = self.generation;
         for i in 0..self.boundary.len() {
             let f = self.boundary[i];
             let mut n = [NONE; 4];
@@ -301,38 +320,45 @@ impl Builder {
                 if j == f.k {
                     continue;
                 }
-                let (a, b) = {
-                    let mut e = [0u32; 2];
-                    let mut m = 0;
-                    for (s, &w) in f.v.iter().enumerate() {
-                        if s != j && s != f.k {
-                            e[m] = w;
-                            m += 1;
-                        }
-                    }
-                    (e[0].min(e[1]), e[0].max(e[1]))
-                };
-                let key = (u64::from(a) << 32) | u64::from(b);
-                let mut h = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40) as usize & mask;
-                loop {
-                    let e = self.edges[h];
-                    if e.3 != stamp {
-                        self.edges[h] = (key, t, j as u32, stamp);
-                        break;
-                    }
-                    if e.0 == key {
-                        // The edge's second face: link, and leave the slot
-                        // (an edge is on exactly two new tetrahedra).
-                        self.tets[t as usize].n[j] = e.1;
-                        self.tets[e.1 as usize].n[e.2 as usize] = t;
-                        break;
-                    }
-                    h = (h + 1) & mask;
-                }
+                self.link_edge(t, f, j, mask);
             }
             self.last = t;
         }
-        Ok(())
+    }
+
+    /// Links the new tetrahedron `t` (of face `f`) across its face opposite
+    /// position `j` to the other new tetrahedron on that face's old edge,
+    /// through the edge table (the first `mask + 1` slots).
+    fn link_edge(&mut self, t: u32, f: BoundaryFace, j: usize, mask: usize) {
+        let stamp = self.generation;
+        let (a, b) = {
+            let mut e = [0u32; 2];
+            let mut m = 0;
+            for (s, &w) in f.v.iter().enumerate() {
+                if s != j && s != f.k {
+                    e[m] = w;
+                    m += 1;
+                }
+            }
+            (e[0].min(e[1]), e[0].max(e[1]))
+        };
+        let key = (u64::from(a) << 32) | u64::from(b);
+        let mut h = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40) as usize & mask;
+        loop {
+            let e = self.edges[h];
+            if e.3 != stamp {
+                self.edges[h] = (key, t, j as u32, stamp);
+                break;
+            }
+            if e.0 == key {
+                // The edge's second face: link, and leave the slot
+                // (an edge is on exactly two new tetrahedra).
+                self.tets[t as usize].n[j] = e.1;
+                self.tets[e.1 as usize].n[e.2 as usize] = t;
+                break;
+            }
+            h = (h + 1) & mask;
+        }
     }
 }
 

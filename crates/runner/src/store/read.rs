@@ -3,21 +3,18 @@
 //! (docs/data-format.md says what a reader guarantees), and a panic of the
 //! parquet crate on a corrupt file becomes an error naming the file.
 
-use super::format::{
-    MAX_IMAGE, MAX_PER_UNIT_CUBE, SCHEMA_VERSION, keys, max_box_length, max_rows, one_line,
-};
+use super::format::{MAX_PER_UNIT_CUBE, SCHEMA_VERSION, keys, max_box_length, max_rows, one_line};
 use anyhow::{Context, Result, anyhow, bail};
-use arrow::array::{
-    Array, BooleanArray, Float64Array, Int32Array, RecordBatch, StringArray, UInt32Array,
-    UInt64Array,
-};
-use packing_core::geometry::Vec3;
-use packing_core::{Packing, PeriodicBox, SphereId, Support};
+use arrow::array::{Array, RecordBatch};
+use packing_core::{Packing, PeriodicBox};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::file::metadata::KeyValue;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::Path;
+
+mod frame_rows;
+use frame_rows::FrameColumns;
 
 /// A frame file read back.
 #[derive(Debug, Clone)]
@@ -201,13 +198,32 @@ pub fn numeric_values(path: &Path, b: &RecordBatch, name: &str) -> Result<Vec<f6
 /// order, each with the same number of spheres; ids 0..n in order within
 /// each frame; finite positions with x and y in [0, L) and z >= 0 (no
 /// centre below the base); supports that are three other spheres of the
-/// frame, distinct; image counters within [`MAX_IMAGE`]; no more centres in a unit cube than non-overlapping
+/// frame, distinct; image counters within [`MAX_IMAGE`](super::MAX_IMAGE); no more centres in a unit cube than non-overlapping
 /// spheres allow; a cell grid within [`crate::limits::memory_budget`]. Overlaps and
 /// stability are the checks' business (`packing_core::check`), not the
 /// reader's.
 pub fn read_frames(path: &Path) -> Result<StoredFrames> {
     let f = path.display();
     let (builder, metadata) = open(path)?;
+    let bbox = frame_box(path, &metadata)?;
+    let mut reader =
+        decode(path, || builder.build())?.map_err(|e| anyhow!("{f}: {}", one_line(e)))?;
+    let mut frames: Vec<(String, u64, Packing)> = Vec::new();
+    while let Some(batch) = decode(path, || reader.next())? {
+        let b = batch.map_err(|e| anyhow!("{f}: corrupt data ({})", one_line(e)))?;
+        let cols = FrameColumns::of(path, &b)?;
+        for r in 0..b.num_rows() {
+            cols.append_row(path, r, bbox, &mut frames)?;
+        }
+    }
+    check_frames(path, &frames)?;
+    Ok(StoredFrames { metadata, frames })
+}
+
+/// The box of a frame file, from its metadata (after checking it is a frame
+/// table).
+fn frame_box(path: &Path, metadata: &BTreeMap<String, String>) -> Result<PeriodicBox> {
+    let f = path.display();
     let kind = metadata.get(keys::KIND).map(String::as_str).unwrap_or("");
     if kind != "frames" {
         bail!(
@@ -217,8 +233,7 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
     }
     let raw = metadata.get(keys::BOX_LENGTH).map_or("", String::as_str);
     let max_box = max_box_length();
-    let bbox = raw
-        .parse::<f64>()
+    raw.parse::<f64>()
         .ok()
         .filter(|l| *l <= max_box)
         .and_then(|l| PeriodicBox::new(l).ok())
@@ -227,125 +242,18 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
                 "{f}: metadata field {} = {raw:?}: must be a number from 3 to {max_box:.0} (the largest box whose cell grids fit in this machine's memory)",
                 keys::BOX_LENGTH
             )
-        })?;
-    let l = bbox.length();
-    let mut reader =
-        decode(path, || builder.build())?.map_err(|e| anyhow!("{f}: {}", one_line(e)))?;
-    let mut frames: Vec<(String, u64, Packing)> = Vec::new();
-    while let Some(batch) = decode(path, || reader.next())? {
-        let b = batch.map_err(|e| anyhow!("{f}: corrupt data ({})", one_line(e)))?;
-        let run = column::<StringArray>(path, &b, "run_id")?;
-        let cycle = column::<UInt64Array>(path, &b, "cycle")?;
-        let id = column::<UInt32Array>(path, &b, "id")?;
-        let (x, y, z) = (
-            column::<Float64Array>(path, &b, "x")?,
-            column::<Float64Array>(path, &b, "y")?,
-            column::<Float64Array>(path, &b, "z")?,
-        );
-        let (ix, iy) = (
-            column::<Int32Array>(path, &b, "image_x")?,
-            column::<Int32Array>(path, &b, "image_y")?,
-        );
-        let on_base = column::<BooleanArray>(path, &b, "on_base")?;
-        let sups = [
-            column::<UInt32Array>(path, &b, "support_a")?,
-            column::<UInt32Array>(path, &b, "support_b")?,
-            column::<UInt32Array>(path, &b, "support_c")?,
-        ];
-        // Only the support columns may hold nulls.
-        let required: [(&str, &dyn Array); 9] = [
-            ("run_id", run),
-            ("cycle", cycle),
-            ("id", id),
-            ("x", x),
-            ("y", y),
-            ("z", z),
-            ("image_x", ix),
-            ("image_y", iy),
-            ("on_base", on_base),
-        ];
-        if let Some((name, a)) = required.iter().find(|(_, a)| a.null_count() > 0) {
-            let r = (0..a.len()).find(|&r| a.is_null(r)).unwrap_or(0);
-            bail!("{f}: row {r}: column `{name}` is null");
-        }
-        for r in 0..b.num_rows() {
-            let (rid, cyc) = (run.value(r), cycle.value(r));
-            let start_new = frames
-                .last()
-                .is_none_or(|(fr, fc, _)| *fc != cyc || fr != rid);
-            if start_new {
-                if let Some((fr, fc, _)) = frames.last() {
-                    if fr != rid {
-                        bail!(
-                            "{f}: row {r}: column `run_id` = {rid:?} after {fr:?}: a frame file holds one run"
-                        );
-                    }
-                    if cyc <= *fc {
-                        bail!(
-                            "{f}: row {r}: column `cycle` = {cyc} after {fc}: frames must be in increasing cycle order"
-                        );
-                    }
-                }
-                frames.push((rid.to_string(), cyc, Packing::new(bbox)));
-            }
-            let p = &mut frames.last_mut().expect("a frame was just pushed").2;
-            let i = id.value(r);
-            if i as usize != p.len() {
-                bail!(
-                    "{f}: row {r}: column `id` = {i} out of order in cycle {cyc} (expected {})",
-                    p.len()
-                );
-            }
-            let pos = Vec3::new(x.value(r), y.value(r), z.value(r));
-            for (name, v) in [("x", pos.x), ("y", pos.y), ("z", pos.z)] {
-                if !v.is_finite() {
-                    bail!("{f}: row {r}: sphere {i}: column `{name}` = {v} is not finite");
-                }
-            }
-            for (name, v) in [("x", pos.x), ("y", pos.y)] {
-                if !(0.0..l).contains(&v) {
-                    bail!(
-                        "{f}: row {r}: sphere {i}: column `{name}` = {v} is outside [0, L = {l})"
-                    );
-                }
-            }
-            if pos.z < 0.0 {
-                bail!(
-                    "{f}: row {r}: sphere {i}: column `z` = {} is below the base",
-                    pos.z
-                );
-            }
-            let image = [ix.value(r), iy.value(r)];
-            for (name, m) in [("image_x", image[0]), ("image_y", image[1])] {
-                if m.unsigned_abs() > MAX_IMAGE as u32 {
-                    bail!(
-                        "{f}: row {r}: sphere {i}: column `{name}` = {m}: must be within +/-{MAX_IMAGE}"
-                    );
-                }
-            }
-            let support = if on_base.value(r) {
-                Support::Base
-            } else if sups.iter().all(|s| s.is_valid(r)) {
-                let t = [0, 1, 2].map(|k| sups[k].value(r));
-                if !(t[0] < t[1] && t[1] < t[2]) || t.contains(&i) {
-                    bail!(
-                        "{f}: row {r}: sphere {i}: supports {t:?} must be three other spheres in increasing id"
-                    );
-                }
-                Support::Spheres(t.map(SphereId))
-            } else {
-                Support::None
-            };
-            p.pos.push(pos);
-            p.image.push(image);
-            p.support.push(support);
-        }
-    }
+        })
+}
+
+/// Checks the frames of a file together: at least one, each with the same
+/// spheres, supports within the frame, a density a packing can have.
+fn check_frames(path: &Path, frames: &[(String, u64, Packing)]) -> Result<()> {
+    let f = path.display();
     let Some(first) = frames.first() else {
         bail!("{f}: holds no frames");
     };
     let n = first.2.len();
-    for (_, cyc, p) in &frames {
+    for (_, cyc, p) in frames {
         if p.len() != n {
             bail!(
                 "{f}: cycle {cyc} has {} spheres, cycle {} has {n}: every frame holds the same spheres",
@@ -366,7 +274,7 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
         }
         check_density(path, *cyc, p)?;
     }
-    Ok(StoredFrames { metadata, frames })
+    Ok(())
 }
 
 /// An estimate of the bytes of `packing_core`'s cell grid for this frame:

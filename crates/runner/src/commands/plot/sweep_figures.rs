@@ -53,6 +53,34 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
         figures: Vec::new(),
         skipped: Vec::new(),
     };
+    let Some((axis_name, pts)) = complete_points(&points)? else {
+        out.skipped.push((
+            "phi_<axis>".into(),
+            "the sweep varies no numeric parameter but the seed".into(),
+        ));
+        return Ok(out);
+    };
+    let log_x = {
+        let (lo, hi) = pts
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.x), b.max(p.x)));
+        lo > 0.0 && hi / lo >= 20.0
+    };
+    let sweep = Axis {
+        dataset,
+        name: &name,
+        axis_name: &axis_name,
+        pts: &pts,
+    };
+    sweep.steady_figures(log_x, &mut out)?;
+    sweep.per_run_figures(&mut out)?;
+    Ok(out)
+}
+
+/// The x axis of the sweep (the name of the parameter, without `param_`)
+/// and its complete points; `None` if it varies no numeric parameter but
+/// the seed.
+fn complete_points(points: &Tab) -> Result<Option<(String, Vec<Point>)>> {
     let params: Vec<String> = points
         .columns()
         .into_iter()
@@ -82,11 +110,7 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
         .or_else(|| varied.iter().find(|p| numeric(p).is_some()))
         .map(|p| p.to_string())
     else {
-        out.skipped.push((
-            "phi_<axis>".into(),
-            "the sweep varies no numeric parameter but the seed".into(),
-        ));
-        return Ok(out);
+        return Ok(None);
     };
     let axis_name = axis.trim_start_matches("param_").to_string();
     let xs = numeric(&axis).expect("the axis is numeric");
@@ -104,92 +128,142 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
                 .join(", "),
         })
         .collect();
-    let log_x = {
-        let (lo, hi) = pts
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.x), b.max(p.x)));
-        lo > 0.0 && hi / lo >= 20.0
-    };
-    // Steady phi and c against the axis.
-    match Tab::load(&dataset.summary())? {
-        Some(summary) => {
-            let (run, q, m, e) = (
-                summary.text("run_id")?,
-                summary.text("quantity")?,
-                summary.num("mean")?,
-                summary.num("error")?,
-            );
-            for (quantity, label) in [
-                ("phi", "steady bulk volume fraction phi"),
-                ("c", "steady bulk mean coordination c"),
-            ] {
-                let mut by_run: BTreeMap<&str, (f64, f64)> = BTreeMap::new();
-                for k in 0..q.len() {
-                    if q[k] == quantity {
-                        by_run.insert(&run[k], (m[k], e[k]));
+    Ok(Some((axis_name, pts)))
+}
+
+/// A sweep's dataset seen along its x axis: what its figures need.
+struct Axis<'a> {
+    /// The dataset.
+    dataset: crate::store::DatasetDir<'a>,
+    /// The name the titles carry.
+    name: &'a str,
+    /// The swept parameter, without `param_`.
+    axis_name: &'a str,
+    /// The complete points.
+    pts: &'a [Point],
+}
+
+impl Axis<'_> {
+    /// Steady phi and c against the axis.
+    fn steady_figures(&self, log_x: bool, out: &mut RunFigures) -> Result<()> {
+        let (name, axis_name, pts) = (self.name, self.axis_name, self.pts);
+        match Tab::load(&self.dataset.summary())? {
+            Some(summary) => {
+                let (run, q, m, e) = (
+                    summary.text("run_id")?,
+                    summary.text("quantity")?,
+                    summary.num("mean")?,
+                    summary.num("error")?,
+                );
+                for (quantity, label) in [
+                    ("phi", "steady bulk volume fraction phi"),
+                    ("c", "steady bulk mean coordination c"),
+                ] {
+                    let mut by_run: BTreeMap<&str, (f64, f64)> = BTreeMap::new();
+                    for k in 0..q.len() {
+                        if q[k] == quantity {
+                            by_run.insert(&run[k], (m[k], e[k]));
+                        }
                     }
+                    let series = curves(pts, |p| by_run.get(p.run_id.as_str()).copied());
+                    out.figures.push(Figure {
+                        name: format!("{quantity}_{axis_name}"),
+                        title: format!("{name}: {label} against {axis_name} (mean over seeds)"),
+                        x_label: axis_label(axis_name),
+                        y_label: label.into(),
+                        body: Body::Chart {
+                            series,
+                            log_x,
+                            marks: Vec::new(),
+                        },
+                    });
                 }
-                let series = curves(&pts, |p| by_run.get(p.run_id.as_str()).copied());
-                out.figures.push(Figure {
-                    name: format!("{quantity}_{axis_name}"),
-                    title: format!("{name}: {label} against {axis_name} (mean over seeds)"),
-                    x_label: axis_label(&axis_name),
-                    y_label: label.into(),
-                    body: Body::Chart {
-                        series,
-                        log_x,
-                        marks: Vec::new(),
-                    },
-                });
             }
+            None => out.skipped.push((
+                format!("phi_{axis_name}"),
+                "no summary.parquet (the sweep did not finish)".into(),
+            )),
         }
-        None => out.skipped.push((
-            format!("phi_{axis_name}"),
-            "no summary.parquet (the sweep did not finish)".into(),
-        )),
+        Ok(())
     }
-    // Per-run figures, a curve per value of the axis (the other varied
-    // parameters at their first value), averaged over the seeds.
-    let first_key = pts.first().map(|p| p.key.clone()).unwrap_or_default();
-    let chosen: Vec<&Point> = pts.iter().filter(|p| p.key == first_key).collect();
-    let fixed = if first_key.is_empty() {
-        String::new()
-    } else {
-        format!(", {first_key}")
-    };
-    for (fig, table, xcol, ycol, filter, x_label, y_label) in [
-        (
-            "z_t",
-            "contacts",
-            "lag",
-            "z",
-            None,
-            "lag t (cycles)",
-            "contact autocorrelation z(t)",
-        ),
-        (
-            "phi_t",
-            "cycles",
-            "cycle",
-            "phi_bulk",
-            None,
-            "shake cycle t",
-            "bulk volume fraction phi",
-        ),
-        (
-            "h_r",
-            "pairs",
-            "separation",
-            "value",
-            Some(("distribution", "h")),
-            "horizontal separation r (diameters)",
-            "radial pair correlation h(r)",
-        ),
-    ] {
+
+    /// Per-run figures, a curve per value of the axis (the other varied
+    /// parameters at their first value), averaged over the seeds.
+    fn per_run_figures(&self, out: &mut RunFigures) -> Result<()> {
+        let pts = self.pts;
+        let first_key = pts.first().map(|p| p.key.clone()).unwrap_or_default();
+        let chosen: Vec<&Point> = pts.iter().filter(|p| p.key == first_key).collect();
+        let fixed = if first_key.is_empty() {
+            String::new()
+        } else {
+            format!(", {first_key}")
+        };
+        for (fig, table, xcol, ycol, filter, x_label, y_label) in [
+            (
+                "z_t",
+                "contacts",
+                "lag",
+                "z",
+                None,
+                "lag t (cycles)",
+                "contact autocorrelation z(t)",
+            ),
+            (
+                "phi_t",
+                "cycles",
+                "cycle",
+                "phi_bulk",
+                None,
+                "shake cycle t",
+                "bulk volume fraction phi",
+            ),
+            (
+                "h_r",
+                "pairs",
+                "separation",
+                "value",
+                Some(("distribution", "h")),
+                "horizontal separation r (diameters)",
+                "radial pair correlation h(r)",
+            ),
+        ] {
+            let figure = PerRun {
+                fig,
+                table,
+                xcol,
+                ycol,
+                filter,
+                x_label,
+                y_label,
+            };
+            self.per_run_figure(&figure, &chosen, &fixed, out)?;
+        }
+        Ok(())
+    }
+
+    /// One per-run figure over the points `chosen` (`fixed` names the other
+    /// varied parameters' values), or the reason it is skipped.
+    fn per_run_figure(
+        &self,
+        figure: &PerRun,
+        chosen: &[&Point],
+        fixed: &str,
+        out: &mut RunFigures,
+    ) -> Result<()> {
+        let (name, axis_name) = (self.name, self.axis_name);
+        let PerRun {
+            fig,
+            table,
+            xcol,
+            ycol,
+            filter,
+            x_label,
+            y_label,
+        } = *figure;
         let mut curves: BTreeMap<u64, (f64, Sums)> = BTreeMap::new();
         let mut any = false;
-        for p in &chosen {
-            let path = crate::store::RunDir(&dataset.run(&p.run_id)).table(table);
+        for p in chosen {
+            let path = crate::store::RunDir(&self.dataset.run(&p.run_id)).table(table);
             let Some(t) = Tab::load(&path)? else { continue };
             any = true;
             let (x, y) = (t.num(xcol)?, t.num(ycol)?);
@@ -213,7 +287,7 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
                 format!("{fig}_by_{axis_name}"),
                 format!("no run of the dataset has {table}.parquet"),
             ));
-            continue;
+            return Ok(());
         }
         // In increasing order of the axis (keys are the bits of positive
         // floats, which sort as the floats do).
@@ -233,8 +307,28 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
             y_label,
             series,
         ));
+        Ok(())
     }
-    Ok(out)
+}
+
+/// A per-run figure of a sweep: which table and columns it draws, and its
+/// labels.
+#[derive(Clone, Copy)]
+struct PerRun<'a> {
+    /// The figure's name (before `_by_<axis>`).
+    fig: &'a str,
+    /// The run's table it reads.
+    table: &'a str,
+    /// The x column.
+    xcol: &'a str,
+    /// The y column.
+    ycol: &'a str,
+    /// Only the rows whose column (first) holds the value (second).
+    filter: Option<(&'a str, &'a str)>,
+    /// The x axis label.
+    x_label: &'a str,
+    /// The y axis label.
+    y_label: &'a str,
 }
 
 /// One curve per key: for each x, the mean over the points (seeds) of

@@ -21,22 +21,24 @@
 //! own table because they are the one thing that differs between two runs.
 
 use crate::progress::Progress;
-use crate::scene::{self, Initial, Scene};
+use crate::scene::{self, Scene};
 use crate::store;
 use analysis::{block_average, transient_cut};
 use anyhow::{Context, Result, anyhow, bail};
 use packing_core::Packing;
 use packing_core::check::check_packing;
-use shake_sim::{Bed, CycleFailed, DepositParams, deposit};
+use shake_sim::{Bed, CycleFailed, CycleReport};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod cycles;
 mod folder;
+mod start;
 use cycles::*;
 pub use cycles::{CycleRow, cycles_batch};
 use folder::*;
 pub use folder::{Manifest, RunStatus, read_manifest};
+use start::*;
 
 /// Arguments of `powder run`.
 #[derive(Debug, clap::Args)]
@@ -67,104 +69,6 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The first configuration of a run.
-fn initial_packing(scene: &Scene, show_progress: bool) -> Result<Packing> {
-    match &scene.initial {
-        Initial::Deposit => {
-            let params = DepositParams {
-                n: scene.n,
-                box_length: scene.box_length,
-                seed: scene.seed,
-            };
-            let mut bar = show_progress.then(|| Progress::new("deposit", scene.n as u64));
-            let p = deposit(&params, |k| {
-                if let Some(b) = &mut bar {
-                    b.update(k as u64, None)
-                }
-            })
-            .context("initial deposit failed")?;
-            if let Some(b) = bar {
-                b.finish();
-            }
-            Ok(p)
-        }
-        Initial::File { path, cycle } => {
-            // The reader names the file; the key says where it came from.
-            let st = store::read_frames(path).map_err(|e| anyhow!("initial.path: {e:#}"))?;
-            let (_, c, p) = match cycle {
-                Some(c) => st.frames.into_iter().find(|f| f.1 == *c).ok_or_else(|| {
-                    anyhow!(
-                        "{}: has no frame of cycle {c} (initial.cycle)",
-                        path.display()
-                    )
-                })?,
-                None => st
-                    .frames
-                    .into_iter()
-                    .last()
-                    .expect("read_frames never returns no frames"),
-            };
-            if p.len() != scene.n {
-                bail!(
-                    "{}: cycle {c} has {} spheres but system.n = {}",
-                    path.display(),
-                    p.len(),
-                    scene.n
-                );
-            }
-            if p.bbox.length() != scene.box_length {
-                bail!(
-                    "{}: box length {} differs from system.box = {}",
-                    path.display(),
-                    p.bbox.length(),
-                    scene.box_length
-                );
-            }
-            refuse_unless_settled(path, c, &p, "it cannot start a run")?;
-            Ok(p)
-        }
-    }
-}
-
-/// Refuses a configuration read as input that overlaps or is not stable,
-/// naming the first spheres at fault. A run never stabilizes an input
-/// itself: the shake cycle assumes a settled bed, and a scene has no key
-/// that asks for it (docs/data-format.md).
-fn refuse_unless_settled(path: &Path, cycle: u64, p: &Packing, why: &str) -> Result<()> {
-    let rep = check_packing(p);
-    if rep.is_ok() {
-        return Ok(());
-    }
-    let mut faults: Vec<String> = rep
-        .overlaps
-        .iter()
-        .take(3)
-        .map(|o| match o.j {
-            Some(j) => format!("spheres {} and {j} overlap by {:.2e}", o.i, o.depth),
-            None => format!("sphere {} overlaps the base by {:.2e}", o.i, o.depth),
-        })
-        .collect();
-    faults.extend(
-        rep.unstable
-            .iter()
-            .take(3)
-            .map(|(i, k)| format!("sphere {i} is not stable ({k} contacts)")),
-    );
-    faults.extend(
-        rep.non_finite
-            .iter()
-            .take(3)
-            .map(|i| format!("sphere {i} has a non-finite position")),
-    );
-    bail!(
-        "{}: cycle {cycle}: {} overlaps, {} unstable spheres ({}); {why}",
-        path.display(),
-        rep.overlaps.len(),
-        rep.unstable.len(),
-        faults.join(", ")
-    )
-}
-
 /// Runs (or resumes, or finds complete) the scene in `dir`; returns the
 /// cycle rows. Without `on_cycle` it draws progress bars and says when a run
 /// was complete already; with it, it is silent and calls `on_cycle` with
@@ -177,28 +81,8 @@ pub fn execute(
 ) -> Result<Vec<CycleRow>> {
     let show_progress = on_cycle.is_none();
     let total = scene.total_cycles();
-    if let Some(m) = read_manifest(dir)? {
-        if m.scene != *scene {
-            bail!(
-                "{}: holds run {:?} of a different scene; give another --out, or remove the folder",
-                dir.display(),
-                m.run_id
-            );
-        }
-        if m.status == RunStatus::Complete && show_progress {
-            eprintln!(
-                "{}: run already complete ({} cycles); nothing to do",
-                dir.display(),
-                m.cycles_done
-            );
-        }
-        if m.status == RunStatus::Complete {
-            remove_leftovers(dir)?;
-            let path = store::RunDir(dir).cycles();
-            let rows = read_cycle_rows(&path)?;
-            check_cycle_rows(&path, &rows, scene, total)?;
-            return Ok(rows);
-        }
+    if let Some(rows) = complete_rows(scene, dir, total, show_progress)? {
+        return Ok(rows);
     }
     std::fs::create_dir_all(store::RunDir(dir).parts())
         .with_context(|| format!("cannot create {}", dir.display()))?;
@@ -215,79 +99,25 @@ pub fn execute(
         }
         m
     };
-    let mut manifest = Manifest {
-        schema_version: store::SCHEMA_VERSION,
-        program: store::program(),
-        run_id: run_id.to_string(),
-        status: RunStatus::Running,
-        cycles_done: 0,
-        total_cycles: total,
-        scene: scene.clone(),
-    };
+    let mut manifest = Manifest::running(run_id, scene, total);
     let checkpoint = store::RunDir(dir).checkpoint();
+    let files = RunFiles {
+        scene,
+        run_id,
+        dir,
+        checkpoint: &checkpoint,
+        total,
+        md: &md,
+    };
 
     // Where to start: the checkpoint if there is one, else the initial state.
     let (start, packing) = if checkpoint.exists() {
-        let st = store::read_frames(&checkpoint)?;
-        let (_, c, p) = st
-            .frames
-            .into_iter()
-            .last()
-            .expect("read_frames never returns no frames");
-        let ck = checkpoint.display();
-        if c > total {
-            bail!("{ck}: holds cycle {c}, but the scene has {total} cycles");
-        }
-        if p.len() != scene.n || p.bbox.length() != scene.box_length {
-            bail!(
-                "{ck}: {} spheres in L = {}, but the scene has n = {} and box = {}",
-                p.len(),
-                p.bbox.length(),
-                scene.n,
-                scene.box_length
-            );
-        }
-        // The run checked it when it wrote it: a checkpoint that fails now
-        // was not written by this run.
-        refuse_unless_settled(&checkpoint, c, &p, "it cannot resume the run")?;
-        eprintln!("{}: resuming after cycle {c} of {total}", dir.display());
-        (c, p)
+        resume_from_checkpoint(&checkpoint, scene, total, dir)?
     } else {
-        let p = initial_packing(scene, on_cycle.is_none())?;
-        let row = measure(0, 0, f64::NAN, &p, None);
-        let frame = store::frame_batch(run_id, 0, &p);
-        write_part(dir, "frames", 0, frame.clone(), &md("frames"))?;
-        let cb = cycles_batch(run_id, scene.n, &[row]);
-        write_part(dir, "cycles", 0, cb, &md("cycles"))?;
-        write_checkpoint(&checkpoint, frame, &md("frames"))?;
-        write_manifest(dir, &manifest, false)?;
-        (0, p)
+        files.fresh_start(&manifest, on_cycle.is_none())?
     };
-    // Parts beyond the checkpoint belong to a cycle that did not complete.
-    for table in ["frames", "cycles", "timings"] {
-        for c in part_cycles(dir, table)? {
-            if c > start {
-                let p = part(dir, table, c);
-                std::fs::remove_file(&p)
-                    .with_context(|| format!("cannot remove {}", p.display()))?;
-            }
-        }
-    }
-    let mut rows = Vec::new();
-    for c in part_cycles(dir, "cycles")? {
-        let path = part(dir, "cycles", c);
-        let read = read_cycle_rows(&path)?;
-        check_cycle_rows(&path, &read, scene, total)?;
-        // A cycle's part holds that cycle's row and no other.
-        if read.len() != 1 || read[0].cycle != c {
-            bail!(
-                "{}: holds the rows of cycles {:?}; the part of cycle {c} holds its row alone",
-                path.display(),
-                read.iter().map(|r| r.cycle).collect::<Vec<_>>()
-            );
-        }
-        rows.extend(read);
-    }
+    discard_parts_beyond(dir, start)?;
+    let mut rows = read_part_rows(dir, scene, total)?;
 
     let mut bed = Bed::new(packing);
     let mut bar = show_progress.then(|| Progress::new("cycles", total));
@@ -295,42 +125,8 @@ pub fn execute(
     let shaken = schedule.run(&mut bed, start, |done| -> Result<()> {
         let (cyc, k, report) = (done.cycle, done.stage, done.report);
         let packing = &done.bed.packing;
-        let (check, row) = rayon::join(
-            || check_packing(packing),
-            || {
-                measure(
-                    cyc,
-                    k as u32,
-                    scene.stages[k].eps,
-                    packing,
-                    Some(report.clone()),
-                )
-            },
-        );
-        if !check.is_ok() {
-            let o: Vec<String> = check
-                .overlaps
-                .iter()
-                .take(5)
-                .map(|o| format!("{}-{:?} by {:.2e}", o.i, o.j, o.depth))
-                .collect();
-            let u: Vec<u32> = check.unstable.iter().take(5).map(|x| x.0).collect();
-            bail!(
-                "{}: cycle {cyc} broke the invariants (frame not written): overlaps {o:?}, unstable spheres {u:?}",
-                dir.display()
-            );
-        }
-        let frame = store::frame_batch(run_id, cyc, packing);
-        if scene.stores(cyc, total) {
-            write_part(dir, "frames", cyc, frame.clone(), &md("frames"))?;
-        }
-        let cb = cycles_batch(run_id, scene.n, std::slice::from_ref(&row));
-        write_part(dir, "cycles", cyc, cb, &md("cycles"))?;
-        let tb = timings_batch(run_id, cyc, report);
-        write_part(dir, "timings", cyc, tb, &md("timings"))?;
-        write_checkpoint(&checkpoint, frame, &md("frames"))?;
-        manifest.cycles_done = cyc;
-        write_manifest(dir, &manifest, false)?;
+        let row = measure_checked(dir, scene, cyc, k, packing, report)?;
+        files.write_cycle(cyc, packing, &row, report, &mut manifest)?;
         if let Some(b) = &mut bar {
             let msg = row.phi_bulk.map(|p| format!("phi {p:.4}"));
             b.update(cyc, msg.as_deref());
@@ -359,20 +155,50 @@ pub fn execute(
     Ok(rows)
 }
 
-/// Refuses cycle rows (of `path`) that the scene cannot have made: a stage
-/// it does not have, or a cycle beyond its last, which a tampered or
-/// foreign file could hold and the summary would index with.
-fn check_cycle_rows(path: &Path, rows: &[CycleRow], scene: &Scene, total: u64) -> Result<()> {
-    if let Some(r) = rows
-        .iter()
-        .find(|r| r.stage as usize >= scene.stages.len() || r.cycle > total)
-    {
+/// The row of cycle `cyc` (of stage `k`) done, measured while the
+/// configuration is checked; refused if it broke the invariants.
+fn measure_checked(
+    dir: &Path,
+    scene: &Scene,
+    cyc: u64,
+    k: usize,
+    packing: &Packing,
+    report: &CycleReport,
+) -> Result<CycleRow> {
+    let (check, row) = rayon::join(
+        || check_packing(packing),
+        || {
+            measure(
+                cyc,
+                k as u32,
+                scene.stages[k].eps,
+                packing,
+                Some(report.clone()),
+            )
+        },
+    );
+    refuse_broken_cycle(dir, cyc, &check)?;
+    Ok(row)
+}
+
+/// Refuses a cycle whose configuration broke the invariants (`check`),
+/// before its frame is written.
+fn refuse_broken_cycle(
+    dir: &Path,
+    cyc: u64,
+    check: &packing_core::check::CheckReport,
+) -> Result<()> {
+    if !check.is_ok() {
+        let o: Vec<String> = check
+            .overlaps
+            .iter()
+            .take(5)
+            .map(|o| format!("{}-{:?} by {:.2e}", o.i, o.j, o.depth))
+            .collect();
+        let u: Vec<u32> = check.unstable.iter().take(5).map(|x| x.0).collect();
         bail!(
-            "{}: row of cycle {} (stage {}): the scene has {} stages and {total} cycles",
-            path.display(),
-            r.cycle,
-            r.stage,
-            scene.stages.len()
+            "{}: cycle {cyc} broke the invariants (frame not written): overlaps {o:?}, unstable spheres {u:?}",
+            dir.display()
         );
     }
     Ok(())

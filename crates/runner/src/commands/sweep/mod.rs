@@ -88,22 +88,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         .out
         .clone()
         .unwrap_or_else(|| crate::store::default_dataset(&sweep.name));
-    if a.dry_run {
-        for p in &sweep.points {
-            println!("{:>4} {}  {}", p.index, p.run_id(), p.label());
-        }
-        println!("{} points", sweep.points.len());
-        return Ok(ExitCode::SUCCESS);
-    }
-    if a.explain {
-        explain(&root, &sweep)?;
-        return Ok(ExitCode::SUCCESS);
-    }
-    if let Some(Emit::Slurm) = a.emit {
-        let written = slurm::emit(&root, &sweep, a)?;
-        for f in written {
-            println!("wrote {}", f.display());
-        }
+    if run_nothing(a, &root, &sweep)? {
         return Ok(ExitCode::SUCCESS);
     }
     for p in &sweep.points {
@@ -114,16 +99,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     }
     prepare_root(&root, &sweep, a.point.is_none())?;
     let started = Instant::now();
-    let chosen: Vec<&Point> = match a.point {
-        Some(i) => vec![sweep.points.get(i).ok_or_else(|| {
-            anyhow!(
-                "--point {i}: the sweep has {} points (0 to {})",
-                sweep.points.len(),
-                sweep.points.len().saturating_sub(1)
-            )
-        })?],
-        None => sweep.points.iter().collect(),
-    };
+    let chosen = choose_points(&sweep, a.point)?;
     let jobs = a
         .jobs
         .map(|j| j as usize)
@@ -145,25 +121,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         .filter(|o| o.status.status == "failed")
         .collect();
     if a.point.is_none() {
-        let status: Vec<PointStatus> = sweep
-            .points
-            .iter()
-            .map(|p| {
-                outcomes
-                    .iter()
-                    .find(|o| o.index == p.index)
-                    .map(|o| o.status.clone())
-                    .expect("every point ran")
-            })
-            .collect();
-        let removed = dataset::prune(&root, &sweep)?;
-        if !(idle
-            && removed == 0
-            && crate::store::DatasetDir(&root).points().exists()
-            && failed.is_empty())
-        {
-            dataset::write_tables(&root, &sweep, &status)?;
-        }
+        gather(&root, &sweep, &outcomes, idle && failed.is_empty())?;
     }
     let secs = started.elapsed().as_secs_f64();
     if idle && failed.is_empty() {
@@ -182,9 +140,74 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             failed.len()
         );
     }
+    Ok(finish(&root, a.point.is_none() && !idle, &failed))
+}
+
+/// The modes that run no point (`--dry-run`, `--explain`, `--emit`): does
+/// what the one asked for does and says whether one was.
+fn run_nothing(a: &Args, root: &Path, sweep: &Sweep) -> Result<bool> {
+    if a.dry_run {
+        for p in &sweep.points {
+            println!("{:>4} {}  {}", p.index, p.run_id(), p.label());
+        }
+        println!("{} points", sweep.points.len());
+        return Ok(true);
+    }
+    if a.explain {
+        explain(root, sweep)?;
+        return Ok(true);
+    }
+    if let Some(Emit::Slurm) = a.emit {
+        let written = slurm::emit(root, sweep, a)?;
+        for f in written {
+            println!("wrote {}", f.display());
+        }
+        return Ok(true);
+    }
+    Ok(false)
+}
+
+/// The points to run: the one `--point` names, else all.
+fn choose_points(sweep: &Sweep, point: Option<usize>) -> Result<Vec<&Point>> {
+    Ok(match point {
+        Some(i) => vec![sweep.points.get(i).ok_or_else(|| {
+            anyhow!(
+                "--point {i}: the sweep has {} points (0 to {})",
+                sweep.points.len(),
+                sweep.points.len().saturating_sub(1)
+            )
+        })?],
+        None => sweep.points.iter().collect(),
+    })
+}
+
+/// Prunes the dataset of runs no longer in the sweep and writes its tables,
+/// unless nothing changed (`unchanged`: no point did anything or failed).
+fn gather(root: &Path, sweep: &Sweep, outcomes: &[Outcome], unchanged: bool) -> Result<()> {
+    let status: Vec<PointStatus> = sweep
+        .points
+        .iter()
+        .map(|p| {
+            outcomes
+                .iter()
+                .find(|o| o.index == p.index)
+                .map(|o| o.status.clone())
+                .expect("every point ran")
+        })
+        .collect();
+    let removed = dataset::prune(root, sweep)?;
+    if !(unchanged && removed == 0 && crate::store::DatasetDir(root).points().exists()) {
+        dataset::write_tables(root, sweep, &status)?;
+    }
+    Ok(())
+}
+
+/// The sweep's last words: where the dataset is (`show_dataset`, when all
+/// went well), or each failed point's error; and the exit code.
+fn finish(root: &Path, show_dataset: bool, failed: &[&Outcome]) -> ExitCode {
     if failed.is_empty() {
         // (A sweep with nothing to do stays one line.)
-        if a.point.is_none() && !idle {
+        if show_dataset {
             // Where the dataset is and the one line that loads it: what a
             // user of the sweep does next (docs/data-format.md, "Sweeps").
             println!(
@@ -193,16 +216,16 @@ pub fn run(a: &Args) -> Result<ExitCode> {
                 root = root.display()
             );
         }
-        Ok(ExitCode::SUCCESS)
+        ExitCode::SUCCESS
     } else {
-        for o in &failed {
+        for o in failed {
             eprintln!(
                 "point {} failed: {}",
                 o.index,
                 o.status.error.as_deref().unwrap_or("")
             );
         }
-        Ok(ExitCode::FAILURE)
+        ExitCode::FAILURE
     }
 }
 

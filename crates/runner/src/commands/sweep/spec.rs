@@ -23,6 +23,9 @@ use anyhow::{Result, anyhow, bail};
 use std::hash::Hasher;
 use std::path::{Path, PathBuf};
 
+mod axes;
+use axes::{collect_axes, count_points, point_values};
+
 /// The keys an axis may vary, in the order points are enumerated (the last
 /// varies fastest): the system's, then every stage's.
 pub const AXIS_KEYS: [&str; 11] = [
@@ -117,12 +120,6 @@ pub fn load(path: &Path) -> Result<Sweep> {
     parse(&text, path)
 }
 
-/// An axis: one key, or keys that vary together.
-struct Axis {
-    keys: Vec<String>,
-    values: Vec<Vec<toml::Value>>,
-}
-
 /// Parses and resolves sweep text; `path` names it in errors.
 pub fn parse(text: &str, path: &Path) -> Result<Sweep> {
     let f = path.display();
@@ -133,170 +130,14 @@ pub fn parse(text: &str, path: &Path) -> Result<Sweep> {
             bail!("{f}: unknown key `{k}` (expected {})", TOP_KEYS.join(", "));
         }
     }
-    let name = match top.remove("name") {
-        None => path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "sweep".into()),
-        Some(toml::Value::String(s)) if valid_name(&s) => s,
-        Some(v) => bail!("{f}: name = {v}: must be a string of letters, digits, '-', '_' and '.'"),
-    };
-    let base = match top.remove("scene") {
-        Some(toml::Value::Table(t)) => t,
-        Some(_) => {
-            bail!("{f}: scene: must be a table (the base scene: [scene.system], [[scene.stage]])")
-        }
-        None => bail!("{f}: scene: missing (the base scene: [scene.system], [[scene.stage]])"),
-    };
-    let mut axes: Vec<Axis> = Vec::new();
-    let mut seen: Vec<String> = Vec::new();
-    let mut take = |key: &str, v: toml::Value, at: &str| -> Result<Vec<toml::Value>> {
-        if !AXIS_KEYS.contains(&key) {
-            bail!(
-                "{f}: {at}.{key}: not a key an axis can vary (one of {})",
-                AXIS_KEYS.join(", ")
-            );
-        }
-        if seen.iter().any(|s| s == key) {
-            bail!("{f}: {at}.{key}: this key is already an axis");
-        }
-        seen.push(key.to_string());
-        match v {
-            toml::Value::Array(a) if !a.is_empty() => Ok(a),
-            toml::Value::Array(_) => {
-                bail!("{f}: {at}.{key} = []: an axis needs at least one value")
-            }
-            other => bail!("{f}: {at}.{key} = {other}: must be a list of values"),
-        }
-    };
-    match top.remove("axes") {
-        None => {}
-        Some(toml::Value::Table(t)) => {
-            for (k, v) in t {
-                let values = take(&k, v, "axes")?;
-                axes.push(Axis {
-                    keys: vec![k],
-                    values: values.into_iter().map(|x| vec![x]).collect(),
-                });
-            }
-        }
-        Some(_) => bail!("{f}: axes: must be a table of lists"),
-    }
-    match top.remove("zip") {
-        None => {}
-        Some(toml::Value::Array(groups)) => {
-            for (g, group) in groups.into_iter().enumerate() {
-                let toml::Value::Table(t) = group else {
-                    bail!("{f}: zip[{g}]: must be a table of lists ([[zip]])");
-                };
-                let at = format!("zip[{g}]");
-                let mut keys = Vec::new();
-                let mut lists: Vec<Vec<toml::Value>> = Vec::new();
-                for (k, v) in t {
-                    let values = take(&k, v, &at)?;
-                    if let Some(first) = lists.first()
-                        && first.len() != values.len()
-                    {
-                        bail!(
-                            "{f}: {at}.{k}: {} values, but {}.{} has {}: axes that vary together need as many values",
-                            values.len(),
-                            at,
-                            keys[0],
-                            first.len()
-                        );
-                    }
-                    keys.push(k);
-                    lists.push(values);
-                }
-                if keys.is_empty() {
-                    bail!("{f}: {at}: empty");
-                }
-                let count = lists[0].len();
-                let values = (0..count)
-                    .map(|i| lists.iter().map(|l| l[i].clone()).collect())
-                    .collect();
-                axes.push(Axis { keys, values });
-            }
-        }
-        Some(_) => bail!("{f}: zip: must be a list of tables ([[zip]])"),
-    }
-    let rank = |a: &Axis| {
-        a.keys
-            .iter()
-            .map(|k| {
-                AXIS_KEYS
-                    .iter()
-                    .position(|x| x == k)
-                    .expect("checked above")
-            })
-            .min()
-            .expect("an axis has a key")
-    };
-    axes.sort_by_key(rank);
-    // The product, the last axis fastest.
-    // Counted without overflow: enough long axes would wrap a plain
-    // product to a small number, and the sweep would prune the dataset to
-    // that many points.
-    let total = axes
-        .iter()
-        .try_fold(1usize, |t, a| t.checked_mul(a.values.len()))
-        .filter(|&t| t <= MAX_POINTS);
-    let Some(total) = total else {
-        let sizes: Vec<String> = axes.iter().map(|a| a.values.len().to_string()).collect();
-        bail!(
-            "{f}: the axes make {} points; at most {MAX_POINTS}",
-            sizes.join(" x ")
-        );
-    };
+    let name = sweep_name(&mut top, path)?;
+    let base = base_scene(&mut top, path)?;
+    let axes = collect_axes(&mut top, path)?;
+    let total = count_points(&axes, path)?;
     let mut points: Vec<Point> = Vec::with_capacity(total);
     for index in 0..total {
-        let mut rest = index;
-        let mut pick = vec![0; axes.len()];
-        for (a, axis) in axes.iter().enumerate().rev() {
-            pick[a] = rest % axis.values.len();
-            rest /= axis.values.len();
-        }
-        let mut values: Vec<(String, toml::Value)> = Vec::new();
-        for (a, axis) in axes.iter().enumerate() {
-            for (k, key) in axis.keys.iter().enumerate() {
-                values.push((key.clone(), axis.values[pick[a]][k].clone()));
-            }
-        }
-        values.sort_by_key(|(k, _)| AXIS_KEYS.iter().position(|x| x == k));
-        let mut scene_table = base.clone();
-        for (k, v) in &values {
-            set_key(&mut scene_table, k, v.clone())
-                .map_err(|e| anyhow!("{f}: point {index} ({k} = {v}): {e}"))?;
-        }
-        let scene_text = toml::to_string(&toml::Value::Table(scene_table))
-            .map_err(|e| anyhow!("{f}: point {index}: {e}"))?;
-        let mut scene = scene::parse(&scene_text, path).map_err(|e| {
-            let msg = e.to_string();
-            let msg = msg
-                .strip_prefix(&format!("{f}: "))
-                .unwrap_or(&msg)
-                .to_string();
-            let label = values
-                .iter()
-                .map(|(k, v)| format!("{k} = {v}"))
-                .collect::<Vec<_>>()
-                .join(", ");
-            // A refused value, or one of the wrong type, names its key as
-            // the scene does (stage[0].eps); the line numbers are those of
-            // the scene text made for the point, which mean nothing here.
-            let msg = match msg.rfind(" (line ") {
-                Some(k) if msg.ends_with(')') => msg[..k].to_string(),
-                _ => msg,
-            };
-            if ["system.", "stage", "initial", "output"]
-                .iter()
-                .any(|k| msg.starts_with(k))
-            {
-                anyhow!("{f}: point {index} ({label}): scene.{msg}")
-            } else {
-                anyhow!("{f}: point {index} ({label}): {msg}")
-            }
-        })?;
+        let values = point_values(&axes, index);
+        let mut scene = resolve_point(&base, &values, index, path)?;
         let hash = hash_of(&scene);
         if let Some(other) = points.iter().find(|p| p.hash == hash) {
             bail!(
@@ -318,6 +159,86 @@ pub fn parse(text: &str, path: &Path) -> Result<Sweep> {
         text: text.to_string(),
         points,
     })
+}
+
+/// Takes the sweep's name from `top` (default: the file's stem).
+fn sweep_name(top: &mut toml::Table, path: &Path) -> Result<String> {
+    let f = path.display();
+    Ok(match top.remove("name") {
+        None => path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "sweep".into()),
+        Some(toml::Value::String(s)) if valid_name(&s) => s,
+        Some(v) => bail!("{f}: name = {v}: must be a string of letters, digits, '-', '_' and '.'"),
+    })
+}
+
+/// Takes the base scene table from `top`.
+fn base_scene(top: &mut toml::Table, path: &Path) -> Result<toml::Table> {
+    let f = path.display();
+    Ok(match top.remove("scene") {
+        Some(toml::Value::Table(t)) => t,
+        Some(_) => {
+            bail!("{f}: scene: must be a table (the base scene: [scene.system], [[scene.stage]])")
+        }
+        None => bail!("{f}: scene: missing (the base scene: [scene.system], [[scene.stage]])"),
+    })
+}
+
+/// The scene of point `index`: the base scene with the point's `values`
+/// set, parsed and validated.
+fn resolve_point(
+    base: &toml::Table,
+    values: &[(String, toml::Value)],
+    index: usize,
+    path: &Path,
+) -> Result<Scene> {
+    let f = path.display();
+    let mut scene_table = base.clone();
+    for (k, v) in values {
+        set_key(&mut scene_table, k, v.clone())
+            .map_err(|e| anyhow!("{f}: point {index} ({k} = {v}): {e}"))?;
+    }
+    let scene_text = toml::to_string(&toml::Value::Table(scene_table))
+        .map_err(|e| anyhow!("{f}: point {index}: {e}"))?;
+    scene::parse(&scene_text, path).map_err(|e| point_error(&e, values, index, path))
+}
+
+/// The error of a point whose scene is refused: the scene's message,
+/// named by the point and without the made-up scene text's line numbers.
+fn point_error(
+    e: &anyhow::Error,
+    values: &[(String, toml::Value)],
+    index: usize,
+    path: &Path,
+) -> anyhow::Error {
+    let f = path.display();
+    let msg = e.to_string();
+    let msg = msg
+        .strip_prefix(&format!("{f}: "))
+        .unwrap_or(&msg)
+        .to_string();
+    let label = values
+        .iter()
+        .map(|(k, v)| format!("{k} = {v}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    // A refused value, or one of the wrong type, names its key as
+    // the scene does (stage[0].eps); the line numbers are those of
+    // the scene text made for the point, which mean nothing here.
+    let msg = match msg.rfind(" (line ") {
+        Some(k) if msg.ends_with(')') => msg[..k].to_string(),
+        _ => msg,
+    };
+    if ["system.", "stage", "initial", "output"]
+        .iter()
+        .any(|k| msg.starts_with(k))
+    {
+        anyhow!("{f}: point {index} ({label}): scene.{msg}")
+    } else {
+        anyhow!("{f}: point {index} ({label}): {msg}")
+    }
 }
 
 fn valid_name(s: &str) -> bool {
