@@ -4,7 +4,7 @@
 //! are fed in with `accumulate`, and `finish` consumes it and returns an
 //! immutable result, so a result can never be read before it is computed.
 //! Passes never mutate a configuration and know nothing of files: each
-//! says what its tables hold ([`pass::PASSES`], [`steady::output`], as
+//! says what its tables hold ([`registry::PASSES`], [`steady::output`], as
 //! [`Table`]s of typed columns), and the runner reads frames and writes
 //! those tables.
 //!
@@ -23,6 +23,7 @@ pub mod displacement;
 pub mod holes;
 pub mod pairs;
 pub mod pass;
+pub mod registry;
 pub mod slab;
 pub mod steady;
 pub mod surface;
@@ -36,7 +37,8 @@ pub use coordination::{Coordination, CoordinationFrame};
 pub use displacement::{DisplacementCorrelations, DisplacementParams, Displacements};
 pub use holes::{Hole, HoleFrame, HoleParams, Holes, SMALLEST_HOLE};
 pub use pairs::{PairDistributions, PairParams, Pairs};
-pub use pass::{BulkParams, FrameNeed, PASSES, Pass, Source, VolumeParams};
+pub use pass::{BulkParams, FrameNeed, Pass, Source, VolumeParams};
+pub use registry::PASSES;
 pub use slab::{BULK_MARGIN, Slab, SlabError};
 pub use steady::{
     SteadyRow, SteadyValue, block_average, default_window, inhomogeneous, mean_over_seeds,

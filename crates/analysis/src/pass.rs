@@ -1,19 +1,60 @@
-//! The registry of passes: each pass's identity (its name, the version of
-//! what it computes, the tables it fills, the parameters its result
-//! depends on), the stored frames it can use and its computation, in one
-//! [`Pass`] value. The runner keys every table on these and derives its
-//! command line, its plans and its dataset's tables from [`PASSES`]; adding
-//! a pass is its file of computation with its `Pass` and one line here.
+//! What a pass is: its identity (its name, the version of what it
+//! computes, the tables it fills, the parameters its result depends on),
+//! the stored frames it can use and its computation, in one [`Pass`]
+//! value. The runner keys every table on these and derives its command
+//! line, its plans and its dataset's tables from the list of every pass,
+//! [`crate::registry::PASSES`].
 //!
 //! Parameters are plain structs with a `Default` that says why each value
 //! is what it is, serialized into the key from the struct itself, so that a
 //! field added to a pass's parameters changes the key of its tables without
 //! anyone having to remember to.
 
-use crate::compute::{PassError, Progress};
 use crate::slab::BULK_MARGIN;
 use crate::table::PassOutput;
 use packing_core::Packing;
+
+/// Why a pass could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PassError {
+    /// A frame (or the cycle that ends at it) cannot be measured.
+    #[error("cycle {cycle}: {message}")]
+    Frame {
+        /// The cycle of the frame.
+        cycle: u64,
+        /// Why.
+        message: String,
+    },
+    /// The steady window holds no frame.
+    #[error("no frame from cycle {0} on")]
+    NoFrame(u64),
+    /// The steady window holds no pair of consecutive frames.
+    #[error("no cycle from {0} on")]
+    NoCycle(u64),
+    /// The frames are not a sequence the pass can correlate.
+    #[error("{0}")]
+    Sequence(String),
+}
+
+/// Progress on a pass's work, reported from worker threads. The runner's
+/// implementation draws a bar; [`Silent`] reports nothing.
+pub trait Progress: Sync {
+    /// Work of `total` units labelled `label` begins.
+    fn start(&self, label: &str, total: u64);
+    /// One more unit is done.
+    fn advance(&self);
+    /// The work is done.
+    fn finish(&self);
+}
+
+/// Progress that reports nothing (tests, library use).
+pub struct Silent;
+
+impl Progress for Silent {
+    fn start(&self, _: &str, _: u64) {}
+    fn advance(&self) {}
+    fn finish(&self) {}
+}
 
 /// A pass: what it is called and computes, and what from.
 pub struct Pass {
@@ -76,45 +117,6 @@ pub enum Source {
     /// The main tables of these passes, read back by the runner: the
     /// steady-state summary ([`crate::steady::output`]), which runs after them.
     Summary(&'static [&'static str]),
-}
-
-/// Every pass, in the order they run (the steady-state summary last, since
-/// it reads the others' tables).
-pub static PASSES: [&Pass; 9] = [
-    &crate::compute::VOLUME,
-    &crate::compute::COORDINATION,
-    &crate::compute::CONTACTS,
-    &crate::compute::PAIRS,
-    &crate::compute::DISPLACEMENT,
-    &crate::compute::HOLES,
-    &crate::compute::SURFACE,
-    &crate::compute::BRIDGES,
-    &crate::steady::PASS,
-];
-
-/// The pass of that name.
-pub fn by_name(name: &str) -> Option<&'static Pass> {
-    PASSES.iter().copied().find(|p| p.name == name)
-}
-
-/// A pass's place in the running order.
-pub fn rank(pass: &Pass) -> usize {
-    PASSES
-        .iter()
-        .position(|p| p.name == pass.name)
-        .unwrap_or(PASSES.len())
-}
-
-/// The passes whose tables the steady-state summary reads.
-pub fn summarized() -> Vec<&'static Pass> {
-    PASSES
-        .iter()
-        .flat_map(|p| match p.source {
-            Source::Summary(of) => of.to_vec(),
-            Source::Frames(_) => Vec::new(),
-        })
-        .filter_map(by_name)
-        .collect()
 }
 
 /// A parameter struct as the key of a pass's tables: a JSON object of its
@@ -204,25 +206,5 @@ mod tests {
         // A changed value changes it too.
         let wider = key(&crate::PairParams { bin: 0.05, ..p }, nothing());
         assert_ne!(now.to_string(), wider.to_string());
-    }
-
-    /// Names are unique, every pass has tables, no two passes write the
-    /// same table, and the summary reads passes that run before it.
-    #[test]
-    fn the_registry_is_consistent() {
-        let mut names: Vec<&str> = PASSES.iter().map(|p| p.name).collect();
-        names.sort();
-        names.dedup();
-        assert_eq!(names.len(), PASSES.len());
-        let mut tables: Vec<&str> = PASSES.iter().flat_map(|p| p.tables.to_vec()).collect();
-        let all = tables.len();
-        tables.sort();
-        tables.dedup();
-        assert_eq!(tables.len(), all);
-        let steady = by_name("steady").unwrap();
-        for p in summarized() {
-            assert!(rank(p) < rank(steady), "{}", p.name);
-        }
-        assert_eq!(summarized().len(), 5);
     }
 }

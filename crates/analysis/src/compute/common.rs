@@ -1,5 +1,5 @@
-//! What every pass's computation shares: its error, the
-//! progress it reports, a parallel map over frames in frame order, size
+//! What every pass's computation shares (its error and the progress it
+//! reports are the pass's, in [`crate::pass`]): a parallel map over frames in frame order, size
 //! histograms and the one-line steady mean. A leaf of `compute`.
 
 use crate::block_average;
@@ -9,47 +9,7 @@ use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::fmt::Display;
 
-/// Why a pass could not be computed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum PassError {
-    /// A frame (or the cycle that ends at it) cannot be measured.
-    #[error("cycle {cycle}: {message}")]
-    Frame {
-        /// The cycle of the frame.
-        cycle: u64,
-        /// Why.
-        message: String,
-    },
-    /// The steady window holds no frame.
-    #[error("no frame from cycle {0} on")]
-    NoFrame(u64),
-    /// The steady window holds no pair of consecutive frames.
-    #[error("no cycle from {0} on")]
-    NoCycle(u64),
-    /// The frames are not a sequence the pass can correlate.
-    #[error("{0}")]
-    Sequence(String),
-}
-
-/// Progress on a pass's work, reported from worker threads. The runner's
-/// implementation draws a bar; [`Silent`] reports nothing.
-pub trait Progress: Sync {
-    /// Work of `total` units labelled `label` begins.
-    fn start(&self, label: &str, total: u64);
-    /// One more unit is done.
-    fn advance(&self);
-    /// The work is done.
-    fn finish(&self);
-}
-
-/// Progress that reports nothing (tests, library use).
-pub struct Silent;
-
-impl Progress for Silent {
-    fn start(&self, _: &str, _: u64) {}
-    fn advance(&self) {}
-    fn finish(&self) {}
-}
+pub use crate::pass::{PassError, Progress, Silent};
 
 /// Runs `f` on every frame in parallel and returns the results in frame
 /// order (so whatever is summed from them has the same bits on any number

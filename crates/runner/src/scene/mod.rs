@@ -41,6 +41,7 @@ mod raw;
 mod rules;
 
 pub use raw::accepted_keys;
+pub use rules::{MAX_BATCH_SWEEPS, MIN_STEP};
 
 use anyhow::{Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
@@ -201,17 +202,6 @@ impl Scene {
         }
     }
 }
-
-/// The shortest Monte Carlo step a stage takes: a millionth of a diameter.
-/// Far shorter steps are lost in the rounding of the coordinates (1e-13 at
-/// a coordinate of 1000), so every downward trial would be accepted and
-/// the acceptance never fall below e.
-pub const MIN_STEP: f64 = 1e-6;
-
-/// The longest batch, in sweeps (N trials): a whole consolidation of the
-/// paper's takes some 4,000 sweeps (docs/accuracy.md), so a batch longer
-/// than this is a typing error, and one near `i64::MAX` would never end.
-pub const MAX_BATCH_SWEEPS: i64 = 10_000;
 
 /// Reads and validates a scene file.
 pub fn load(path: &Path) -> Result<Scene> {

@@ -3,8 +3,18 @@
 //! returns the value it admits, or why not, in words a user reads after
 //! `key = value: `.
 
-use super::{MAX_BATCH_SWEEPS, MIN_STEP};
 use shake_sim::consolidate::Scheme;
+
+/// The shortest Monte Carlo step a stage takes: a millionth of a diameter.
+/// Far shorter steps are lost in the rounding of the coordinates (1e-13 at
+/// a coordinate of 1000), so every downward trial would be accepted and
+/// the acceptance never fall below e.
+pub const MIN_STEP: f64 = 1e-6;
+
+/// The longest batch, in sweeps (N trials): a whole consolidation of the
+/// paper's takes some 4,000 sweeps (docs/accuracy.md), so a batch longer
+/// than this is a typing error, and one near `i64::MAX` would never end.
+pub const MAX_BATCH_SWEEPS: i64 = 10_000;
 
 /// Why a value is refused.
 pub(super) type Refusal = String;

@@ -13,8 +13,9 @@ pub fn pass_parser() -> impl clap::builder::TypedValueParser<Value = &'static Pa
     let names = analysis::PASSES
         .iter()
         .map(|p| clap::builder::PossibleValue::new(p.name).help(p.about));
-    clap::builder::PossibleValuesParser::new(names)
-        .map(|name: String| analysis::pass::by_name(&name).expect("a possible value names a pass"))
+    clap::builder::PossibleValuesParser::new(names).map(|name: String| {
+        analysis::registry::by_name(&name).expect("a possible value names a pass")
+    })
 }
 
 /// Everything a pass needs: the run, its frames (read once, when a pass

@@ -15,7 +15,7 @@
 
 use crate::commands::run::{Manifest, RunStatus, read_manifest};
 use crate::store::{self, keys};
-use analysis::{FrameNeed, Pass, Source, pass::summarized};
+use analysis::{FrameNeed, Pass, Source, registry::summarized};
 use anyhow::{Context, Result, anyhow, bail};
 use packing_core::Packing;
 use std::path::{Path, PathBuf};
@@ -135,7 +135,7 @@ fn open(dir: &Path, o: &Options) -> Result<Opened> {
         // A summary reads these tables: bring them up to date first.
         chosen.extend(summarized());
     }
-    chosen.sort_by_key(|p| analysis::pass::rank(p));
+    chosen.sort_by_key(|p| analysis::registry::rank(p));
     chosen.dedup();
     Ok(Opened {
         manifest,
@@ -300,7 +300,10 @@ fn input_of(pass: &Pass, ctx: &RunInputs) -> Result<String> {
     };
     // The keys of the tables it summarizes: fresh ones are computed first.
     let mut parts = Vec::new();
-    for p in of.iter().filter_map(|name| analysis::pass::by_name(name)) {
+    for p in of
+        .iter()
+        .filter_map(|name| analysis::registry::by_name(name))
+    {
         let md = store::read_metadata(&table_path(&ctx.dir, p.tables[0])).ok();
         let get = |k: &str| {
             md.as_ref()
