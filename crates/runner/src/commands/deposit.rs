@@ -2,7 +2,6 @@
 
 use crate::progress::Progress;
 use crate::store;
-use analysis::{BULK_MARGIN, Coordination, VolumeFraction, surface::surface_of};
 use anyhow::{Context, Result, bail};
 use packing_core::check::check_packing;
 use shake_sim::{DepositParams, deposit};
@@ -89,20 +88,14 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         rep.contacts,
         rep.on_base
     );
-    let surf = surface_of(&packing);
+    let m = analysis::measure_frame(0, &packing);
+    let surf = m.surface;
     println!(
         "surface: bed height z0 = {:.4}, width sigma^2 = {:.4} ({} squares)",
         surf.z0, surf.sigma2, surf.squares
     );
-    let mut vf = VolumeFraction::new(BULK_MARGIN);
-    let mut co = Coordination::new(BULK_MARGIN);
-    match vf
-        .accumulate(0, &packing)
-        .and_then(|_| co.accumulate(0, &packing))
-    {
-        Ok(()) => {
-            let v = vf.finish()[0];
-            let c = co.finish().remove(0);
+    match m.volume.and_then(|v| m.coordination.map(|c| (v, c))) {
+        Ok((v, c)) => {
             println!("bulk slab: {:.4} <= z < {:.4}", v.slab.lo, v.slab.hi);
             println!("bulk volume fraction phi = {:.4}", v.phi);
             let pn: Vec<String> = (0..c.histogram.len())

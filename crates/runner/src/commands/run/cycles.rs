@@ -4,7 +4,7 @@
 //! `cycles.parquet` are defined once, in [`CYCLE_COLUMNS`], for both.
 
 use crate::store::{self, batch_of, column};
-use analysis::{BULK_MARGIN, Coordination, Homogeneity, VolumeFraction, surface::surface_of};
+use analysis::Homogeneity;
 use anyhow::{Result, bail};
 use arrow::array::{
     Array, ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
@@ -51,17 +51,8 @@ pub(super) fn measure(
     p: &Packing,
     report: Option<CycleReport>,
 ) -> CycleRow {
-    let surf = surface_of(p);
-    let (v, c) = rayon::join(
-        || {
-            let mut v = VolumeFraction::new(BULK_MARGIN);
-            v.accumulate(cycle, p).ok().map(|_| v.finish()[0])
-        },
-        || {
-            let mut c = Coordination::new(BULK_MARGIN);
-            c.accumulate(cycle, p).ok().map(|_| c.finish().remove(0))
-        },
-    );
+    let m = analysis::measure_frame(cycle, p);
+    let (v, c) = (m.volume.ok(), m.coordination.ok());
     CycleRow {
         cycle,
         stage,
@@ -70,9 +61,9 @@ pub(super) fn measure(
         coordination_bulk: c.map(|c| c.mean),
         slab: v.map(|v| (v.slab.lo, v.slab.hi)),
         homogeneity: v.map(|v| v.homogeneity),
-        mutual_supports: p.mutual_support_pairs() as u64,
-        z0: surf.z0,
-        sigma2: surf.sigma2,
+        mutual_supports: m.mutual_supports,
+        z0: m.surface.z0,
+        sigma2: m.surface.sigma2,
         report,
     }
 }
