@@ -309,7 +309,8 @@ impl Reference {
             analysis == analysis_tables(&plain),
             "the hook changed a table"
         );
-        assert_eq!(analysis.len(), 14, "every table of every pass");
+        let tables: usize = analysis::PASSES.iter().map(|p| p.tables.len()).sum();
+        assert_eq!(analysis.len(), tables, "every table of every pass");
 
         let timings = timings_shape(&run.join("timings.parquet"));
         assert_eq!(timings.1, (1..=CYCLES).collect::<Vec<_>>());

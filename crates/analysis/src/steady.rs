@@ -19,7 +19,7 @@ pub const PASS: Pass = Pass {
     name: "steady",
     about: "Steady-state means with block-averaging error bars",
     version: VERSION,
-    tables: &["steady"],
+    tables: &["steady", "steady_profile", "hole_radius_density"],
     params: |from| {
         serde_json::json!({
             "from_cycle": from,
@@ -242,21 +242,46 @@ pub const PER_FRAME_INPUTS: [(&str, &[(&str, &str)]); 4] = [
     ("bridges", &[("pairs", "bridge_pairs")]),
 ];
 
-/// The `steady` table: every per-frame series (`per_frame`, in the order
-/// of [`PER_FRAME_INPUTS`], the first of them giving the frames' cycles),
-/// P(n) from `pn` and the hole statistics from `hole_radii` (see
-/// [`long_table_series`]), block-averaged from `from_cycle` on.
-pub fn output(
-    mut per_frame: Vec<Series>,
-    pn: &[(u64, u32, f64)],
-    hole_radii: &[(u64, f64)],
-    from_cycle: u64,
-) -> PassOutput {
+/// What the steady summary is computed from: the columns and rows of the
+/// other passes' tables that the runner reads back.
+#[derive(Debug, Clone, Default)]
+pub struct SteadyInputs {
+    /// Per-frame series of [`PER_FRAME_INPUTS`], the first giving the
+    /// frames' cycles.
+    pub per_frame: Vec<Series>,
+    /// `coordination_pn` rows: (cycle, n, fraction).
+    pub pn: Vec<(u64, u32, f64)>,
+    /// `holes` rows: (cycle, radius).
+    pub hole_radii: Vec<(u64, f64)>,
+    /// `volume_profile` rows: (cycle, z_lo, z_hi, phi).
+    pub profile: Vec<(u64, f64, f64, f64)>,
+    /// `volume` rows: (cycle, slab_lo, slab_hi).
+    pub slabs: Vec<(u64, f64, f64)>,
+}
+
+/// Bin width of the steady hole-radius density (in diameters): a twentieth
+/// of the range of hole radii in a packing of equal spheres (0.11 to 0.4).
+pub const HOLE_RADIUS_BIN: f64 = 0.005;
+
+/// The steady summary from the frames of cycle `from_cycle` on: `steady`
+/// (one row per quantity, [`summarize`]), `steady_profile` (phi of each
+/// layer of the height profile, averaged over the window, with the mean
+/// bulk slab) and `hole_radius_density` (the probability density of the
+/// radii of the window's holes, [`density`] in bins of
+/// [`HOLE_RADIUS_BIN`]).
+pub fn output(inputs: SteadyInputs, from_cycle: u64) -> PassOutput {
+    let SteadyInputs {
+        mut per_frame,
+        pn,
+        hole_radii,
+        profile,
+        slabs,
+    } = inputs;
     let cycles: Vec<u64> = per_frame
         .first()
         .map(|s| s.1.iter().map(|r| r.0).collect())
         .unwrap_or_default();
-    per_frame.extend(long_table_series(&cycles, pn, hole_radii));
+    per_frame.extend(long_table_series(&cycles, &pn, &hole_radii));
     let rows = summarize(&per_frame, from_cycle);
     let mut line = String::new();
     for r in rows
@@ -297,10 +322,84 @@ pub fn output(
             ),
         ],
     );
+    let radii: Vec<f64> = hole_radii
+        .iter()
+        .filter(|r| r.0 >= from_cycle)
+        .map(|r| r.1)
+        .collect();
     PassOutput {
-        tables: vec![table],
+        tables: vec![
+            table,
+            profile_table(&profile, &slabs, from_cycle),
+            density_table(&radii),
+        ],
         summary: format!("{line}from cycle {from_cycle}"),
     }
+}
+
+/// `steady_profile`: each layer's phi averaged over the frames from
+/// `from_cycle` on, in order of height, with the window's mean bulk slab.
+fn profile_table(
+    profile: &[(u64, f64, f64, f64)],
+    slabs: &[(u64, f64, f64)],
+    from_cycle: u64,
+) -> Table {
+    // Layers by their lower bound (the same bits in every frame).
+    let mut layers: std::collections::BTreeMap<u64, (f64, f64, f64, u64)> = Default::default();
+    for &(_, lo, hi, phi) in profile.iter().filter(|r| r.0 >= from_cycle) {
+        let e = layers.entry(lo.to_bits()).or_insert((lo, hi, 0.0, 0));
+        e.2 += phi;
+        e.3 += 1;
+    }
+    let mut rows: Vec<(f64, f64, f64, u64)> = layers
+        .into_values()
+        .map(|(lo, hi, sum, n)| (lo, hi, sum / n as f64, n))
+        .collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let window: Vec<&(u64, f64, f64)> = slabs.iter().filter(|s| s.0 >= from_cycle).collect();
+    let mean = |f: fn(&(u64, f64, f64)) -> f64| {
+        window.iter().map(|s| f(s)).sum::<f64>() / window.len().max(1) as f64
+    };
+    let (slab_lo, slab_hi) = (mean(|s| s.1), mean(|s| s.2));
+    Table::new(
+        "steady_profile",
+        vec![
+            ("z_lo", Column::F64(rows.iter().map(|r| r.0).collect())),
+            ("z_hi", Column::F64(rows.iter().map(|r| r.1).collect())),
+            ("phi", Column::F64(rows.iter().map(|r| r.2).collect())),
+            ("frames", Column::U64(rows.iter().map(|r| r.3).collect())),
+            ("slab_lo", Column::F64(vec![slab_lo; rows.len()])),
+            ("slab_hi", Column::F64(vec![slab_hi; rows.len()])),
+        ],
+    )
+}
+
+/// `hole_radius_density`: the density of `radii` per bin.
+fn density_table(radii: &[f64]) -> Table {
+    let d = density(radii, HOLE_RADIUS_BIN);
+    Table::new(
+        "hole_radius_density",
+        vec![
+            ("radius", Column::F64(d.iter().map(|p| p.0).collect())),
+            ("density", Column::F64(d.iter().map(|p| p.1).collect())),
+            ("bin", Column::F64(vec![HOLE_RADIUS_BIN; d.len()])),
+            ("holes", Column::U64(vec![radii.len() as u64; d.len()])),
+        ],
+    )
+}
+
+/// A normalized histogram (a probability density) of `values` in bins of
+/// `width` from 0: one point per non-empty bin, at its centre.
+pub fn density(values: &[f64], width: f64) -> Vec<(f64, f64)> {
+    let mut counts: std::collections::BTreeMap<i64, usize> = Default::default();
+    for &v in values.iter().filter(|v| v.is_finite()) {
+        *counts.entry((v / width).floor() as i64).or_insert(0) += 1;
+    }
+    let total = values.len().max(1) as f64;
+    counts
+        .into_iter()
+        .map(|(b, n)| ((b as f64 + 0.5) * width, n as f64 / (total * width)))
+        .collect()
 }
 
 #[cfg(test)]
@@ -408,5 +507,52 @@ mod tests {
         assert!(inhomogeneous(at(-0.0031, 0.001)));
         assert!(!inhomogeneous(at(0.0029, 0.001)));
         assert!(!inhomogeneous(at(0.1, 0.0)));
+    }
+
+    /// The profile averages each layer over the window's frames only, with
+    /// the window's mean slab; the density integrates to one over the
+    /// window's holes.
+    #[test]
+    fn the_steady_profile_and_hole_density_cover_the_window_only() {
+        let inputs = SteadyInputs {
+            per_frame: vec![("phi".into(), vec![(1, 0.5), (2, 0.6), (3, 0.7)])],
+            profile: vec![
+                (1, 0.0, 0.1, 9.0),
+                (2, 0.0, 0.1, 0.4),
+                (2, 0.1, 0.2, 0.5),
+                (3, 0.0, 0.1, 0.6),
+                (3, 0.1, 0.2, 0.7),
+            ],
+            slabs: vec![(1, 9.0, 9.0), (2, 2.0, 10.0), (3, 3.0, 12.0)],
+            hole_radii: vec![(1, 0.9), (2, 0.2012), (3, 0.2013), (3, 0.3)],
+            ..Default::default()
+        };
+        let out = output(inputs, 2);
+        let names: Vec<&str> = out.tables.iter().map(|t| t.name).collect();
+        assert_eq!(names, PASS.tables);
+        let col = |t: usize, name: &str| -> Vec<f64> {
+            match &out.tables[t]
+                .columns
+                .iter()
+                .find(|c| c.0 == name)
+                .unwrap()
+                .1
+            {
+                Column::F64(v) => v.clone(),
+                Column::U64(v) => v.iter().map(|&x| x as f64).collect(),
+                _ => panic!("{name}"),
+            }
+        };
+        assert_eq!(col(1, "z_lo"), [0.0, 0.1]);
+        assert!((col(1, "phi")[0] - 0.5).abs() < 1e-15);
+        assert!((col(1, "phi")[1] - 0.6).abs() < 1e-15);
+        assert_eq!(col(1, "slab_lo"), [2.5, 2.5]);
+        assert_eq!(col(1, "slab_hi"), [11.0, 11.0]);
+        // Three holes in the window, two in one bin.
+        let (r, d) = (col(2, "radius"), col(2, "density"));
+        assert_eq!(r.len(), 2);
+        let total: f64 = d.iter().map(|x| x * HOLE_RADIUS_BIN).sum();
+        assert!((total - 1.0).abs() < 1e-12, "{total}");
+        assert_eq!(col(2, "holes"), [3.0, 3.0]);
     }
 }

@@ -68,7 +68,13 @@ mod tests {
             );
         }
         let series = vec![("phi".to_string(), vec![(1, 0.5), (2, 0.7), (3, 0.6)])];
-        let steady = crate::steady::output(series, &[], &[], 2);
+        let steady = crate::steady::output(
+            crate::steady::SteadyInputs {
+                per_frame: series,
+                ..Default::default()
+            },
+            2,
+        );
         assert_eq!(steady.tables[0].name, crate::steady::PASS.tables[0]);
         assert!(
             steady.summary.starts_with("phi = 0.6500"),

@@ -44,10 +44,37 @@ pub(super) fn steady(ctx: &RunInputs) -> Result<PassOutput> {
         );
         radii.extend((0..b.num_rows()).map(|k| (c.value(k), r.value(k))));
     }
+    let mut profile = Vec::new();
+    let path = table_path(&ctx.dir, "volume_profile");
+    for b in &store::read_table(&path)?.1 {
+        let c = column::<UInt64Array>(&path, b, "cycle")?;
+        let (lo, hi, phi) = (
+            column::<Float64Array>(&path, b, "z_lo")?,
+            column::<Float64Array>(&path, b, "z_hi")?,
+            column::<Float64Array>(&path, b, "phi")?,
+        );
+        profile.extend(
+            (0..b.num_rows()).map(|k| (c.value(k), lo.value(k), hi.value(k), phi.value(k))),
+        );
+    }
+    let mut slabs = Vec::new();
+    let path = table_path(&ctx.dir, "volume");
+    for b in &store::read_table(&path)?.1 {
+        let c = column::<UInt64Array>(&path, b, "cycle")?;
+        let (lo, hi) = (
+            column::<Float64Array>(&path, b, "slab_lo")?,
+            column::<Float64Array>(&path, b, "slab_hi")?,
+        );
+        slabs.extend((0..b.num_rows()).map(|k| (c.value(k), lo.value(k), hi.value(k))));
+    }
     Ok(analysis::steady::output(
-        series,
-        &pn,
-        &radii,
+        analysis::steady::SteadyInputs {
+            per_frame: series,
+            pn,
+            hole_radii: radii,
+            profile,
+            slabs,
+        },
         ctx.from_cycle,
     ))
 }

@@ -35,9 +35,6 @@ impl Steady {
     }
 }
 
-/// Bin width of the hole-radius distribution (in diameters).
-pub const HOLE_RADIUS_BIN: f64 = 0.005;
-
 /// What one run gives: its figures and, for each left out, why.
 pub struct RunFigures {
     /// The figures drawn from the run's tables.
@@ -82,7 +79,7 @@ impl RunFigures {
 }
 
 /// What every figure of one run needs: the run, its name, its steady
-/// summary, the steady window and the window's name.
+/// summary and its window's name.
 struct Context<'a> {
     /// The run's folder.
     run: &'a Path,
@@ -90,20 +87,14 @@ struct Context<'a> {
     name: &'a str,
     /// The steady summary, if the run has one.
     steady: Option<Steady>,
-    /// The steady window (every frame without a steady table).
-    window: (f64, f64),
     /// The window's name in titles.
     when: String,
 }
 
 impl<'a> Context<'a> {
-    /// Loads the steady summary of `run` and derives its window.
+    /// Loads the steady summary of `run` and names its window.
     fn new(run: &'a Path, name: &'a str) -> Result<Context<'a>> {
         let steady = Steady::load(run)?;
-        // The steady window (every frame without a steady table) and its name.
-        let window = steady
-            .as_ref()
-            .map_or((0.0, f64::INFINITY), |s| (s.first, s.last));
         let when = steady
             .as_ref()
             .map_or("every frame".to_string(), |s| s.window());
@@ -111,7 +102,6 @@ impl<'a> Context<'a> {
             run,
             name,
             steady,
-            window,
             when,
         })
     }
@@ -280,77 +270,45 @@ impl<'a> Context<'a> {
         Ok(())
     }
 
-    /// The hole-radius distribution (Fig. 10), over the steady frames.
+    /// The steady hole-radius density (Fig. 10), as the steady pass stored it.
     fn hole_radii(&self, out: &mut RunFigures) -> Result<()> {
-        let (name, window, when) = (self.name, self.window, &self.when);
-        match Tab::load(&self.analysis("holes"))? {
+        let (name, when) = (self.name, &self.when);
+        match Tab::load(&self.analysis("hole_radius_density"))? {
             Some(t) => {
-                let (c, r) = (t.num("cycle")?, t.num("radius")?);
-                let radii: Vec<f64> = (0..c.len())
-                    .filter(|&k| c[k] >= window.0 && c[k] <= window.1)
-                    .map(|k| r[k])
+                let pts: Vec<(f64, f64)> = t
+                    .num("radius")?
+                    .into_iter()
+                    .zip(t.num("density")?)
                     .collect();
-                let pts = histogram(&radii, HOLE_RADIUS_BIN);
+                let holes = t.num("holes")?.first().copied().unwrap_or(0.0);
+                let bin = t.num("bin")?.first().copied().unwrap_or(f64::NAN);
                 out.figures.push(Figure::chart(
                     "hole_radii",
-                    format!("{name}: hole radii ({when}, {} holes)", radii.len()),
+                    format!("{name}: hole radii ({when}, {holes} holes)"),
                     "hole radius (diameters)",
-                    format!("probability density (bin {HOLE_RADIUS_BIN})"),
+                    format!("probability density (bin {bin})"),
                     vec![Series::line("", pts)],
                 ));
             }
-            None => out.missing("hole_radii", "holes"),
+            None => out.missing("hole_radii", "hole_radius_density"),
         }
         Ok(())
     }
 
-    /// The steady volume profile with the bulk slab marked (issue: is the
-    /// bulk homogeneous?).
+    /// The steady volume profile with the bulk slab marked (is the bulk
+    /// homogeneous?), as the steady pass stored it.
     fn volume_profile(&self, out: &mut RunFigures) -> Result<()> {
-        match (
-            Tab::load(&self.analysis("volume_profile"))?,
-            Tab::load(&self.analysis("volume"))?,
-        ) {
-            (Some(p), Some(v)) => out.figures.push(self.volume_profile_figure(&p, &v)?),
-            _ => out.missing("volume_profile", "volume_profile"),
-        }
-        Ok(())
-    }
-
-    /// The volume-profile figure from the `volume_profile` table `p` and
-    /// the `volume` table `v`.
-    fn volume_profile_figure(&self, p: &Tab, v: &Tab) -> Result<Figure> {
-        let (name, window, when) = (self.name, self.window, &self.when);
-        let inside = |c: f64| c >= window.0 && c <= window.1;
-        let (c, lo, hi, phi) = (
-            p.num("cycle")?,
-            p.num("z_lo")?,
-            p.num("z_hi")?,
-            p.num("phi")?,
-        );
-        let mut layers: BTreeMap<u64, (f64, f64, usize)> = BTreeMap::new();
-        for k in 0..c.len() {
-            if inside(c[k]) {
-                let e = layers
-                    .entry(lo[k].to_bits())
-                    .or_insert((0.5 * (lo[k] + hi[k]), 0.0, 0));
-                e.1 += phi[k];
-                e.2 += 1;
-            }
-        }
-        let mut pts: Vec<(f64, f64)> = layers
-            .values()
-            .map(|&(z, s, n)| (z, s / n as f64))
-            .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (vc, slo, shi) = (v.num("cycle")?, v.num("slab_lo")?, v.num("slab_hi")?);
-        let mean = |x: &[f64]| {
-            let s: Vec<f64> = (0..vc.len())
-                .filter(|&k| inside(vc[k]))
-                .map(|k| x[k])
-                .collect();
-            s.iter().sum::<f64>() / s.len().max(1) as f64
+        let (name, when) = (self.name, &self.when);
+        let Some(t) = Tab::load(&self.analysis("steady_profile"))? else {
+            out.missing("volume_profile", "steady_profile");
+            return Ok(());
         };
+        let (lo, hi, phi) = (t.num("z_lo")?, t.num("z_hi")?, t.num("phi")?);
+        let pts: Vec<(f64, f64)> = (0..lo.len())
+            .map(|k| (0.5 * (lo[k] + hi[k]), phi[k]))
+            .collect();
+        let first =
+            |col: &str| -> Result<f64> { Ok(t.num(col)?.first().copied().unwrap_or(f64::NAN)) };
         let slope = self
             .steady
             .as_ref()
@@ -359,10 +317,10 @@ impl<'a> Context<'a> {
                 format!(", slope {m:+.4} +/- {e:.4} per diameter")
             });
         let marks = vec![
-            (mean(&slo), format!("bulk slab{slope}")),
-            (mean(&shi), String::new()),
+            (first("slab_lo")?, format!("bulk slab{slope}")),
+            (first("slab_hi")?, String::new()),
         ];
-        Ok(Figure {
+        out.figures.push(Figure {
             name: "volume_profile".into(),
             title: format!("{name}: phi against height"),
             x_label: "height z (diameters)".into(),
@@ -372,7 +330,8 @@ impl<'a> Context<'a> {
                 log_x: false,
                 marks,
             },
-        })
+        });
+        Ok(())
     }
 
     /// The surface width over cycles.
@@ -440,18 +399,4 @@ fn box_length(run: &Path) -> Result<f64> {
         Some(m) => Ok(m.scene.box_length),
         None => bail!("{}: no manifest.json: not a run folder", run.display()),
     }
-}
-
-/// A normalized histogram (a probability density) of `values` in bins of
-/// `width` from 0: one point per non-empty bin, at its centre.
-pub fn histogram(values: &[f64], width: f64) -> Vec<(f64, f64)> {
-    let mut counts: BTreeMap<i64, usize> = BTreeMap::new();
-    for &v in values.iter().filter(|v| v.is_finite()) {
-        *counts.entry((v / width).floor() as i64).or_insert(0) += 1;
-    }
-    let total = values.len().max(1) as f64;
-    counts
-        .into_iter()
-        .map(|(b, n)| ((b as f64 + 0.5) * width, n as f64 / (total * width)))
-        .collect()
 }
