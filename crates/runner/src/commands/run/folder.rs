@@ -18,7 +18,7 @@ use std::sync::Arc;
 pub enum RunStatus {
     /// Cycles remain (or the run was killed): `powder run` resumes it.
     Running,
-    /// Every cycle is done and the tables are consolidated.
+    /// Every cycle is done and the tables are joined from their parts.
     Complete,
 }
 
@@ -171,7 +171,7 @@ pub(super) fn remove_leftovers(dir: &Path) -> Result<()> {
 }
 
 /// Joins the parts of each table into one file, in cycle order.
-pub(super) fn consolidate(dir: &Path, md: &dyn Fn(&str) -> Vec<(String, String)>) -> Result<()> {
+pub(super) fn join_parts(dir: &Path, md: &dyn Fn(&str) -> Vec<(String, String)>) -> Result<()> {
     for table in ["frames", "cycles", "timings"] {
         let mut batches: Vec<RecordBatch> = Vec::new();
         let mut first_part: Option<PathBuf> = None;

@@ -13,7 +13,7 @@
 //!   (`frames-<cycle>.parquet`, `cycles-<cycle>.parquet`,
 //!   `timings-<cycle>.parquet`); parts beyond the checkpoint are discarded on
 //!   resume.
-//! - `frames.parquet`, `cycles.parquet`, `timings.parquet`: the consolidated
+//! - `frames.parquet`, `cycles.parquet`, `timings.parquet`: the joined
 //!   tables, written once the last cycle is done, then the parts are removed.
 //!
 //! Each cycle draws from its own stream (seed, cycle), so a resumed run is
@@ -147,7 +147,7 @@ pub fn execute(
     if let Some(b) = bar {
         b.finish();
     }
-    consolidate(dir, &md)?;
+    join_parts(dir, &md)?;
     manifest.cycles_done = total;
     manifest.status = RunStatus::Complete;
     write_manifest(dir, &manifest, true)?;
