@@ -276,7 +276,6 @@ impl Circle {
             phi0,
             start: (cos_start, sin_start),
             sense: sigma,
-            tilt,
             ..
         } = *self;
         let reach_of_circle = rho + 1.0;
@@ -289,43 +288,7 @@ impl Circle {
         // is met before the natural end.
         let mut by_sines = psi_event <= SINES_ARC;
         let mut met = false;
-        if short_arc {
-            // The arc travelled, at most a half turn in practice, lies within
-            // half its chord of the chord's midpoint, and the whole circle
-            // within rho sqrt(e1_k^2 + e2_k^2) of m along each axis; only
-            // spheres within 1 of both can be met.
-            let end = self.point(cos_event, sin_event);
-            let mid = (p + end) * 0.5;
-            let r = 0.5 * (end - p).norm() + 1.0;
-            let reach = CONTACT_RANGE;
-            let half = |k: usize| rho * (e1[k] * e1[k] + e2[k] * e2[k]).sqrt() + reach;
-            let (hx, hy, hz) = (half(0), half(1), half(2));
-            scan.collect(
-                mid,
-                r,
-                false,
-                Vec3::new(
-                    (mid.x - r).max(m.x - hx),
-                    (mid.y - r).max(m.y - hy),
-                    (mid.z - r).max(m.z - hz),
-                ),
-                Vec3::new(
-                    (mid.x + r).min(m.x + hx),
-                    (mid.y + r).min(m.y + hy),
-                    (mid.z + r).min(m.z + hz),
-                ),
-            );
-        } else {
-            let (lo, hi) = (
-                Vec3::new(
-                    m.x - reach_of_circle,
-                    m.y - reach_of_circle,
-                    m.z - rho * tilt - 1.0,
-                ),
-                Vec3::new(m.x + reach_of_circle, m.y + reach_of_circle, p.z + 1.0),
-            );
-            scan.collect(m, reach_of_circle, false, lo, hi);
-        }
+        self.collect_candidates(scan, p, (cos_event, sin_event), short_arc);
         for &(id, q) in scan.cands.iter() {
             if scan.is_kept(&q) {
                 continue;
@@ -411,6 +374,66 @@ impl Circle {
             self.point(cos_event, sin_event)
         } else {
             self.at(psi_event * rho)
+        }
+    }
+
+    /// Collects into `scan` the spheres the arc from `p` could meet before
+    /// its far end `(cos_event, sin_event)`: near the chord of a short arc
+    /// (at most a half turn) and within reach of the whole circle along
+    /// each axis, or, for a longer arc, near the whole circle.
+    #[inline(always)]
+    fn collect_candidates(
+        &self,
+        scan: &mut Scan,
+        p: &Vec3,
+        (cos_event, sin_event): (f64, f64),
+        short_arc: bool,
+    ) {
+        let Circle {
+            centre: m,
+            radius: rho,
+            to_lowest: e1,
+            across: e2,
+            tilt,
+            ..
+        } = *self;
+        let reach_of_circle = rho + 1.0;
+        if short_arc {
+            // The arc travelled, at most a half turn in practice, lies within
+            // half its chord of the chord's midpoint, and the whole circle
+            // within rho sqrt(e1_k^2 + e2_k^2) of m along each axis; only
+            // spheres within 1 of both can be met.
+            let end = self.point(cos_event, sin_event);
+            let mid = (p + end) * 0.5;
+            let r = 0.5 * (end - p).norm() + 1.0;
+            let reach = CONTACT_RANGE;
+            let half = |k: usize| rho * (e1[k] * e1[k] + e2[k] * e2[k]).sqrt() + reach;
+            let (hx, hy, hz) = (half(0), half(1), half(2));
+            scan.collect(
+                mid,
+                r,
+                false,
+                Vec3::new(
+                    (mid.x - r).max(m.x - hx),
+                    (mid.y - r).max(m.y - hy),
+                    (mid.z - r).max(m.z - hz),
+                ),
+                Vec3::new(
+                    (mid.x + r).min(m.x + hx),
+                    (mid.y + r).min(m.y + hy),
+                    (mid.z + r).min(m.z + hz),
+                ),
+            );
+        } else {
+            let (lo, hi) = (
+                Vec3::new(
+                    m.x - reach_of_circle,
+                    m.y - reach_of_circle,
+                    m.z - rho * tilt - 1.0,
+                ),
+                Vec3::new(m.x + reach_of_circle, m.y + reach_of_circle, p.z + 1.0),
+            );
+            scan.collect(m, reach_of_circle, false, lo, hi);
         }
     }
 }

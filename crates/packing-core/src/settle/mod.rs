@@ -321,33 +321,13 @@ impl Settler {
                         self.project_resting(&mut p, t);
                         break Support::Spheres(ids);
                     }
-                    let e = if escapes.len() == 1 && escapes[0] == Vec3::zeros() {
-                        let a = TAU * tie.uniform();
-                        Vec3::new(a.cos(), a.sin(), 0.0)
-                    } else if escapes.len() == 1 {
-                        escapes[0]
-                    } else {
-                        let k = ((tie.uniform() * escapes.len() as f64) as usize)
-                            .min(escapes.len() - 1);
-                        escapes[k]
-                    };
+                    let e = pick_escape(escapes, tie);
                     (self.escape_face(&p, &e), e)
                 }
             };
             segments += 1;
             if segments > self.max_events {
-                let l = packing.bbox.length();
-                let q = p + Vec3::new(
-                    l * packing.image[i][0] as f64,
-                    l * packing.image[i][1] as f64,
-                    0.0,
-                );
-                return Err(SettleError::NoRest {
-                    sphere: i as u32,
-                    events: segments - 1,
-                    position: q.into(),
-                    contacts: self.contacts.iter().map(|c| c.id).collect(),
-                });
+                return Err(self.no_rest(packing, i, &p, segments - 1));
             }
             let next = self.segment(grid, i, &p, face, &dir);
             // A sphere still moving after RESCUE_AFTER events is caught at
@@ -383,6 +363,23 @@ impl Settler {
             displacement: moved.norm(),
             support,
         })
+    }
+
+    /// The error of sphere `i` still moving at `p` (wrapped) after `events`
+    /// events: where it is, unwrapped, and what it touches.
+    fn no_rest(&self, packing: &Packing, i: usize, p: &Vec3, events: usize) -> SettleError {
+        let l = packing.bbox.length();
+        let q = p + Vec3::new(
+            l * packing.image[i][0] as f64,
+            l * packing.image[i][1] as f64,
+            0.0,
+        );
+        SettleError::NoRest {
+            sphere: i as u32,
+            events,
+            position: q.into(),
+            contacts: self.contacts.iter().map(|c| c.id).collect(),
+        }
     }
 
     /// The contacts at the end of a segment, from the images it scanned.
@@ -503,6 +500,21 @@ impl Settler {
             Path::Meridian(meridian) => meridian.first_event(&mut scan, p),
             Path::Circle(circle) => circle.first_event(&mut scan, p),
         }
+    }
+}
+
+/// The horizontal escape a sphere in a degenerate equilibrium takes: any
+/// direction, drawn from `tie`, where every one is (a zero escape: an apex);
+/// the only one; or one of several, drawn from `tie`.
+fn pick_escape(escapes: &[Vec3], tie: &mut impl TieBreak) -> Vec3 {
+    if escapes.len() == 1 && escapes[0] == Vec3::zeros() {
+        let a = TAU * tie.uniform();
+        Vec3::new(a.cos(), a.sin(), 0.0)
+    } else if escapes.len() == 1 {
+        escapes[0]
+    } else {
+        let k = ((tie.uniform() * escapes.len() as f64) as usize).min(escapes.len() - 1);
+        escapes[k]
     }
 }
 
