@@ -27,12 +27,7 @@ pub fn default_deposit(run_id: &str) -> PathBuf {
 #[derive(Debug, Clone, Copy)]
 pub struct RunDir<'a>(pub &'a Path);
 
-impl<'a> RunDir<'a> {
-    /// The folder itself.
-    pub fn path(self) -> &'a Path {
-        self.0
-    }
-
+impl RunDir<'_> {
     /// `manifest.json`: the scene, the program, what is complete.
     pub fn manifest(self) -> PathBuf {
         self.0.join("manifest.json")
@@ -111,12 +106,7 @@ impl<'a> RunDir<'a> {
 #[derive(Debug, Clone, Copy)]
 pub struct DatasetDir<'a>(pub &'a Path);
 
-impl<'a> DatasetDir<'a> {
-    /// The folder itself.
-    pub fn path(self) -> &'a Path {
-        self.0
-    }
-
+impl DatasetDir<'_> {
     /// `sweep.toml`: the sweep file, as run.
     pub fn sweep_copy(self) -> PathBuf {
         self.0.join("sweep.toml")
