@@ -36,13 +36,13 @@ impl ContactFrame {
     /// The contacts of one frame ([`CellGrid::for_each_contact`]).
     pub fn of(cycle: u64, packing: &Packing, margin: f64) -> Result<Self, SlabError> {
         let slab = Slab::bulk(packing, margin)?;
-        let grid = CellGrid::from_positions(packing.bbox, 1.0, &packing.pos);
+        let grid = CellGrid::from_packing(packing);
         let mut offsets = Vec::with_capacity(packing.len() + 1);
         let mut ids = Vec::with_capacity(6 * packing.len());
         offsets.push(0);
         for (i, r) in packing.pos.iter().enumerate() {
             let start = ids.len();
-            grid.for_each_contact(*r, i as u32, |j, _, _| ids.push(j));
+            grid.for_each_contact(*r, packing.radius[i], i as u32, |j, _, _, _| ids.push(j));
             ids[start..].sort_unstable();
             offsets.push(ids.len() as u32);
         }

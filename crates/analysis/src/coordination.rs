@@ -30,11 +30,12 @@ impl CoordinationFrame {
 
 /// The number of contacts of every sphere, base included, from positions.
 pub fn contact_numbers(packing: &Packing) -> Vec<usize> {
-    let grid = CellGrid::from_positions(packing.bbox, 1.0, &packing.pos);
+    let grid = CellGrid::from_packing(packing);
     (0..packing.len())
         .map(|i| {
-            let mut n = usize::from(on_base(packing.pos[i].z));
-            grid.for_each_contact(packing.pos[i], i as u32, |_, _, _| n += 1);
+            let (p, r) = (packing.pos[i], packing.radius[i]);
+            let mut n = usize::from(on_base(p.z, r));
+            grid.for_each_contact(p, r, i as u32, |_, _, _, _| n += 1);
             n
         })
         .collect()

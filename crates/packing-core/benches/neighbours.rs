@@ -33,7 +33,7 @@ fn bench_neighbours(c: &mut Criterion) {
         b.iter(|| {
             let mut total = 0usize;
             for (i, q) in p.pos.iter().enumerate() {
-                grid.for_each_contact(*q, i as u32, |_, _, _| total += 1);
+                grid.for_each_contact(*q, 0.5, i as u32, |_, _, _, _| total += 1);
             }
             black_box(total)
         })

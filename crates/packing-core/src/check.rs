@@ -17,7 +17,8 @@ pub struct Overlap {
     pub i: u32,
     /// The second sphere, or `None` for the base.
     pub j: Option<u32>,
-    /// How far the pair is inside contact: `1 - distance`, or `1/2 - z`.
+    /// How far the pair is inside contact: the sum of the radii minus the
+    /// distance, or the radius minus `z`.
     pub depth: f64,
 }
 
@@ -34,7 +35,8 @@ pub struct CheckReport {
     pub overlaps: Vec<Overlap>,
     /// Spheres that are not stable, with their number of contacts.
     pub unstable: Vec<(u32, usize)>,
-    /// Largest `1 - distance` over all pairs closer than 1 (0 if none).
+    /// Largest sum of the radii minus the distance over all pairs closer
+    /// than that (0 if none).
     pub max_depth: f64,
     /// Non-finite positions.
     pub non_finite: Vec<u32>,
@@ -71,13 +73,14 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
     if !rep.non_finite.is_empty() {
         return rep;
     }
-    let grid = CellGrid::from_positions(packing.bbox, 1.0, &packing.pos);
+    let grid = CellGrid::from_packing(packing);
     let mut normals = Vec::new();
     for i in 0..packing.len() {
         let p = packing.pos[i];
+        let r = packing.radius[i];
         normals.clear();
-        grid.for_each_contact(p, i as u32, |j, q, d| {
-            let depth = 1.0 - d;
+        grid.for_each_contact(p, r, i as u32, |j, q, d, sigma| {
+            let depth = sigma - d;
             if depth > rep.max_depth {
                 rep.max_depth = depth;
             }
@@ -93,7 +96,7 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
             }
             normals.push((p - q).normalize());
         });
-        let base_depth = 0.5 - p.z;
+        let base_depth = r - p.z;
         if base_depth > OVERLAP_TOL {
             rep.overlaps.push(Overlap {
                 i: i as u32,
@@ -101,7 +104,7 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
                 depth: base_depth,
             });
         }
-        let on_base = on_base(p.z);
+        let on_base = on_base(p.z, r);
         if on_base {
             rep.on_base += 1;
         }

@@ -76,35 +76,52 @@ impl PeriodicBox {
     }
 }
 
-/// The centre distance out to which two spheres touch: `1 + CONTACT_TOL`.
-pub const CONTACT_RANGE: f64 = 1.0 + CONTACT_TOL;
+/// The radius of a sphere of the unit diameter: every sphere of a scene
+/// without sizes, and the length unit's half.
+pub const UNIT_RADIUS: f64 = 0.5;
 
-/// Whether two spheres whose centres are `d2` apart (the squared distance,
-/// any sign convention) touch, or overlap: `d2 <= CONTACT_RANGE^2`. The one
-/// contact rule of the workspace: the kernel, the checks and the passes all
-/// decide contacts with it, on squared distances, so they agree to the bit.
+/// The contact distance of two unit spheres, `0.5 + 0.5 = 1` exactly: what
+/// the Monte Carlo's schemes decide pairs with (they take unit spheres
+/// only, see `shake_sim::consolidate`).
+pub const UNIT_SIGMA: f64 = UNIT_RADIUS + UNIT_RADIUS;
+
+/// The centre distance out to which two spheres whose radii sum to `sigma`
+/// touch: `sigma + CONTACT_TOL`.
 #[inline]
-pub fn in_contact(d2: f64) -> bool {
-    d2 <= CONTACT_RANGE * CONTACT_RANGE
+pub fn contact_range(sigma: f64) -> f64 {
+    sigma + CONTACT_TOL
 }
 
-/// Whether two spheres whose centres are `d2` apart (squared) overlap:
-/// `d2 < 1`, exactly, with no tolerance. The rule of a trial move: the Monte
-/// Carlo (both schemes) and the dilation's lateral shifts refuse a move that
-/// would make it true, and spheres that touch (`d2 = 1`) do not overlap.
-/// Where [`in_contact`] decides what supports what, this decides what may
-/// move; the stored configurations are checked against
-/// [`crate::tolerance::OVERLAP_TOL`] besides.
+/// Whether two spheres whose radii sum to `sigma` and whose centres are
+/// `d2` apart (the squared distance) touch, or overlap:
+/// `d2 <= (sigma + CONTACT_TOL)^2`. The one contact rule of the workspace:
+/// the kernel, the checks and the passes all decide contacts with it, on
+/// squared distances, so they agree to the bit. (For unit spheres, sigma =
+/// 0.5 + 0.5 = 1 exactly.)
 #[inline]
-pub fn overlapping(d2: f64) -> bool {
-    d2 < 1.0
+pub fn in_contact(d2: f64, sigma: f64) -> bool {
+    let range = contact_range(sigma);
+    d2 <= range * range
 }
 
-/// Whether a sphere with centre height `z` touches (or overlaps) the base,
-/// which it touches at `z = 1/2`: `z <= 1/2 + CONTACT_TOL`.
+/// Whether two spheres whose radii sum to `sigma` and whose centres are
+/// `d2` apart (squared) overlap: `d2 < sigma^2`, exactly, with no
+/// tolerance. The rule of a trial move: the Monte Carlo (both schemes) and
+/// the dilation's lateral shifts refuse a move that would make it true, and
+/// spheres that touch (`d2 = sigma^2`) do not overlap. Where [`in_contact`]
+/// decides what supports what, this decides what may move; the stored
+/// configurations are checked against [`crate::tolerance::OVERLAP_TOL`]
+/// besides.
 #[inline]
-pub fn on_base(z: f64) -> bool {
-    z <= 0.5 + CONTACT_TOL
+pub fn overlapping(d2: f64, sigma: f64) -> bool {
+    d2 < sigma * sigma
+}
+
+/// Whether a sphere of radius `r` with centre height `z` touches (or
+/// overlaps) the base, which it touches at `z = r`: `z <= r + CONTACT_TOL`.
+#[inline]
+pub fn on_base(z: f64, r: f64) -> bool {
+    z <= r + CONTACT_TOL
 }
 
 #[cfg(test)]
@@ -132,12 +149,19 @@ mod tests {
 
     #[test]
     fn contact_predicates() {
-        assert!(in_contact(1.0));
-        assert!(in_contact(0.25));
-        assert!(in_contact((1.0 + 0.5 * CONTACT_TOL).powi(2)));
-        assert!(!in_contact((1.0 + 2.0 * CONTACT_TOL).powi(2)));
-        assert!(!in_contact(f64::NAN));
-        assert!(on_base(0.5) && on_base(0.4) && on_base(0.5 + 0.5 * CONTACT_TOL));
-        assert!(!on_base(0.5 + 2.0 * CONTACT_TOL));
+        for sigma in [1.0, 0.5 + 1.5, 0.35 + 0.6] {
+            let s2 = sigma * sigma;
+            assert!(in_contact(s2, sigma) && !overlapping(s2, sigma));
+            assert!(in_contact(0.25 * s2, sigma) && overlapping(0.25 * s2, sigma));
+            assert!(in_contact((sigma + 0.5 * CONTACT_TOL).powi(2), sigma));
+            assert!(!in_contact((sigma + 2.0 * CONTACT_TOL).powi(2), sigma));
+            assert!(!in_contact(f64::NAN, sigma) && !overlapping(f64::NAN, sigma));
+        }
+        // Unit spheres: sigma = 0.5 + 0.5 is 1 exactly, and so is its square.
+        assert_eq!(UNIT_RADIUS + UNIT_RADIUS, 1.0);
+        for r in [0.5, 1.5, 0.3] {
+            assert!(on_base(r, r) && on_base(0.8 * r, r) && on_base(r + 0.5 * CONTACT_TOL, r));
+            assert!(!on_base(r + 2.0 * CONTACT_TOL, r));
+        }
     }
 }

@@ -24,71 +24,378 @@
 //! the sequence of inserts and removals. Every move of a sphere must go
 //! through [`CellGrid::update`] to keep the copy exact.
 
-use crate::geometry::{CONTACT_RANGE, PeriodicBox, Vec3, in_contact, overlapping};
+use crate::geometry::{PeriodicBox, UNIT_SIGMA, Vec3, in_contact, overlapping};
+use level::Level;
 
-#[derive(Debug, Clone, Copy, Default)]
-struct Entry {
-    p: [f64; 3],
-    id: u32,
-}
+mod level;
 
-/// Spheres binned into cells, with a copy of their centres.
+/// The radius of the sphere the grid's callers reach for when they have
+/// no other: a sphere of the unit diameter, the spheres of every scene
+/// without sizes.
+const UNIT_RADIUS: f32 = 0.5;
+
+/// Spheres binned into cells by bands of radii, with a copy of their centres
+/// and radii.
+///
+/// **Levels.** Each level holds one band of radii in cells at least twice
+/// its largest radius wide: a bed of equal spheres has one level, a bed
+/// whose radii span more than a factor of two has one level per factor of
+/// two. A query box is the region where the centre of a sphere of the
+/// smallest band ([`CellGrid::base_radius`]) may lie to matter; a larger
+/// band's spheres are looked for in it grown by how much larger they are.
+/// So a small sphere's query reads 3 x 3 x 3 cells of small spheres and a
+/// few cells of large ones, where a single grid sized for the largest
+/// sphere would read its whole neighbourhood in cells a large sphere wide.
 #[derive(Debug, Clone)]
 pub struct CellGrid {
-    l: f64,
-    nx: usize,
-    hx: f64,
-    /// `1 / hx` and the inverse layer height: cell indices come from products, which are as
-    /// monotone as quotients and much cheaper. Every index, stored or
-    /// queried, is computed the same way, so boxes and entries agree.
-    inv_hx: f64,
-    inv_hz: f64,
-    /// Layers each column's layer table covers.
-    nz_cap: usize,
-    /// Layers in use (highest occupied layer + 1, at least).
-    nz: usize,
-    /// Entries each column has room for; doubled when one column fills.
-    col_cap: usize,
-    /// `entries[col * col_cap + k]` for `k < len(col)`, ordered by layer.
-    entries: Vec<Entry>,
-    /// `first[col * (nz_cap + 1) + iz]`: index in the column of its first
-    /// entry in layer `iz` or above; `first[.. + nz_cap]` is the column's length.
-    first: Vec<u32>,
-    /// `col * nz_cap + iz` of each id, or `u32::MAX` when not in the grid.
-    cell_of: Vec<u32>,
-    /// An upper bound on the highest centre in each (x, y) column.
-    column_top: Vec<f64>,
-    /// The largest `column_top` of the 3 x 3 columns around each column: the
-    /// answer of [`CellGrid::top_near`] in one load for squares no wider than
-    /// a cell, which is what every drop and every fall asks.
-    block_top: Vec<f64>,
+    levels: Vec<Level>,
+    /// The largest radius of each level's band.
+    radius: Vec<f64>,
+    /// How much larger each level's largest radius is than level 0's: by
+    /// how much its query boxes grow.
+    growth: Vec<f64>,
+    /// Level of each id inserted (`u8::MAX` for an id never inserted).
+    level_of: Vec<u8>,
+    /// Whether every sphere ever inserted has the unit diameter.
+    all_unit: bool,
 }
 
-const ABSENT: u32 = u32::MAX;
-
-/// `floor(x)` as an integer. The baseline x86-64 target has no rounding
-/// instruction, so `f64::floor` is a library call; cell indices need only
-/// this truncation and its correction for negative values.
-#[inline]
-fn floor_index(x: f64) -> i64 {
-    let t = x as i64;
-    if (t as f64) > x { t - 1 } else { t }
+/// Each level's band of radii: the largest radius of each factor-of-two
+/// band above the smallest radius that `radii` hold.
+fn bands(radii: impl Iterator<Item = f64>) -> Vec<f64> {
+    let radii: Vec<f64> = radii.collect();
+    let smallest = radii.iter().copied().fold(f64::INFINITY, f64::min);
+    if !smallest.is_finite() {
+        return vec![UNIT_RADIUS as f64];
+    }
+    let mut largest: Vec<f64> = Vec::new();
+    for &r in &radii {
+        let k = band_of(r, smallest);
+        if largest.len() <= k {
+            largest.resize(k + 1, 0.0);
+        }
+        largest[k] = largest[k].max(r);
+    }
+    largest.retain(|&r| r > 0.0);
+    largest
 }
 
-/// A cell index wrapped into `[0, n)`, with the number of periods removed.
-/// Query boxes reach at most a few cells past the period, so the common case
-/// needs no division.
-#[inline]
-fn wrap_index(i: i64, n: i64) -> (usize, f64) {
-    if (0..n).contains(&i) {
-        (i as usize, 0.0)
-    } else if (n..2 * n).contains(&i) {
-        ((i - n) as usize, 1.0)
-    } else if (-n..0).contains(&i) {
-        ((i + n) as usize, -1.0)
-    } else {
-        let w = i.rem_euclid(n);
-        (w as usize, ((i - w) / n) as f64)
+/// The factor-of-two band of `r` above `smallest`.
+fn band_of(r: f64, smallest: f64) -> usize {
+    let mut k = 0;
+    let mut edge = 2.0 * smallest;
+    while r > edge {
+        k += 1;
+        edge *= 2.0;
+    }
+    k
+}
+
+impl CellGrid {
+    /// An empty grid over `bbox` whose cells are at least `min_cell` wide,
+    /// for spheres of diameter up to `min_cell` (one level).
+    pub fn new(bbox: PeriodicBox, min_cell: f64) -> Self {
+        Self::with_bands(bbox, &[0.5 * min_cell])
+    }
+
+    /// An empty grid over `bbox` for spheres of the radii `radii` holds
+    /// (others up to the largest of them fit too).
+    pub fn for_radii(bbox: PeriodicBox, radii: impl Iterator<Item = f64>) -> Self {
+        Self::with_bands(bbox, &bands(radii))
+    }
+
+    fn with_bands(bbox: PeriodicBox, radius: &[f64]) -> Self {
+        Self {
+            levels: radius.iter().map(|&r| Level::new(bbox, 2.0 * r)).collect(),
+            radius: radius.to_vec(),
+            growth: radius.iter().map(|&r| r - radius[0]).collect(),
+            level_of: Vec::new(),
+            all_unit: true,
+        }
+    }
+
+    /// A grid holding every sphere of `pos` (wrapped positions), as spheres
+    /// of diameter `min_cell`: the grid of the passes that ask for distances
+    /// between centres, not for contacts.
+    pub fn from_positions(bbox: PeriodicBox, min_cell: f64, pos: &[Vec3]) -> Self {
+        let mut g = Self::new(bbox, min_cell);
+        let r = (0.5 * min_cell) as f32;
+        g.reserve_height(pos.iter().map(|p| p.z).fold(0.0, f64::max));
+        for (i, p) in pos.iter().enumerate() {
+            g.insert(i as u32, p, r);
+        }
+        g
+    }
+
+    /// A grid holding every sphere of `packing` with its radius.
+    pub fn from_packing(packing: &crate::Packing) -> Self {
+        let mut g = Self::for_radii(packing.bbox, packing.radius.iter().copied());
+        g.reserve_height(packing.max_height());
+        for (i, p) in packing.pos.iter().enumerate() {
+            g.insert(i as u32, p, packing.radius[i] as f32);
+        }
+        g
+    }
+
+    /// The largest radius of the smallest band: query boxes are grown by
+    /// a moving sphere's radius plus this.
+    #[inline]
+    pub fn base_radius(&self) -> f64 {
+        self.radius[0]
+    }
+
+    /// Whether every sphere the grid was given has the unit diameter (the
+    /// settle kernel and the contact finder then take the arithmetic of
+    /// unit spheres).
+    #[inline]
+    pub fn all_unit(&self) -> bool {
+        self.all_unit
+    }
+
+    /// The largest radius the grid holds spheres of.
+    pub fn largest_radius(&self) -> f64 {
+        *self.radius.last().expect("a grid has a level")
+    }
+
+    /// Makes room for centres up to height `z` at once, so that a grid
+    /// filled from the bottom up (a deposit) is not laid out again and again
+    /// as it grows.
+    pub fn reserve_height(&mut self, z: f64) {
+        for level in &mut self.levels {
+            level.reserve_height(z);
+        }
+    }
+
+    /// The height of a layer of cells of the smallest band.
+    pub fn layer_height(&self) -> f64 {
+        self.levels[0].layer_height()
+    }
+
+    /// The bottom of the layer of cells of the smallest band holding height
+    /// `z` (0 for the lowest layer, which also holds every centre below 0).
+    pub fn layer_floor(&self, z: f64) -> f64 {
+        self.levels[0].layer_floor(z)
+    }
+
+    fn level_for(&self, r: f32) -> usize {
+        let r = r as f64;
+        self.radius.iter().position(|&b| r <= b).unwrap_or_else(|| {
+            panic!(
+                "a sphere of radius {r} in a grid built for radii up to {}",
+                self.largest_radius()
+            )
+        })
+    }
+
+    /// Adds sphere `id` of radius `r` at wrapped position `p`. The radius
+    /// must be at most [`CellGrid::largest_radius`].
+    pub fn insert(&mut self, id: u32, p: &Vec3, r: f32) {
+        self.all_unit &= r == UNIT_RADIUS;
+        let k = self.level_for(r);
+        let i = id as usize;
+        if self.level_of.len() <= i {
+            self.level_of.resize(i + 1, u8::MAX);
+        }
+        self.level_of[i] = k as u8;
+        self.levels[k].insert(id, p, r);
+    }
+
+    /// Removes sphere `id`, if present.
+    pub fn remove(&mut self, id: u32) {
+        if let Some(&k) = self.level_of.get(id as usize)
+            && k != u8::MAX
+        {
+            self.levels[k as usize].remove(id);
+        }
+    }
+
+    /// Puts sphere `id` of radius `r` at wrapped position `p`, whether it is
+    /// in the grid or not. Every move of a sphere must go through here or
+    /// [`CellGrid::update`] to keep the grid's copy exact.
+    #[inline]
+    pub fn put(&mut self, id: u32, p: &Vec3, r: f32) {
+        self.all_unit &= r == UNIT_RADIUS;
+        let k = self.level_for(r);
+        let i = id as usize;
+        if self.level_of.len() <= i {
+            self.level_of.resize(i + 1, u8::MAX);
+        }
+        let old = self.level_of[i];
+        if old != u8::MAX && old as usize != k {
+            self.levels[old as usize].remove(id);
+        }
+        self.level_of[i] = k as u8;
+        self.levels[k].update(id, p, Some(r));
+    }
+
+    /// Moves sphere `id`, which is in the grid, to wrapped position `p`.
+    #[inline]
+    pub fn update(&mut self, id: u32, p: &Vec3) {
+        let k = self.level_of[id as usize] as usize;
+        self.levels[k].update(id, p, None);
+    }
+
+    /// An upper bound on the highest centre of the smallest band whose
+    /// column overlaps the horizontal square `[x - r, x + r] x [y - r, y + r]`
+    /// (unwrapped), or negative infinity if those columns are empty.
+    pub fn top_near(&self, x: f64, y: f64, r: f64) -> f64 {
+        self.levels[0].top_near(x, y, r)
+    }
+
+    /// A height above which a sphere of radius `r` at `(x, y)` touches
+    /// nothing in the grid (to within the contact tolerance, which the
+    /// caller adds): over each level, the top of its centres within reach
+    /// horizontally, plus `r` and the level's largest radius.
+    #[inline]
+    pub fn clear_height(&self, x: f64, y: f64, r: f64) -> f64 {
+        let mut top = f64::NEG_INFINITY;
+        for (level, &rk) in self.levels.iter().zip(&self.radius) {
+            let reach = r + rk;
+            top = top.max(level.top_near(x, y, reach) + reach);
+        }
+        top
+    }
+
+    /// Calls `f(id, centre, radius)` for every sphere image whose cell meets
+    /// the box `[lo, hi]` (unwrapped coordinates), a larger band's in the box
+    /// grown by how much larger its spheres are (see [`CellGrid`]); `centre`
+    /// is the image's centre in the frame of the box. Candidates only:
+    /// filter by distance.
+    #[inline(always)]
+    pub fn for_each_in_box(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32, Vec3, f64)) {
+        self.find_in_box(lo, hi, |id, q, r| {
+            f(id, q, r);
+            false
+        });
+    }
+
+    /// Like [`CellGrid::for_each_in_box`], but stops at the first image for
+    /// which `f` returns true, and says whether there was one.
+    #[inline(always)]
+    pub fn find_in_box(
+        &self,
+        lo: Vec3,
+        hi: Vec3,
+        mut f: impl FnMut(u32, Vec3, f64) -> bool,
+    ) -> bool {
+        self.levels[0].find_in_box(lo, hi, &mut f)
+            || (self.levels.len() > 1 && self.find_in_larger(lo, hi, &mut f))
+    }
+
+    /// [`CellGrid::find_in_box`] over the larger bands: out of line and
+    /// through a dynamic call, so that the hot loop over the smallest band
+    /// is inlined once per query, and the larger bands (few spheres) cost
+    /// a call per sphere.
+    #[inline(never)]
+    fn find_in_larger(
+        &self,
+        lo: Vec3,
+        hi: Vec3,
+        f: &mut dyn FnMut(u32, Vec3, f64) -> bool,
+    ) -> bool {
+        for (level, &g) in self.levels.iter().zip(&self.growth).skip(1) {
+            let grow = Vec3::repeat(g);
+            if level.find_in_box(lo - grow, hi + grow, &mut *f) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The number of levels (bands of radii).
+    pub fn levels(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Like [`CellGrid::for_each_in_box`] over the smallest band alone.
+    #[inline(always)]
+    pub fn for_each_in_base_box(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32, Vec3, f64)) {
+        self.levels[0].find_in_box(lo, hi, |id, q, r| {
+            f(id, q, r);
+            false
+        });
+    }
+
+    /// Like [`CellGrid::for_each_in_box`] over the larger bands alone (each
+    /// in the box grown for it).
+    #[inline]
+    pub fn for_each_in_larger_boxes(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32, Vec3, f64)) {
+        if self.levels.len() > 1 {
+            self.find_in_larger(lo, hi, &mut |id, q, r| {
+                f(id, q, r);
+                false
+            });
+        }
+    }
+
+    /// Whether a sphere of radius `r` at `c` would overlap any sphere image
+    /// other than `skip` ([`overlapping`]): the overlap test of the
+    /// dilation's shifts.
+    #[inline]
+    pub fn overlaps_any(&self, c: Vec3, r: f64, skip: u32) -> bool {
+        let d = Vec3::repeat(r + self.base_radius());
+        self.find_in_box(c - d, c + d, |id, q, rq| {
+            id != skip && overlapping((q - c).norm_squared(), r + rq)
+        })
+    }
+
+    /// The contact finder: calls `f(id, centre, distance, sigma)` for every
+    /// sphere image other than `skip` in contact with a sphere of radius `r`
+    /// at `c` (unwrapped; [`in_contact`] at `sigma`, the sum of the radii),
+    /// with the image's centre in the frame of `c`. Every contact of the
+    /// workspace is found here or decided by `in_contact` on candidates the
+    /// kernel already holds.
+    #[inline]
+    pub fn for_each_contact(
+        &self,
+        c: Vec3,
+        r: f64,
+        skip: u32,
+        mut f: impl FnMut(u32, Vec3, f64, f64),
+    ) {
+        if r == UNIT_RADIUS as f64 && self.all_unit {
+            // Unit spheres: one contact distance, 1.
+            let d = Vec3::repeat(crate::geometry::contact_range(UNIT_SIGMA));
+            self.for_each_in_base_box(c - d, c + d, |id, q, _| {
+                let s2 = (q - c).norm_squared();
+                if in_contact(s2, UNIT_SIGMA) && id != skip {
+                    f(id, q, s2.sqrt(), UNIT_SIGMA);
+                }
+            });
+        } else {
+            let d = Vec3::repeat(crate::geometry::contact_range(r + self.base_radius()));
+            self.for_each_in_box(c - d, c + d, |id, q, rq| {
+                let s2 = (q - c).norm_squared();
+                let sigma = r + rq;
+                if in_contact(s2, sigma) && id != skip {
+                    f(id, q, s2.sqrt(), sigma);
+                }
+            });
+        }
+    }
+
+    /// Calls `f(id, centre, distance)` for every sphere image whose centre
+    /// is within distance `r` of `c` (unwrapped), with the image's centre in
+    /// the frame of `c`.
+    #[inline]
+    pub fn for_each_within(&self, c: Vec3, r: f64, mut f: impl FnMut(u32, Vec3, f64)) {
+        let r2 = r * r;
+        let d = Vec3::new(r, r, r);
+        let mut within = |id, q: Vec3, _| {
+            let s2 = (q - c).norm_squared();
+            if s2 <= r2 {
+                f(id, q, s2.sqrt());
+            }
+            false
+        };
+        self.levels[0].find_in_box(c - d, c + d, &mut within);
+        for level in self.levels.iter().skip(1) {
+            level.find_in_box(
+                c - d,
+                c + d,
+                &mut within as &mut dyn FnMut(u32, Vec3, f64) -> bool,
+            );
+        }
     }
 }
 
@@ -130,386 +437,6 @@ impl GridSize {
     /// quarter more layers than it uses).
     pub fn codes_fit(&self) -> bool {
         self.columns * self.layers * 1.25 < u32::MAX as f64
-    }
-}
-
-impl CellGrid {
-    /// An empty grid over `bbox` whose cells are at least `min_cell` wide.
-    pub fn new(bbox: PeriodicBox, min_cell: f64) -> Self {
-        let l = bbox.length();
-        let nx = ((l / min_cell).floor() as usize).max(1);
-        let mut g = Self {
-            l,
-            nx,
-            hx: l / nx as f64,
-            inv_hx: 1.0 / (l / nx as f64),
-            inv_hz: 1.0 / min_cell,
-            nz_cap: 0,
-            nz: 0,
-            col_cap: 0,
-            entries: Vec::new(),
-            first: vec![0; nx * nx],
-            cell_of: Vec::new(),
-            column_top: vec![f64::NEG_INFINITY; nx * nx],
-            block_top: vec![f64::NEG_INFINITY; nx * nx],
-        };
-        g.grow_layers(8);
-        g
-    }
-
-    /// A grid holding every sphere of `pos` (wrapped positions).
-    pub fn from_positions(bbox: PeriodicBox, min_cell: f64, pos: &[Vec3]) -> Self {
-        let mut g = Self::new(bbox, min_cell);
-        let top = pos.iter().map(|p| p.z).fold(0.0, f64::max);
-        g.grow_layers(g.layer_of(top) + 1);
-        for (i, p) in pos.iter().enumerate() {
-            g.insert(i as u32, p);
-        }
-        g
-    }
-
-    /// Makes room for centres up to height `z` at once, so that a grid
-    /// filled from the bottom up (a deposit) is not laid out again and again
-    /// as it grows.
-    pub fn reserve_height(&mut self, z: f64) {
-        self.grow_layers(self.layer_of(z) + 1);
-    }
-
-    /// The height of a layer of cells.
-    pub fn layer_height(&self) -> f64 {
-        1.0 / self.inv_hz
-    }
-
-    /// The bottom of the layer of cells holding height `z` (0 for the lowest
-    /// layer, which also holds every centre below 0).
-    pub fn layer_floor(&self, z: f64) -> f64 {
-        self.layer_of(z) as f64 * self.layer_height()
-    }
-
-    #[inline]
-    fn layer_of(&self, z: f64) -> usize {
-        if z > 0.0 {
-            (z * self.inv_hz) as usize
-        } else {
-            0
-        }
-    }
-
-    #[inline]
-    fn column_of(&self, p: &Vec3) -> usize {
-        // Wrapped positions are in [0, L); the clamp guards the last ulp.
-        let ix = ((p.x * self.inv_hx) as usize).min(self.nx - 1);
-        let iy = ((p.y * self.inv_hx) as usize).min(self.nx - 1);
-        iy * self.nx + ix
-    }
-
-    /// Raises the top of column `col` to `z`, and the block tops around it.
-    fn raise_top(&mut self, col: usize, z: f64) {
-        if z <= self.column_top[col] {
-            return;
-        }
-        self.column_top[col] = z;
-        let n = self.nx;
-        let (ix, iy) = (col % n, col / n);
-        let around = |i: usize| {
-            [
-                if i == 0 { n - 1 } else { i - 1 },
-                i,
-                if i + 1 == n { 0 } else { i + 1 },
-            ]
-        };
-        for y in around(iy) {
-            for x in around(ix) {
-                let b = &mut self.block_top[y * n + x];
-                *b = b.max(z);
-            }
-        }
-    }
-
-    /// The layer table of column `col`.
-    #[inline]
-    fn layer_starts(&self, col: usize) -> &[u32] {
-        let w = self.nz_cap + 1;
-        &self.first[col * w..(col + 1) * w]
-    }
-
-    /// Makes the layer tables cover at least `layers` layers. Entries do not
-    /// move; only the tables and the cell codes are re-laid out.
-    fn grow_layers(&mut self, layers: usize) {
-        if layers <= self.nz_cap {
-            return;
-        }
-        // Grow by a quarter at least: re-layouts stay rare and few layers idle.
-        let new_cap = layers.max(self.nz_cap + self.nz_cap / 4).max(8);
-        let ncol = self.nx * self.nx;
-        let (w_old, w_new) = (self.nz_cap + 1, new_cap + 1);
-        let mut first = vec![0u32; ncol * w_new];
-        for col in 0..ncol {
-            let old = &self.first[col * w_old..(col + 1) * w_old];
-            let len = old[self.nz_cap];
-            let new = &mut first[col * w_new..(col + 1) * w_new];
-            new[..w_old].copy_from_slice(old);
-            new[w_old..].fill(len);
-        }
-        for c in self.cell_of.iter_mut().filter(|c| **c != ABSENT) {
-            let (col, iz) = (*c as usize / self.nz_cap, *c as usize % self.nz_cap);
-            *c = (col * new_cap + iz) as u32;
-        }
-        self.first = first;
-        self.nz_cap = new_cap;
-        if self.col_cap < 2 * new_cap {
-            // About 1.1 centres per unit cell in a dense packing: two per
-            // layer leaves room; a column that still fills doubles the room.
-            self.grow_columns(2 * new_cap);
-        }
-    }
-
-    /// Gives every column room for `cap` entries.
-    fn grow_columns(&mut self, cap: usize) {
-        let ncol = self.nx * self.nx;
-        let mut entries = vec![Entry::default(); ncol * cap];
-        for col in 0..ncol {
-            let len = self.layer_starts(col)[self.nz_cap] as usize;
-            entries[col * cap..col * cap + len]
-                .copy_from_slice(&self.entries[col * self.col_cap..col * self.col_cap + len]);
-        }
-        self.entries = entries;
-        self.col_cap = cap;
-    }
-
-    /// Adds sphere `id` at wrapped position `p`.
-    pub fn insert(&mut self, id: u32, p: &Vec3) {
-        let iz = self.layer_of(p.z);
-        self.grow_layers(iz + 1);
-        self.nz = self.nz.max(iz + 1);
-        let col = self.column_of(p);
-        let w = self.nz_cap + 1;
-        let len = self.first[col * w + self.nz_cap] as usize;
-        if len == self.col_cap {
-            self.grow_columns(2 * self.col_cap);
-        }
-        // At the end of its cell's run: the entries of the layers above move
-        // up by one.
-        let at = self.first[col * w + iz + 1] as usize;
-        let base = col * self.col_cap;
-        self.entries
-            .copy_within(base + at..base + len, base + at + 1);
-        self.entries[base + at] = Entry {
-            p: [p.x, p.y, p.z],
-            id,
-        };
-        for f in &mut self.first[col * w + iz + 1..(col + 1) * w] {
-            *f += 1;
-        }
-        let i = id as usize;
-        if self.cell_of.len() <= i {
-            self.cell_of.resize(i + 1, ABSENT);
-        }
-        self.cell_of[i] = (col * self.nz_cap + iz) as u32;
-        self.raise_top(col, p.z);
-    }
-
-    /// The column, layer and index in the column of sphere `id`, if present.
-    fn find(&self, id: u32) -> Option<(usize, usize, usize)> {
-        let c = *self.cell_of.get(id as usize)?;
-        if c == ABSENT {
-            return None;
-        }
-        let (col, iz) = (c as usize / self.nz_cap, c as usize % self.nz_cap);
-        let f = self.layer_starts(col);
-        let base = col * self.col_cap;
-        let (a, b) = (f[iz] as usize, f[iz + 1] as usize);
-        let k = self.entries[base + a..base + b]
-            .iter()
-            .position(|e| e.id == id)
-            .expect("a sphere in the grid is in its cell's run");
-        Some((col, iz, a + k))
-    }
-
-    /// Removes sphere `id`, if present.
-    pub fn remove(&mut self, id: u32) {
-        let Some((col, iz, k)) = self.find(id) else {
-            return;
-        };
-        self.cell_of[id as usize] = ABSENT;
-        let w = self.nz_cap + 1;
-        let base = col * self.col_cap;
-        let end = self.first[col * w + iz + 1] as usize;
-        let len = self.first[col * w + self.nz_cap] as usize;
-        // The cell's last entry fills the gap; the layers above move down.
-        self.entries[base + k] = self.entries[base + end - 1];
-        self.entries
-            .copy_within(base + end..base + len, base + end - 1);
-        for f in &mut self.first[col * w + iz + 1..(col + 1) * w] {
-            *f -= 1;
-        }
-    }
-
-    /// Moves sphere `id` to wrapped position `p`.
-    pub fn update(&mut self, id: u32, p: &Vec3) {
-        let iz = self.layer_of(p.z);
-        let col = self.column_of(p);
-        if iz < self.nz_cap
-            && self.cell_of.get(id as usize).copied() == Some((col * self.nz_cap + iz) as u32)
-        {
-            let (_, _, k) = self.find(id).expect("the sphere is in the grid");
-            self.entries[col * self.col_cap + k].p = [p.x, p.y, p.z];
-            self.raise_top(col, p.z);
-        } else {
-            self.remove(id);
-            self.insert(id, p);
-        }
-    }
-
-    /// An upper bound on the highest centre whose column overlaps the
-    /// horizontal square `[x - r, x + r] x [y - r, y + r]` (unwrapped), or
-    /// negative infinity if those columns are empty. For `r` up to a cell's
-    /// width the bound covers the 3 x 3 columns around `(x, y)`.
-    pub fn top_near(&self, x: f64, y: f64, r: f64) -> f64 {
-        let n = self.nx as i64;
-        if r <= self.hx {
-            let ix = wrap_index(floor_index(x * self.inv_hx), n).0;
-            let iy = wrap_index(floor_index(y * self.inv_hx), n).0;
-            return self.block_top[iy * self.nx + ix];
-        }
-        let mut top = f64::NEG_INFINITY;
-        let (x0, x1) = (
-            floor_index((x - r) * self.inv_hx),
-            floor_index((x + r) * self.inv_hx),
-        );
-        let (y0, y1) = (
-            floor_index((y - r) * self.inv_hx),
-            floor_index((y + r) * self.inv_hx),
-        );
-        let wx0 = wrap_index(x0, n).0;
-        let mut wy = wrap_index(y0, n).0;
-        // Plain counted loops: an inclusive range costs a flag test per step.
-        for _ in 0..y1 - y0 + 1 {
-            let row = &self.column_top[wy * self.nx..(wy + 1) * self.nx];
-            let mut wx = wx0;
-            for _ in 0..x1 - x0 + 1 {
-                top = top.max(row[wx]);
-                wx += 1;
-                if wx == self.nx {
-                    wx = 0;
-                }
-            }
-            wy += 1;
-            if wy == self.nx {
-                wy = 0;
-            }
-        }
-        top
-    }
-
-    /// Calls `f(id, centre)` for every sphere image whose cell meets the box
-    /// `[lo, hi]` (unwrapped coordinates); `centre` is the image's centre in
-    /// the frame of the box. Candidates only: filter by distance.
-    #[inline]
-    pub fn for_each_in_box(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32, Vec3)) {
-        self.find_in_box(lo, hi, |id, q| {
-            f(id, q);
-            false
-        });
-    }
-
-    /// Like [`CellGrid::for_each_in_box`], but stops at the first image for
-    /// which `f` returns true, and says whether there was one.
-    #[inline]
-    pub fn find_in_box(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32, Vec3) -> bool) -> bool {
-        if self.nz == 0 || hi.z < 0.0 {
-            return false;
-        }
-        let z0 = self.layer_of(lo.z);
-        let z1 = self.layer_of(hi.z).min(self.nz - 1);
-        if z0 > z1 {
-            return false;
-        }
-        let n = self.nx as i64;
-        let (x0, x1) = (
-            floor_index(lo.x * self.inv_hx),
-            floor_index(hi.x * self.inv_hx),
-        );
-        let (y0, y1) = (
-            floor_index(lo.y * self.inv_hx),
-            floor_index(hi.y * self.inv_hx),
-        );
-        // Walk the wrapped indices and their periodic shifts incrementally:
-        // columns are visited in the order of the unwrapped (iy, ix).
-        let (wx0, px0) = wrap_index(x0, n);
-        let (mut wy, py) = wrap_index(y0, n);
-        let mut sy = py * self.l;
-        let (nx, w, cap) = (self.nx, self.nz_cap + 1, self.col_cap);
-        let (first, entries) = (&self.first[..], &self.entries[..]);
-        let columns = (x1 - x0 + 1) as usize;
-        for _ in 0..y1 - y0 + 1 {
-            // The row's columns from wx0 on, as runs of consecutive wrapped
-            // indices with one periodic shift each.
-            let (mut wx, mut sx, mut left) = (wx0, px0 * self.l, columns);
-            while left > 0 {
-                let run_len = left.min(nx - wx);
-                let col0 = wy * nx + wx;
-                for col in col0..col0 + run_len {
-                    // The column's cells from z0 to z1 are one contiguous run.
-                    let a = first[col * w + z0] as usize;
-                    let b = first[col * w + z1 + 1] as usize;
-                    for e in &entries[col * cap + a..col * cap + b] {
-                        if f(e.id, Vec3::new(e.p[0] + sx, e.p[1] + sy, e.p[2])) {
-                            return true;
-                        }
-                    }
-                }
-                left -= run_len;
-                wx = 0;
-                sx += self.l;
-            }
-            wy += 1;
-            if wy == nx {
-                wy = 0;
-                sy += self.l;
-            }
-        }
-        false
-    }
-
-    /// Whether a sphere at `c` would overlap any sphere image other than
-    /// `skip` ([`overlapping`]): the overlap test of the dilation's shifts.
-    #[inline]
-    pub fn overlaps_any(&self, c: Vec3, skip: u32) -> bool {
-        let d = Vec3::repeat(1.0);
-        self.find_in_box(c - d, c + d, |id, q| {
-            id != skip && overlapping((q - c).norm_squared())
-        })
-    }
-
-    /// The contact finder: calls `f(id, centre, distance)` for every sphere
-    /// image other than `skip` in contact with a sphere at `c` (unwrapped;
-    /// [`in_contact`]), with the image's centre in the frame of `c`.
-    /// Every contact of the workspace is found here or decided by
-    /// `in_contact` on candidates the kernel already holds.
-    #[inline]
-    pub fn for_each_contact(&self, c: Vec3, skip: u32, mut f: impl FnMut(u32, Vec3, f64)) {
-        let d = Vec3::repeat(CONTACT_RANGE);
-        self.for_each_in_box(c - d, c + d, |id, q| {
-            let s2 = (q - c).norm_squared();
-            if in_contact(s2) && id != skip {
-                f(id, q, s2.sqrt());
-            }
-        });
-    }
-
-    /// Calls `f(id, centre, distance)` for every sphere image within distance
-    /// `r` of `c` (unwrapped), with the image's centre in the frame of `c`.
-    #[inline]
-    pub fn for_each_within(&self, c: Vec3, r: f64, mut f: impl FnMut(u32, Vec3, f64)) {
-        let d = Vec3::new(r, r, r);
-        let r2 = r * r;
-        self.for_each_in_box(c - d, c + d, |id, q| {
-            let s2 = (q - c).norm_squared();
-            if s2 <= r2 {
-                f(id, q, s2.sqrt());
-            }
-        });
     }
 }
 

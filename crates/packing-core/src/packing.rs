@@ -1,7 +1,7 @@
 //! A packing: the box, the sphere centres with their image counters, and the
 //! supports each sphere came to rest on.
 
-use crate::geometry::{PeriodicBox, Vec3};
+use crate::geometry::{PeriodicBox, UNIT_RADIUS, Vec3};
 
 /// The identity of a sphere: its index in the packing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -36,9 +36,10 @@ impl Support {
     }
 }
 
-/// Equal spheres in a periodic box. `pos` holds x and y wrapped into
+/// Hard spheres in a periodic box. `pos` holds x and y wrapped into
 /// `[0, L)`; `image` counts how many periods each sphere has crossed, so the
 /// unwrapped position `pos + L * image` is exact across boundary crossings.
+/// `radius` holds each sphere's radius, 1/2 unless the scene gives sizes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Packing {
     /// The periodic box.
@@ -49,6 +50,37 @@ pub struct Packing {
     pub image: Vec<[i32; 2]>,
     /// The supports each sphere came to rest on.
     pub support: Vec<Support>,
+    /// Each sphere's radius: a single-precision number (see
+    /// [`Packing::push_sized`]).
+    pub radius: Vec<f64>,
+}
+
+/// Why a radius cannot be a sphere's.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RadiusError {
+    /// Not a positive finite number.
+    #[error("radius {0} is not a positive finite number")]
+    NotPositive(f64),
+    /// Not a single-precision number.
+    #[error(
+        "radius {0} is not a single-precision number (radii are rounded to f32 when drawn, so that the sum of two is exact in f64)"
+    )]
+    NotSingle(f64),
+}
+
+/// Checks that `r` can be a sphere's radius: positive, finite and a
+/// single-precision number. Radii are kept to f32 values so that the sum of
+/// two radii, the contact distance of a pair, is exact in f64 (two 24-bit
+/// significands of nearby exponents add without rounding), and so that the
+/// cell grid can keep each radius in the padding of its entries.
+pub fn check_radius(r: f64) -> Result<f64, RadiusError> {
+    if !(r.is_finite() && r > 0.0) {
+        Err(RadiusError::NotPositive(r))
+    } else if (r as f32) as f64 != r {
+        Err(RadiusError::NotSingle(r))
+    } else {
+        Ok(r)
+    }
 }
 
 impl Packing {
@@ -59,6 +91,7 @@ impl Packing {
             pos: Vec::new(),
             image: Vec::new(),
             support: Vec::new(),
+            radius: Vec::new(),
         }
     }
 
@@ -74,9 +107,19 @@ impl Packing {
         self.pos.is_empty()
     }
 
-    /// Appends a sphere at `r` (x, y wrapped here) and returns its id.
+    /// Appends a sphere of the unit diameter at `r` (x, y wrapped here) and
+    /// returns its id.
     pub fn push(&mut self, r: Vec3, support: Support) -> SphereId {
+        self.push_sized(r, UNIT_RADIUS, support)
+    }
+
+    /// Appends a sphere of radius `radius` at `r` (x, y wrapped here) and
+    /// returns its id. The radius must pass [`check_radius`]; a caller that
+    /// draws radii rounds them to f32 first.
+    pub fn push_sized(&mut self, r: Vec3, radius: f64, support: Support) -> SphereId {
+        debug_assert_eq!(check_radius(radius), Ok(radius));
         let id = SphereId(self.pos.len() as u32);
+        self.radius.push(radius);
         let (x, ix) = self.bbox.wrap_coord(r.x);
         let (y, iy) = self.bbox.wrap_coord(r.y);
         self.pos.push(Vec3::new(x, y, r.z));
@@ -105,6 +148,20 @@ impl Packing {
             p.y + l * self.image[i][1] as f64,
             p.z,
         )
+    }
+
+    /// Whether every sphere has the unit diameter (true when empty).
+    pub fn is_monodisperse(&self) -> bool {
+        self.radius.iter().all(|&r| r == UNIT_RADIUS)
+    }
+
+    /// The largest radius, or 1/2 for an empty packing.
+    pub fn largest_radius(&self) -> f64 {
+        self.radius
+            .iter()
+            .copied()
+            .reduce(f64::max)
+            .unwrap_or(UNIT_RADIUS)
     }
 
     /// The highest centre, or 0 for an empty packing.

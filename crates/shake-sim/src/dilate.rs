@@ -44,7 +44,7 @@ impl Phase for Dilation {
                 let dx: f64 = rng.sample::<f64, _>(StandardNormal) * self.eps;
                 let dy: f64 = rng.sample::<f64, _>(StandardNormal) * self.eps;
                 let r = bed.packing.pos[i] + Vec3::new(dx, dy, 0.0);
-                if !bed.grid.overlaps_any(r, i as u32) {
+                if !bed.grid.overlaps_any(r, bed.packing.radius[i], i as u32) {
                     bed.packing.set_position(i, r);
                     bed.grid.update(i as u32, &bed.packing.pos[i]);
                     lateral_kept += 1;

@@ -132,7 +132,7 @@ fn random_edits_match_brute_force() {
                 live[i] = Some(p);
             }
             (None, _) => {
-                g.insert(i as u32, &p);
+                g.insert(i as u32, &p, 0.5);
                 live[i] = Some(p);
             }
         }

@@ -9,48 +9,130 @@
 //! angles are used only on the rare arcs longer than [`SINES_ARC`].
 
 use super::path::{Circle, Contact, Fall, Meridian, rem_tau};
-use crate::geometry::{CONTACT_RANGE, Vec3};
+use crate::geometry::{UNIT_RADIUS, UNIT_SIGMA, Vec3, contact_range};
 use crate::grid::CellGrid;
 use crate::tolerance::{ANGLE_WINDOW, CONTACT_TOL, SINES_ARC};
 use std::f64::consts::{PI, TAU};
 
 /// What a segment's event search reads and fills: the grid, the sphere
-/// being moved (`skip`), its contacts at the segment's start, the centres of
-/// the contacts the segment keeps, and the candidates it collects.
-pub(super) struct Scan<'a> {
+/// being moved (`skip`) and its radius, its contacts at the segment's start,
+/// the centres of the contacts the segment keeps, and the candidates it
+/// collects, each with its radius. `UNIT` says that the moving sphere and
+/// every sphere of the grid have the unit diameter: every contact distance
+/// is then the constant 1 and the arithmetic is that of unit spheres, with
+/// no radius read (the beds of every scene without sizes).
+pub(super) struct Scan<'a, const UNIT: bool> {
     pub(super) grid: &'a CellGrid,
     pub(super) skip: u32,
+    pub(super) radius: f64,
     pub(super) contacts: &'a [Contact],
     pub(super) kept: &'a [Vec3],
-    pub(super) cands: &'a mut Vec<(u32, Vec3)>,
+    pub(super) cands: &'a mut Vec<Candidate>,
 }
 
-impl Scan<'_> {
-    /// Appends every sphere image other than the moving one whose cell meets
-    /// the box `[lo, hi]` and whose centre is within `r` (plus the contact
-    /// tolerance) of `c`, horizontally if `column`: the candidates a segment
-    /// can meet or end touching. The others cannot be met and cannot touch
-    /// the segment's end.
+/// Which bands of radii of the grid a query reads (see [`CellGrid`]).
+#[derive(Clone, Copy)]
+enum Bands {
+    All,
+    Smallest,
+    Larger,
+}
+
+/// A sphere image a segment could meet: its id, its centre in the frame of
+/// the moving sphere, and its radius (as the grid keeps it: the candidate
+/// stays 32 bytes; the pair's contact distance is the moving sphere's
+/// radius plus this, exact in f64).
+pub(super) type Candidate = (u32, Vec3, f32);
+
+impl<const UNIT: bool> Scan<'_, UNIT> {
+    /// The reach of the moving sphere towards the smallest band of the grid:
+    /// how far from a path a centre of that band can be met.
     #[inline(always)]
-    fn collect(&mut self, c: Vec3, r: f64, column: bool, lo: Vec3, hi: Vec3) {
-        let (cands, skip) = (&mut *self.cands, self.skip);
-        let r2 = (r + CONTACT_TOL) * (r + CONTACT_TOL);
-        // The filter keeps spheres out to r + CONTACT_TOL; so must the box, or
+    pub(super) fn reach(&self) -> f64 {
+        if UNIT {
+            UNIT_SIGMA
+        } else {
+            self.radius + self.grid.base_radius()
+        }
+    }
+
+    /// The contact distance of the moving sphere and a candidate of radius
+    /// `rq`.
+    #[inline(always)]
+    pub(super) fn sigma(&self, rq: f32) -> f64 {
+        if UNIT {
+            UNIT_SIGMA
+        } else {
+            self.radius + rq as f64
+        }
+    }
+
+    /// The contact distance of the moving sphere and the largest sphere of
+    /// the grid.
+    #[inline(always)]
+    fn widest(&self) -> f64 {
+        if UNIT {
+            UNIT_SIGMA
+        } else {
+            self.radius + self.grid.largest_radius()
+        }
+    }
+
+    /// Appends every sphere image other than the moving one whose cell meets
+    /// the box `[lo, hi]` (a larger band's grown, see [`CellGrid`]) and whose
+    /// centre is within `extra` plus the pair's contact distance (plus the
+    /// contact tolerance) of `c`, horizontally if `column`: the candidates a
+    /// segment can meet or end touching. The others cannot be met and cannot
+    /// touch the segment's end.
+    #[inline(always)]
+    fn collect(&mut self, c: Vec3, extra: f64, column: bool, lo: Vec3, hi: Vec3) {
+        self.collect_at(Bands::All, c, extra, column, lo, hi);
+    }
+
+    #[inline(always)]
+    fn collect_at(&mut self, bands: Bands, c: Vec3, extra: f64, column: bool, lo: Vec3, hi: Vec3) {
+        let widest = self.widest();
+        let (cands, skip, grid) = (&mut *self.cands, self.skip, self.grid);
+        // The filter keeps spheres out to extra + sigma + CONTACT_TOL, sigma
+        // the moving sphere's radius plus the largest in the grid (so it
+        // keeps a few a smaller sphere's reach would not, which the event
+        // solvers reject by their own pair's distance); so must the box, or
         // a sphere touching the path's end from just across a cell boundary
         // (lattice beds put centres exactly on them) would be missed and the
         // next segment start inside it.
+        let r = extra + widest + CONTACT_TOL;
+        let r2 = r * r;
         let tol = Vec3::repeat(CONTACT_TOL);
         let (lo, hi) = (lo - tol, hi + tol);
+        macro_rules! visit {
+            ($f:expr) => {
+                match bands {
+                    Bands::All => grid.for_each_in_box(lo, hi, $f),
+                    Bands::Smallest => grid.for_each_in_base_box(lo, hi, $f),
+                    Bands::Larger => grid.for_each_in_larger_boxes(lo, hi, $f),
+                }
+            };
+        }
         // Two loops, not one with a test per entry: this is the innermost
         // loop of a deposit.
         if column {
-            self.grid.for_each_in_box(lo, hi, move |id, q| {
+            visit!(|id, q: Vec3, rq| {
                 let w = q - c;
-                push_if(cands, (id, q), w.x * w.x + w.y * w.y <= r2 && id != skip);
+                let rq = if UNIT { UNIT_RADIUS as f32 } else { rq as f32 };
+                push_if(
+                    cands,
+                    (id, q, rq),
+                    w.x * w.x + w.y * w.y <= r2 && id != skip,
+                );
             });
         } else {
-            self.grid.for_each_in_box(lo, hi, move |id, q| {
-                push_if(cands, (id, q), (q - c).norm_squared() <= r2 && id != skip);
+            visit!(|id, q: Vec3, rq| {
+                let rq = if UNIT { UNIT_RADIUS as f32 } else { rq as f32 };
+                push_if(
+                    cands,
+                    (id, q, rq),
+                    (q - c).norm_squared() <= r2 && id != skip,
+                );
             });
         }
     }
@@ -118,50 +200,76 @@ fn first_root(x_root: f64, x0: f64, in_contact: bool) -> f64 {
 
 impl Fall {
     /// The position at the fall's first event: the first sphere below whose
-    /// unit ball the vertical line enters, or the base. A separating contact
-    /// can never be met again along a line.
+    /// ball (of the pair's contact distance) the vertical line enters, or
+    /// the base. A separating contact can never be met again along a line.
     #[inline(always)]
-    pub(super) fn first_event(&self, scan: &mut Scan) -> Vec3 {
+    pub(super) fn first_event<const UNIT: bool>(&self, scan: &mut Scan<UNIT>) -> Vec3 {
         let p = self.start;
         let grid = scan.grid;
+        let reach = scan.reach();
         let mut drop = self.natural_end();
-        // Search downward in slabs, from the highest centre that can be met
-        // (none above the start, none above the local column tops); stop once
-        // nothing lower can be met first.
-        let mut top = p.z.min(grid.top_near(p.x, p.y, 1.0));
+        // Search the smallest band downward in slabs, from the highest
+        // centre that can be met (none above the start, none above the
+        // local column tops); stop once nothing lower can be met first.
+        let mut top = p.z.min(grid.top_near(p.x, p.y, reach));
         let mut scanned = 0;
         let layer = grid.layer_height();
         loop {
-            // Whole layers of cells, from the one holding top - 2 up; the
-            // box's ends lie inside layers, so the next slab starts at the
-            // layer below and no layer is read twice (its spheres would be
-            // candidates, and contacts, twice).
-            let floor = grid.layer_floor(top - 2.0);
-            scan.collect(
+            // Whole layers of cells, from the one holding top - 2 reach up;
+            // the box's ends lie inside layers, so the next slab starts at
+            // the layer below and no layer is read twice (its spheres would
+            // be candidates, and contacts, twice).
+            let floor = grid.layer_floor(top - 2.0 * reach);
+            scan.collect_at(
+                Bands::Smallest,
                 p,
-                1.0,
+                0.0,
                 true,
-                Vec3::new(p.x - 1.0, p.y - 1.0, floor + 0.5 * layer),
-                Vec3::new(p.x + 1.0, p.y + 1.0, top),
+                Vec3::new(p.x - reach, p.y - reach, floor + 0.5 * layer),
+                Vec3::new(p.x + reach, p.y + reach, top),
             );
-            for (id, q) in &scan.cands[scanned..] {
-                let from_other = p - q;
-                let horizontal2 = from_other.x * from_other.x + from_other.y * from_other.y;
-                if horizontal2 >= 1.0 || from_other.z < 0.0 || scan.is_contact(*id, q) {
-                    continue;
-                }
-                let drop_to_contact = (from_other.z - (1.0 - horizontal2).sqrt()).max(0.0);
-                drop = drop.min(drop_to_contact);
-            }
+            drop = drop.min(Self::first_drop(scan, &p, scanned));
             scanned = scan.cands.len();
             // Done once nothing lower can be met first, or the lowest layer
             // (which holds everything below it) has been read.
-            if floor < p.z - drop - 1.0 || floor <= 0.0 {
+            if floor < p.z - drop - reach || floor <= 0.0 {
                 break;
             }
             top = floor - 0.5 * layer;
         }
+        // The larger bands hold few spheres: their whole column below the
+        // start, once.
+        if grid.levels() > 1 {
+            scan.collect_at(
+                Bands::Larger,
+                p,
+                0.0,
+                true,
+                Vec3::new(p.x - reach, p.y - reach, f64::NEG_INFINITY),
+                Vec3::new(p.x + reach, p.y + reach, p.z),
+            );
+            drop = drop.min(Self::first_drop(scan, &p, scanned));
+        }
         self.at(drop)
+    }
+
+    /// The shortest drop from `p` to a contact with the candidates from
+    /// `from` on (infinite if none is below).
+    #[inline(always)]
+    fn first_drop<const UNIT: bool>(scan: &Scan<UNIT>, p: &Vec3, from: usize) -> f64 {
+        let mut drop = f64::INFINITY;
+        for (id, q, rq) in &scan.cands[from..] {
+            let sigma = scan.sigma(*rq);
+            let from_other = p - q;
+            let horizontal2 = from_other.x * from_other.x + from_other.y * from_other.y;
+            let sigma2 = sigma * sigma;
+            if horizontal2 >= sigma2 || from_other.z < 0.0 || scan.is_contact(*id, q) {
+                continue;
+            }
+            let drop_to_contact = (from_other.z - (sigma2 - horizontal2).sqrt()).max(0.0);
+            drop = drop.min(drop_to_contact);
+        }
+        drop
     }
 }
 
@@ -169,25 +277,27 @@ impl Meridian {
     /// The position at the meridian's first event, starting from `p`: the
     /// first sphere the arc meets, or the equator, where the contact is lost.
     #[inline(always)]
-    pub(super) fn first_event(&self, scan: &mut Scan, p: &Vec3) -> Vec3 {
+    pub(super) fn first_event<const UNIT: bool>(&self, scan: &mut Scan<UNIT>, p: &Vec3) -> Vec3 {
         let Meridian {
             centre: c,
+            sigma: sa,
             out: h,
             sin0,
             cos0,
         } = *self;
-        // The arc c + sin(t) h + cos(t) e_z, t from theta0 to pi/2, lies in
-        // the box spanned by its ends' coordinates (sin t runs over [sin0, 1],
-        // cos t over [0, cos0]), and, being at most a half turn, within half
-        // its chord of the chord's midpoint. A sphere it can meet lies within
-        // 1 of both.
-        let (x_start, x_end) = (c.x + h.x * sin0, c.x + h.x);
-        let (y_start, y_end) = (c.y + h.y * sin0, c.y + h.y);
+        let sa = if UNIT { UNIT_SIGMA } else { sa };
+        // The arc c + sa (sin(t) h + cos(t) e_z), t from theta0 to pi/2, lies
+        // in the box spanned by its ends' coordinates (sin t runs over
+        // [sin0, 1], cos t over [0, cos0]), and, being at most a half turn,
+        // within half its chord of the chord's midpoint. A sphere it can
+        // meet lies within its contact distance of both.
+        let (x_start, x_end) = (c.x + h.x * (sin0 * sa), c.x + h.x * sa);
+        let (y_start, y_end) = (c.y + h.y * (sin0 * sa), c.y + h.y * sa);
         let end = Vec3::new(x_end, y_end, c.z);
-        let reach = CONTACT_RANGE;
+        let reach = contact_range(scan.reach());
         scan.collect(
             (p + end) * 0.5,
-            0.5 * (end - p).norm() + 1.0,
+            0.5 * (end - p).norm(),
             false,
             Vec3::new(
                 x_start.min(x_end) - reach,
@@ -197,7 +307,7 @@ impl Meridian {
             Vec3::new(
                 x_start.max(x_end) + reach,
                 y_start.max(y_end) + reach,
-                c.z + cos0 + reach,
+                c.z + cos0 * sa + reach,
             ),
         );
         // The first event, as the sine and cosine of its angle t on the
@@ -206,16 +316,24 @@ impl Meridian {
         // arc is less than a quarter turn, so two signs of sines place a root
         // inside it): no trigonometry.
         let (mut sin_event, mut cos_event) = (1.0, 0.0);
-        for &(id, q) in scan.cands.iter() {
+        for &(id, q, rq) in scan.cands.iter() {
+            let sq = scan.sigma(rq);
             let to_other = q - c;
             let dist2 = to_other.norm_squared();
-            if dist2 >= 4.0 || scan.is_kept(&q) {
+            let apart = sa + sq;
+            if dist2 >= apart * apart || scan.is_kept(&q) {
                 continue;
             }
-            // Contact where u . D = |D|^2 / 2, u = sin(t) h + cos(t) e_z,
-            // i.e. where A sin t + B cos t = k.
+            // Contact where u . D = (|D|^2 + sa^2 - sq^2) / (2 sa), u = sin(t)
+            // h + cos(t) e_z, i.e. where A sin t + B cos t = k; for equal
+            // contact distances, |D|^2 / (2 sa) (for unit spheres the same
+            // arithmetic as |D|^2 / 2).
             let (a, b) = (h.dot(&to_other), to_other.z);
-            let k = 0.5 * dist2;
+            let k = if UNIT || sq == sa {
+                0.5 * dist2 / sa
+            } else {
+                (dist2 + (sa - sq) * (sa + sq)) / (2.0 * sa)
+            };
             // Cheap rejection: the largest value of A sin t + B cos t on the
             // arc still searched is at an end unless the peak t = atan2(A, B)
             // lies inside, after the start and before the end.
@@ -267,7 +385,7 @@ impl Circle {
     /// sphere the arc meets, or its natural end (see
     /// [`Circle::natural_end`]).
     #[inline(always)]
-    pub(super) fn first_event(&self, scan: &mut Scan, p: &Vec3) -> Vec3 {
+    pub(super) fn first_event<const UNIT: bool>(&self, scan: &mut Scan<UNIT>, p: &Vec3) -> Vec3 {
         let Circle {
             centre: m,
             radius: rho,
@@ -278,7 +396,6 @@ impl Circle {
             sense: sigma,
             ..
         } = *self;
-        let reach_of_circle = rho + 1.0;
         let mut psi_event = self.natural_end() / rho;
         // The arc's ends in the (e1, e2) plane: for a cheap rejection of
         // candidates, and the far end for the query.
@@ -289,19 +406,21 @@ impl Circle {
         let mut by_sines = psi_event <= SINES_ARC;
         let mut met = false;
         self.collect_candidates(scan, p, (cos_event, sin_event), short_arc);
-        for &(id, q) in scan.cands.iter() {
+        for &(id, q, rq) in scan.cands.iter() {
             if scan.is_kept(&q) {
                 continue;
             }
+            let sq = scan.sigma(rq);
             let to_other = q - m;
             let dist2 = to_other.norm_squared();
+            let reach_of_circle = rho + sq;
             if dist2 >= reach_of_circle * reach_of_circle {
                 continue;
             }
             // Contact where A cos(phi) + B sin(phi) = k.
             let (a, b) = (e1.dot(&to_other), e2.dot(&to_other));
             let amplitude2 = a * a + b * b;
-            let k = (dist2 + rho * rho - 1.0) / (2.0 * rho);
+            let k = (dist2 + rho * rho - sq * sq) / (2.0 * rho);
             if (k > 0.0 && k * k > amplitude2) || amplitude2 <= 0.0 {
                 continue;
             }
@@ -382,9 +501,9 @@ impl Circle {
     /// (at most a half turn) and within reach of the whole circle along
     /// each axis, or, for a longer arc, near the whole circle.
     #[inline(always)]
-    fn collect_candidates(
+    fn collect_candidates<const UNIT: bool>(
         &self,
-        scan: &mut Scan,
+        scan: &mut Scan<UNIT>,
         p: &Vec3,
         (cos_event, sin_event): (f64, f64),
         short_arc: bool,
@@ -397,21 +516,23 @@ impl Circle {
             tilt,
             ..
         } = *self;
-        let reach_of_circle = rho + 1.0;
+        let reach = scan.reach();
+        let reach_of_circle = rho + reach;
         if short_arc {
             // The arc travelled, at most a half turn in practice, lies within
             // half its chord of the chord's midpoint, and the whole circle
             // within rho sqrt(e1_k^2 + e2_k^2) of m along each axis; only
-            // spheres within 1 of both can be met.
+            // spheres within their contact distance of both can be met.
             let end = self.point(cos_event, sin_event);
             let mid = (p + end) * 0.5;
-            let r = 0.5 * (end - p).norm() + 1.0;
-            let reach = CONTACT_RANGE;
+            let half_chord = 0.5 * (end - p).norm();
+            let r = half_chord + reach;
+            let reach = contact_range(reach);
             let half = |k: usize| rho * (e1[k] * e1[k] + e2[k] * e2[k]).sqrt() + reach;
             let (hx, hy, hz) = (half(0), half(1), half(2));
             scan.collect(
                 mid,
-                r,
+                half_chord,
                 false,
                 Vec3::new(
                     (mid.x - r).max(m.x - hx),
@@ -429,11 +550,11 @@ impl Circle {
                 Vec3::new(
                     m.x - reach_of_circle,
                     m.y - reach_of_circle,
-                    m.z - rho * tilt - 1.0,
+                    m.z - rho * tilt - reach,
                 ),
-                Vec3::new(m.x + reach_of_circle, m.y + reach_of_circle, p.z + 1.0),
+                Vec3::new(m.x + reach_of_circle, m.y + reach_of_circle, p.z + reach),
             );
-            scan.collect(m, reach_of_circle, false, lo, hi);
+            scan.collect(m, rho, false, lo, hi);
         }
     }
 }

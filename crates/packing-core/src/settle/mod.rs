@@ -38,7 +38,7 @@
 //! escapes, rest); `path` the three kinds of segment (`Fall`, `Meridian`,
 //! `Circle`), and `events` the event solver of each.
 
-use crate::geometry::{Vec3, in_contact, on_base};
+use crate::geometry::{UNIT_RADIUS, UNIT_SIGMA, Vec3, in_contact, on_base};
 use crate::grid::CellGrid;
 use crate::packing::{Packing, SphereId, Support};
 use crate::stability::{self, Face};
@@ -74,7 +74,7 @@ const NEWTON_RESIDUAL: f64 = 1e-15;
 /// therefore not taken; the centre stays where the kernel found it, within
 /// the tolerance of its supports, and a move that short cannot push it into
 /// anything by more than that.
-fn project_onto(p: &mut Vec3, c: [Vec3; 3]) {
+fn project_onto(p: &mut Vec3, c: [Vec3; 3], sigma: [f64; 3]) {
     let start = *p;
     let residual = |q: Vec3| {
         let w = c.map(|ck| q - ck);
@@ -82,7 +82,7 @@ fn project_onto(p: &mut Vec3, c: [Vec3; 3]) {
         (
             w,
             d,
-            nalgebra::Vector3::new(d[0] - 1.0, d[1] - 1.0, d[2] - 1.0),
+            nalgebra::Vector3::new(d[0] - sigma[0], d[1] - sigma[1], d[2] - sigma[2]),
         )
     };
     // The iterate with the smallest residual so far, the start first: a
@@ -184,7 +184,7 @@ pub struct Settler {
     contacts: Vec<Contact>,
     normals: Vec<Vec3>,
     /// Sphere images the last segment could meet (id, centre in its frame).
-    cands: Vec<(u32, Vec3)>,
+    cands: Vec<events::Candidate>,
     escapes: Vec<Vec3>,
     /// Whether a resting centre's projection onto its supports is refused
     /// when it would bring it closer to another contact it overlaps (see
@@ -262,7 +262,25 @@ impl Settler {
         i: usize,
         tie: &mut impl TieBreak,
     ) -> Result<SettleOutcome, SettleError> {
+        // Unit spheres among unit spheres (every scene without sizes) take
+        // the arithmetic of unit spheres, with the constant contact distance
+        // 1 and no radius read: the same bits, at the cost before sizes.
+        if packing.radius[i] == UNIT_RADIUS && grid.all_unit() {
+            self.settle_as::<true>(packing, grid, i, tie)
+        } else {
+            self.settle_as::<false>(packing, grid, i, tie)
+        }
+    }
+
+    fn settle_as<const UNIT: bool>(
+        &mut self,
+        packing: &mut Packing,
+        grid: &mut CellGrid,
+        i: usize,
+        tie: &mut impl TieBreak,
+    ) -> Result<SettleOutcome, SettleError> {
         let start = packing.pos[i];
+        let radius = packing.radius[i];
         if !(start.x.is_finite() && start.y.is_finite() && start.z.is_finite()) {
             return Err(SettleError::NonFinite {
                 sphere: i as u32,
@@ -280,16 +298,16 @@ impl Settler {
             if segments == 0 {
                 // A sphere above every column near it (a new drop) has no
                 // contacts; the column tops say so without a grid scan.
-                if p.z > grid.top_near(p.x, p.y, 1.0) + 1.0 + CONTACT_TOL {
+                if p.z > grid.clear_height(p.x, p.y, radius) + CONTACT_TOL {
                     self.contacts.clear();
                 } else {
-                    self.gather_contacts(grid, i, &p);
+                    self.gather_contacts(grid, i, radius, &p);
                 }
             } else {
-                self.contacts_from_candidates(&p);
+                self.contacts_from_candidates::<UNIT>(radius, &p);
             }
-            if on_base(p.z) {
-                p.z = p.z.max(0.5);
+            if on_base(p.z, radius) {
+                p.z = p.z.max(radius);
                 break Support::Base;
             }
             self.normals.clear();
@@ -322,14 +340,14 @@ impl Settler {
                         break Support::Spheres(ids);
                     }
                     let e = pick_escape(escapes, tie);
-                    (self.escape_face(&p, &e), e)
+                    (self.escape_face(&p, radius, &e), e)
                 }
             };
             segments += 1;
             if segments > self.max_events {
                 return Err(self.no_rest(packing, i, &p, segments - 1));
             }
-            let next = self.segment(grid, i, &p, face, &dir);
+            let next = self.segment::<UNIT>(grid, i, radius, &p, face, &dir);
             // A sphere still moving after RESCUE_AFTER events is caught at
             // the boundary between two faces, where the choice of a face and
             // the end of its path disagree by round-off: a path ends where
@@ -356,7 +374,7 @@ impl Settler {
         let moved = p - start;
         packing.set_position(i, p);
         packing.support[i] = support;
-        grid.update(i as u32, &packing.pos[i]);
+        grid.put(i as u32, &packing.pos[i], radius as f32);
         Ok(SettleOutcome {
             segments,
             drop: start.z - p.z,
@@ -383,23 +401,25 @@ impl Settler {
     }
 
     /// The contacts at the end of a segment, from the images it scanned.
-    fn contacts_from_candidates(&mut self, p: &Vec3) {
+    fn contacts_from_candidates<const UNIT: bool>(&mut self, radius: f64, p: &Vec3) {
         self.contacts.clear();
-        for &(id, centre) in &self.cands {
+        for &(id, centre, rq) in &self.cands {
+            let sigma = if UNIT { UNIT_SIGMA } else { radius + rq as f64 };
             push_if(
                 &mut self.contacts,
-                Contact { id, centre },
-                in_contact((centre - p).norm_squared()),
+                Contact { id, centre, sigma },
+                in_contact((centre - p).norm_squared(), sigma),
             );
         }
     }
 
-    /// All spheres (images) within contact tolerance of `p`, except `i`.
-    fn gather_contacts(&mut self, grid: &CellGrid, i: usize, p: &Vec3) {
+    /// All spheres (images) within contact tolerance of sphere `i`, of
+    /// radius `radius`, at `p`.
+    fn gather_contacts(&mut self, grid: &CellGrid, i: usize, radius: f64, p: &Vec3) {
         self.contacts.clear();
         let contacts = &mut self.contacts;
-        grid.for_each_contact(*p, i as u32, |id, centre, _| {
-            contacts.push(Contact { id, centre });
+        grid.for_each_contact(*p, radius, i as u32, |id, centre, _, sigma| {
+            contacts.push(Contact { id, centre, sigma });
         });
     }
 
@@ -410,7 +430,7 @@ impl Settler {
     /// other contact is taken (the second-order steepest descent). This
     /// decides, for example, that a sphere on three supports in one vertical
     /// plane rolls over the middle one and leaves the outer two.
-    fn escape_face(&self, p: &Vec3, e: &Vec3) -> Face {
+    fn escape_face(&self, p: &Vec3, radius: f64, e: &Vec3) -> Face {
         let tangent: Vec<usize> = (0..self.normals.len())
             .filter(|&k| self.normals[k].dot(e).abs() <= ESCAPE_TANGENT_TOL)
             .collect();
@@ -427,12 +447,12 @@ impl Settler {
         }
         let mut best: Option<(Face, f64)> = None;
         for &face in &faces {
-            let (centre_a, centre_b) = self.face_centres(face);
-            let q = Path::new(p, face, centre_a, centre_b, e).at(ESCAPE_PROBE);
+            let (a, b) = self.face_contacts(face);
+            let q = Path::new(p, radius, face, &a, &b, e).at(ESCAPE_PROBE);
             let clear = self
                 .contacts
                 .iter()
-                .all(|c| (q - c.centre).norm() >= 1.0 - GRAZE_TOL);
+                .all(|c| (q - c.centre).norm() >= c.sigma - GRAZE_TOL);
             let drop = p.z - q.z;
             if clear && best.is_none_or(|(_, d)| drop > d) {
                 best = Some((face, drop));
@@ -443,12 +463,18 @@ impl Settler {
             .unwrap_or(Face::Free)
     }
 
-    /// The centres of the contacts a face keeps.
-    fn face_centres(&self, face: Face) -> (Vec3, Vec3) {
+    /// The contacts a face keeps (the first twice on one, a placeholder on
+    /// none).
+    fn face_contacts(&self, face: Face) -> (Contact, Contact) {
+        let none = Contact {
+            id: u32::MAX,
+            centre: Vec3::zeros(),
+            sigma: 0.0,
+        };
         match face {
-            Face::Free => (Vec3::zeros(), Vec3::zeros()),
-            Face::One(a) => (self.contacts[a].centre, self.contacts[a].centre),
-            Face::Two(a, b) => (self.contacts[a].centre, self.contacts[b].centre),
+            Face::Free => (none, none),
+            Face::One(a) => (self.contacts[a], self.contacts[a]),
+            Face::Two(a, b) => (self.contacts[a], self.contacts[b]),
         }
     }
 
@@ -465,37 +491,50 @@ impl Settler {
     /// cycle 116 of the no-Monte-Carlo scene).
     fn project_resting(&self, p: &mut Vec3, triple: [usize; 3]) {
         let mut q = *p;
-        project_onto(&mut q, triple.map(|k| self.contacts[k].centre));
+        project_onto(
+            &mut q,
+            triple.map(|k| self.contacts[k].centre),
+            triple.map(|k| self.contacts[k].sigma),
+        );
         let deepens = self.guard_projection
             && self.contacts.iter().enumerate().any(|(k, c)| {
                 if triple.contains(&k) {
                     return false;
                 }
                 let after = (q - c.centre).norm_squared();
-                after < 1.0 && after < (*p - c.centre).norm_squared()
+                after < c.sigma * c.sigma && after < (*p - c.centre).norm_squared()
             });
         if !deepens {
             *p = q;
         }
     }
 
-    fn segment(&mut self, grid: &CellGrid, i: usize, p: &Vec3, face: Face, dir: &Vec3) -> Vec3 {
+    fn segment<const UNIT: bool>(
+        &mut self,
+        grid: &CellGrid,
+        i: usize,
+        radius: f64,
+        p: &Vec3,
+        face: Face,
+        dir: &Vec3,
+    ) -> Vec3 {
         self.cands.clear();
-        let (centre_a, centre_b) = self.face_centres(face);
-        let kept_centres = [centre_a, centre_b];
+        let (a, b) = self.face_contacts(face);
+        let kept_centres = [a.centre, b.centre];
         let kept = match face {
             Face::Free => &kept_centres[..0],
             Face::One(_) => &kept_centres[..1],
             Face::Two(..) => &kept_centres[..],
         };
-        let mut scan = Scan {
+        let mut scan = Scan::<UNIT> {
             grid,
             skip: i as u32,
+            radius,
             contacts: &self.contacts,
             kept,
             cands: &mut self.cands,
         };
-        match Path::new(p, face, centre_a, centre_b, dir) {
+        match Path::new(p, radius, face, &a, &b, dir) {
             Path::Fall(fall) => fall.first_event(&mut scan),
             Path::Meridian(meridian) => meridian.first_event(&mut scan, p),
             Path::Circle(circle) => circle.first_event(&mut scan, p),
@@ -536,7 +575,7 @@ mod projection_tests {
         ];
         let mut p = Vec3::new(3e-11, -2e-11, 1e-11);
         let c = tri.map(|n| Vec3::zeros() - n);
-        project_onto(&mut p, c);
+        project_onto(&mut p, c, [1.0; 3]);
         for ck in c {
             assert!(((p - ck).norm() - 1.0).abs() < 1e-15);
         }
@@ -552,7 +591,7 @@ mod projection_tests {
             Vec3::zeros() - flat[2] * (1.0 - 4e-11),
         ];
         let mut p = Vec3::zeros();
-        project_onto(&mut p, c);
+        project_onto(&mut p, c, [1.0; 3]);
         assert!(p.norm() <= CONTACT_TOL, "moved by {}", p.norm());
     }
 
@@ -577,13 +616,13 @@ mod projection_tests {
             let c = flat.map(|n| centre - n);
             let t = k as f64 * 0.37;
             let mut p = centre + Vec3::new(t.sin(), t.cos(), (2.0 * t).sin()) * 3e-14;
-            project_onto(&mut p, c);
+            project_onto(&mut p, c, [1.0; 3]);
             for ck in c {
                 assert!(((p - ck).norm() - 1.0).abs() < 1e-12);
             }
             let mut q = p;
             for _ in 0..5 {
-                project_onto(&mut q, c);
+                project_onto(&mut q, c, [1.0; 3]);
                 if q != p {
                     hops += 1;
                 }

@@ -9,14 +9,17 @@ use crate::stability::Face;
 use crate::tolerance::CONTACT_TOL;
 use std::f64::consts::{FRAC_PI_2, TAU};
 
-/// A sphere the moving one touches: its id and the centre of the touching
-/// image, in the frame of the moving sphere.
+/// A sphere the moving one touches: its id, the centre of the touching
+/// image, in the frame of the moving sphere, and the pair's contact distance
+/// (the sum of the radii).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Contact {
     /// The sphere's id.
     pub(super) id: u32,
     /// Centre of the touching image, in the frame of the moving sphere.
     pub(super) centre: Vec3,
+    /// The pair's contact distance.
+    pub(super) sigma: f64,
 }
 
 /// `x.rem_euclid(TAU)`, to the bit, without the library's `fmod` for the
@@ -30,27 +33,30 @@ pub(super) fn rem_tau(x: f64) -> f64 {
     }
 }
 
-/// A vertical fall from `start`.
+/// A vertical fall from `start` of a sphere of radius `radius`.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Fall {
     pub(super) start: Vec3,
+    pub(super) radius: f64,
 }
 
-/// A roll on one sphere: the meridian of the unit sphere around the kept
-/// contact's centre `centre`, `centre + sin(theta) out + cos(theta) e_z`,
-/// from the start's angle `theta0` (given by its sine and cosine) down to
-/// the equator, `theta = pi/2`, where the contact is lost. `out` is the
-/// horizontal unit vector of the roll's direction.
+/// A roll on one sphere: the meridian of the sphere of radius `sigma` (the
+/// pair's contact distance) around the kept contact's centre `centre`,
+/// `centre + sigma (sin(theta) out + cos(theta) e_z)`, from the start's
+/// angle `theta0` (given by its sine and cosine) down to the equator,
+/// `theta = pi/2`, where the contact is lost. `out` is the horizontal unit
+/// vector of the roll's direction; the path length is `sigma theta`.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Meridian {
     pub(super) centre: Vec3,
+    pub(super) sigma: f64,
     pub(super) out: Vec3,
     pub(super) sin0: f64,
     pub(super) cos0: f64,
 }
 
-/// A roll on two spheres: the circle of points at distance 1 from both kept
-/// centres, `centre + radius (cos(phi) to_lowest + sin(phi) across)`, with
+/// A roll on two spheres: the circle of points at the contact distances
+/// from both kept centres, `centre + radius (cos(phi) to_lowest + sin(phi) across)`, with
 /// `phi = phi0 + sense psi` for the angle `psi >= 0` travelled (path length
 /// `radius psi`). `to_lowest` points from the circle's centre to its lowest
 /// point; `across = axis x to_lowest`; `start` is `(cos(phi0), sin(phi0))`;
@@ -68,6 +74,8 @@ pub(super) struct Circle {
     pub(super) sense: f64,
     pub(super) tilt: f64,
     pub(super) kappa: f64,
+    /// The height of the moving sphere's centre on the base: its radius.
+    pub(super) base: f64,
 }
 
 /// A segment's path.
@@ -79,13 +87,20 @@ pub(super) enum Path {
 }
 
 impl Path {
-    /// The path from `p` that keeps the contacts of `face` (centres
-    /// `centre_a` and, on two, `centre_b`), starting along `dir`.
-    pub(super) fn new(p: &Vec3, face: Face, centre_a: Vec3, centre_b: Vec3, dir: &Vec3) -> Path {
+    /// The path from `p` of a sphere of radius `radius` that keeps the
+    /// contacts of `face` (`a` and, on two, `b`), starting along `dir`.
+    pub(super) fn new(
+        p: &Vec3,
+        radius: f64,
+        face: Face,
+        a: &Contact,
+        b: &Contact,
+        dir: &Vec3,
+    ) -> Path {
         match face {
-            Face::Free => Path::Fall(Fall { start: *p }),
-            Face::One(_) => Path::Meridian(Meridian::new(p, centre_a, dir)),
-            Face::Two(..) => Path::Circle(Circle::new(p, centre_a, centre_b, dir)),
+            Face::Free => Path::Fall(Fall { start: *p, radius }),
+            Face::One(_) => Path::Meridian(Meridian::new(p, a, dir)),
+            Face::Two(..) => Path::Circle(Circle::new(p, radius, a, b, dir)),
         }
     }
 
@@ -102,7 +117,7 @@ impl Path {
 impl Fall {
     /// The length at which the fall meets the base.
     pub(super) fn natural_end(&self) -> f64 {
-        self.start.z - 0.5
+        self.start.z - self.radius
     }
 
     pub(super) fn at(&self, s: f64) -> Vec3 {
@@ -112,7 +127,8 @@ impl Fall {
 }
 
 impl Meridian {
-    fn new(p: &Vec3, centre: Vec3, dir: &Vec3) -> Meridian {
+    fn new(p: &Vec3, contact: &Contact, dir: &Vec3) -> Meridian {
+        let centre = contact.centre;
         let normal = (p - centre).normalize();
         let dir_h = Vec3::new(dir.x, dir.y, 0.0);
         let dir_h_len = dir_h.norm();
@@ -133,6 +149,7 @@ impl Meridian {
         };
         Meridian {
             centre,
+            sigma: contact.sigma,
             out,
             sin0,
             cos0,
@@ -142,33 +159,54 @@ impl Meridian {
     pub(super) fn at(&self, s: f64) -> Vec3 {
         let Meridian {
             centre: c,
+            sigma,
             out: h,
             sin0,
             cos0,
         } = *self;
-        let (sin_s, cos_s) = s.sin_cos();
+        let angle = s / sigma;
+        let (sin_s, cos_s) = angle.sin_cos();
         let (sin_t, cos_t) = (sin0 * cos_s + cos0 * sin_s, cos0 * cos_s - sin0 * sin_s);
-        if cos_t <= 0.0 || s >= FRAC_PI_2 {
+        if cos_t <= 0.0 || angle >= FRAC_PI_2 {
             // The equator exactly, so the contact just left is level.
-            Vec3::new(c.x + h.x, c.y + h.y, c.z)
+            Vec3::new(c.x + h.x * sigma, c.y + h.y * sigma, c.z)
         } else {
-            c + h * sin_t + Vec3::z() * cos_t
+            self.point(sin_t, cos_t)
         }
     }
 
     /// The point at the angle whose sine and cosine are given.
     pub(super) fn point(&self, sin_t: f64, cos_t: f64) -> Vec3 {
-        self.centre + self.out * sin_t + Vec3::z() * cos_t
+        // sigma multiplies the sine and cosine, not their sum: for unit
+        // spheres (sigma = 1) the same arithmetic as the unit meridian's.
+        self.centre + self.out * (sin_t * self.sigma) + Vec3::z() * (cos_t * self.sigma)
     }
 }
 
 impl Circle {
-    fn new(p: &Vec3, centre_a: Vec3, centre_b: Vec3, dir: &Vec3) -> Circle {
+    fn new(p: &Vec3, sphere_radius: f64, a: &Contact, b: &Contact, dir: &Vec3) -> Circle {
+        let (centre_a, centre_b) = (a.centre, b.centre);
+        let (sa, sb) = (a.sigma, b.sigma);
         let between = centre_b - centre_a;
         let dist = between.norm();
         let axis = between / dist;
-        let mut centre = (centre_a + centre_b) * 0.5;
-        let mut radius = (1.0 - 0.25 * dist * dist).max(0.0).sqrt();
+        // The circle's centre lies on the axis at `along` from a: halfway
+        // for equal contact distances (for unit spheres the arithmetic of the
+        // unit circle), else where the two spheres of radii sa and sb meet.
+        let (mut centre, mut radius, along) = if sa == sb {
+            (
+                (centre_a + centre_b) * 0.5,
+                (sa * sa - 0.25 * dist * dist).max(0.0).sqrt(),
+                0.5 * dist,
+            )
+        } else {
+            let along = (dist * dist + (sa - sb) * (sa + sb)) / (2.0 * dist);
+            (
+                centre_a + axis * along,
+                ((sa - along) * (sa + along)).max(0.0).sqrt(),
+                along,
+            )
+        };
         let tilt = (1.0 - axis.z * axis.z).max(0.0).sqrt();
         let to_lowest = (Vec3::new(0.0, 0.0, -1.0) + axis * axis.z) / tilt;
         let across = axis.cross(&to_lowest);
@@ -202,11 +240,25 @@ impl Circle {
         // the sign below does not need.
         let tangent = across * wc - to_lowest * ws;
         let sense = if dir.dot(&tangent) >= 0.0 { 1.0 } else { -1.0 };
-        // One reaction vanishes where cos(phi) = -kappa (see `natural_end`).
-        let kappa = 2.0 * axis.z.abs() * radius / (dist * tilt);
+        // One reaction vanishes where cos(phi) = -kappa (see `natural_end`):
+        // kappa = rho |a_z| / (x tilt), x the distance along the axis from
+        // the lower contact to the circle's centre. Where x <= 0 (a large
+        // sphere rolling on a small and a large one) the higher reaction
+        // grows towards the lowest point and never vanishes on the way.
+        let kappa = if sa == sb {
+            2.0 * axis.z.abs() * radius / (dist * tilt)
+        } else {
+            let from_lower = if axis.z > 0.0 { along } else { dist - along };
+            if from_lower > 0.0 {
+                axis.z.abs() * radius / (from_lower * tilt)
+            } else {
+                f64::INFINITY
+            }
+        };
         Circle {
             centre,
             radius,
+            base: sphere_radius,
             to_lowest,
             across,
             phi0,
@@ -227,19 +279,19 @@ impl Circle {
             sense: sigma,
             tilt,
             kappa,
+            base,
             ..
         } = *self;
         // Angle travelled to the lowest point (phi = 0).
         let psi_low = rem_tau(-sigma * phi0);
         let mut best = psi_low;
         // The reaction of the higher contact vanishes at cos(phi) = -kappa,
-        // kappa = 2 |a_z| rho / (|D| tilt), where the sphere starts to roll on
-        // the lower one alone.
+        // where the sphere starts to roll on the lower one alone.
         if kappa < 1.0 {
             best = best.min((psi_low - (-kappa).acos()).max(0.0));
         }
-        // The base: m_z - rho tilt cos(phi) = 1/2.
-        let cos_base = (m.z - 0.5) / (rho * tilt);
+        // The base: m_z - rho tilt cos(phi) = the sphere's radius.
+        let cos_base = (m.z - base) / (rho * tilt);
         if cos_base <= 1.0 {
             let hit = psi_low - cos_base.max(-1.0).acos();
             if hit >= 0.0 {
@@ -264,6 +316,15 @@ impl Circle {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A contact between unit spheres.
+    fn unit(id: u32, centre: Vec3) -> Contact {
+        Contact {
+            id,
+            centre,
+            sigma: 1.0,
+        }
+    }
 
     /// The circle of a roll on two nearly opposite contacts (radius 0.005)
     /// passes through the start even when the start is off the circle of
@@ -294,7 +355,7 @@ mod tests {
             off > 10.0 * CONTACT_TOL,
             "the start is only {off:e} off the unit circle"
         );
-        let c = Circle::new(&p, a, b, &dir);
+        let c = Circle::new(&p, 0.5, &unit(0, a), &unit(1, b), &dir);
         assert!(
             (c.at(0.0) - p).norm() < 1e-15,
             "the roll starts {:e} from the sphere",
@@ -308,7 +369,7 @@ mod tests {
         // Well separated contacts: the circle of unit distances.
         let (a, b) = (Vec3::new(-0.5, 0.0, 0.0), Vec3::new(0.5, 0.0, 0.0));
         let p = Vec3::new(0.0, 0.0, 0.75f64.sqrt() + 5e-11);
-        let c = Circle::new(&p, a, b, &dir);
+        let c = Circle::new(&p, 0.5, &unit(0, a), &unit(1, b), &dir);
         assert_eq!(c.radius, 0.75f64.sqrt());
         assert_eq!(c.centre, Vec3::zeros());
     }

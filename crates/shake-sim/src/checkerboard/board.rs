@@ -6,7 +6,7 @@ use crate::bed::Bed;
 use crate::phase::CycleError;
 use crate::rng::Stream;
 use crate::trial::draw_trial;
-use packing_core::geometry::{Vec3, overlapping};
+use packing_core::geometry::{UNIT_SIGMA, Vec3, overlapping};
 use packing_core::grid::counting_order;
 use packing_core::tolerance::SEARCH_MARGIN;
 use std::sync::atomic::{AtomicI32, AtomicU32, AtomicU64, Ordering::Relaxed};
@@ -492,7 +492,7 @@ impl Board {
         }
         let p = self.get(h);
         let (dx, dy, dz) = (rx - p.x, ry - p.y, r.z - p.z);
-        overlapping(dx * dx + dy * dy + dz * dz)
+        overlapping(dx * dx + dy * dy + dz * dz, UNIT_SIGMA)
     }
 
     /// A sphere that a sphere (slot `me`) at `r` would overlap, if any, as a
@@ -519,7 +519,7 @@ impl Board {
                     }
                     let p = self.get(t);
                     let (dx, dy, dz) = (rx - p.x, ry - p.y, r.z - p.z);
-                    if overlapping(dx * dx + dy * dy + dz * dz) {
+                    if overlapping(dx * dx + dy * dy + dz * dz, UNIT_SIGMA) {
                         return Some(Hint::new(kx, ky, t - base));
                     }
                 }

@@ -2,7 +2,7 @@
 //! positions: what the serial consolidation decides its trials with
 //! ([`crate::consolidate`]), exactly, at every step d.
 
-use packing_core::geometry::{Vec3, overlapping};
+use packing_core::geometry::{UNIT_SIGMA, Vec3, overlapping};
 use packing_core::tolerance::SEARCH_MARGIN;
 
 /// Skin of the neighbour lists at small steps (see `Neighbours` and
@@ -104,7 +104,7 @@ fn overlaps_at(r: &Vec3, q: &Vec3, shift: [f64; 2], l: f64) -> bool {
         r.y - q.y - l * shift[1],
         r.z - q.z,
     );
-    overlapping(dx * dx + dy * dy + dz * dz)
+    overlapping(dx * dx + dy * dy + dz * dz, UNIT_SIGMA)
 }
 
 /// The nearest whole number to `t`, for `t` at least `0.01 / L` from a half
@@ -528,7 +528,7 @@ impl Neighbours {
         let wr = self.wrapped(r);
         let reach = 1.0 + 0.5 * self.skin + SEARCH_MARGIN;
         let half = Vec3::new(reach, reach, reach);
-        self.grid.find_in_box(wr - half, wr + half, |j, q| {
+        self.grid.find_in_box(wr - half, wr + half, |j, q, _| {
             let j = j as usize;
             j != i && {
                 let s = self.shift_of(self.reference(j), q, wr, *r);

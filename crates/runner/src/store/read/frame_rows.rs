@@ -123,6 +123,7 @@ impl<'a> FrameColumns<'a> {
         p.pos.push(pos);
         p.image.push(image);
         p.support.push(support);
+        p.radius.push(packing_core::geometry::UNIT_RADIUS);
         Ok(())
     }
 
