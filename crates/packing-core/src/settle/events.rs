@@ -281,19 +281,34 @@ impl Meridian {
         let Meridian {
             centre: c,
             sigma: sa,
+            base,
             out: h,
             sin0,
             cos0,
         } = *self;
         let sa = if UNIT { UNIT_SIGMA } else { sa };
+        // The arc's end: the equator, or, rolling on a sphere smaller than
+        // the moving one, the base (where c_z + sa cos t = the moving
+        // sphere's radius), which comes first when the contact's centre is
+        // below that radius. Unit spheres on unit spheres never meet the
+        // base before the equator.
+        let (sin_end, cos_end) = if !UNIT && base > c.z {
+            let cos_base = ((base - c.z) / sa).min(cos0);
+            (
+                ((1.0 - cos_base) * (1.0 + cos_base)).max(0.0).sqrt(),
+                cos_base,
+            )
+        } else {
+            (1.0, 0.0)
+        };
         // The arc c + sa (sin(t) h + cos(t) e_z), t from theta0 to pi/2, lies
         // in the box spanned by its ends' coordinates (sin t runs over
         // [sin0, 1], cos t over [0, cos0]), and, being at most a half turn,
         // within half its chord of the chord's midpoint. A sphere it can
         // meet lies within its contact distance of both.
-        let (x_start, x_end) = (c.x + h.x * (sin0 * sa), c.x + h.x * sa);
-        let (y_start, y_end) = (c.y + h.y * (sin0 * sa), c.y + h.y * sa);
-        let end = Vec3::new(x_end, y_end, c.z);
+        let (x_start, x_end) = (c.x + h.x * (sin0 * sa), c.x + h.x * (sin_end * sa));
+        let (y_start, y_end) = (c.y + h.y * (sin0 * sa), c.y + h.y * (sin_end * sa));
+        let end = Vec3::new(x_end, y_end, c.z + cos_end * sa);
         let reach = contact_range(scan.reach());
         scan.collect(
             (p + end) * 0.5,
@@ -315,7 +330,7 @@ impl Meridian {
         // comes first. Roots are found and compared as sines and cosines (the
         // arc is less than a quarter turn, so two signs of sines place a root
         // inside it): no trigonometry.
-        let (mut sin_event, mut cos_event) = (1.0, 0.0);
+        let (mut sin_event, mut cos_event) = (sin_end, cos_end);
         for &(id, q, rq) in scan.cands.iter() {
             let sq = scan.sigma(rq);
             let to_other = q - c;

@@ -50,6 +50,10 @@ pub(super) struct Fall {
 pub(super) struct Meridian {
     pub(super) centre: Vec3,
     pub(super) sigma: f64,
+    /// The height of the moving sphere's centre on the base: its radius.
+    /// Below a contact smaller than the moving sphere, the base comes
+    /// before the equator.
+    pub(super) base: f64,
     pub(super) out: Vec3,
     pub(super) sin0: f64,
     pub(super) cos0: f64,
@@ -99,7 +103,7 @@ impl Path {
     ) -> Path {
         match face {
             Face::Free => Path::Fall(Fall { start: *p, radius }),
-            Face::One(_) => Path::Meridian(Meridian::new(p, a, dir)),
+            Face::One(_) => Path::Meridian(Meridian::new(p, radius, a, dir)),
             Face::Two(..) => Path::Circle(Circle::new(p, radius, a, b, dir)),
         }
     }
@@ -127,7 +131,7 @@ impl Fall {
 }
 
 impl Meridian {
-    fn new(p: &Vec3, contact: &Contact, dir: &Vec3) -> Meridian {
+    fn new(p: &Vec3, radius: f64, contact: &Contact, dir: &Vec3) -> Meridian {
         let centre = contact.centre;
         let normal = (p - centre).normalize();
         let dir_h = Vec3::new(dir.x, dir.y, 0.0);
@@ -150,6 +154,7 @@ impl Meridian {
         Meridian {
             centre,
             sigma: contact.sigma,
+            base: radius,
             out,
             sin0,
             cos0,
@@ -163,6 +168,7 @@ impl Meridian {
             out: h,
             sin0,
             cos0,
+            ..
         } = *self;
         let angle = s / sigma;
         let (sin_s, cos_s) = angle.sin_cos();
