@@ -381,20 +381,30 @@ impl CellGrid {
     pub fn for_each_within(&self, c: Vec3, r: f64, mut f: impl FnMut(u32, Vec3, f64)) {
         let r2 = r * r;
         let d = Vec3::new(r, r, r);
-        let mut within = |id, q: Vec3, _| {
+        self.levels[0].find_in_box(c - d, c + d, |id, q, _| {
             let s2 = (q - c).norm_squared();
             if s2 <= r2 {
                 f(id, q, s2.sqrt());
             }
             false
-        };
-        self.levels[0].find_in_box(c - d, c + d, &mut within);
+        });
+        if self.levels.len() > 1 {
+            self.within_larger(c, r, &mut f);
+        }
+    }
+
+    /// [`CellGrid::for_each_within`] over the larger bands, out of line.
+    #[inline(never)]
+    fn within_larger(&self, c: Vec3, r: f64, f: &mut dyn FnMut(u32, Vec3, f64)) {
+        let (r2, d) = (r * r, Vec3::new(r, r, r));
         for level in self.levels.iter().skip(1) {
-            level.find_in_box(
-                c - d,
-                c + d,
-                &mut within as &mut dyn FnMut(u32, Vec3, f64) -> bool,
-            );
+            level.find_in_box(c - d, c + d, |id, q, _| {
+                let s2 = (q - c).norm_squared();
+                if s2 <= r2 {
+                    f(id, q, s2.sqrt());
+                }
+                false
+            });
         }
     }
 }

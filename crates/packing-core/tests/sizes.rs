@@ -350,7 +350,7 @@ fn grid_bands_find_every_contact_of_a_brute_force_search() {
         let bbox = PeriodicBox::new(l).unwrap();
         let mut p = Packing::new(bbox);
         while p.len() < 400 {
-            let r = if p.len() % 50 == 0 {
+            let r = if p.len().is_multiple_of(50) {
                 1.5
             } else {
                 single(0.4 + 0.2 * rng())

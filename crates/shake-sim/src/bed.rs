@@ -17,7 +17,7 @@ pub struct Bed {
 impl Bed {
     /// A bed over an existing packing.
     pub fn new(packing: Packing) -> Self {
-        let grid = CellGrid::from_positions(packing.bbox, 1.0, &packing.pos);
+        let grid = CellGrid::from_packing(&packing);
         Self {
             packing,
             grid,
@@ -27,13 +27,24 @@ impl Bed {
 
     /// Rebuilds the grid after every position changed.
     pub fn rebuild_grid(&mut self) {
-        self.grid = CellGrid::from_positions(self.packing.bbox, 1.0, &self.packing.pos);
+        self.grid = CellGrid::from_packing(&self.packing);
     }
 
     /// Whole-bed volume fraction: sphere volume over the box up to the top of
-    /// the highest sphere, `N (pi/6) / (L^2 (z_max + 1/2))`.
+    /// the highest sphere, `N (pi/6) / (L^2 (z_max + 1/2))` for unit spheres.
     pub fn bed_volume_fraction(&self) -> f64 {
         let l = self.packing.bbox.length();
-        self.packing.len() as f64 * PI / 6.0 / (l * l * (self.packing.max_height() + 0.5))
+        let p = &self.packing;
+        if p.is_monodisperse() {
+            return p.len() as f64 * PI / 6.0 / (l * l * (p.max_height() + 0.5));
+        }
+        let volume: f64 = p.radius.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).sum();
+        let top = p
+            .pos
+            .iter()
+            .zip(&p.radius)
+            .map(|(c, r)| c.z + r)
+            .fold(0.0, f64::max);
+        volume / (l * l * top)
     }
 }

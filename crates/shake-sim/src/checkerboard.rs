@@ -85,6 +85,11 @@ pub(crate) fn consolidate(
         l >= MIN_BOX,
         "the checkerboard scheme needs a box of at least {MIN_BOX}"
     );
+    if !bed.packing.is_monodisperse() {
+        return Err(CycleError::Unsupported(
+            "mc = \"checkerboard\" takes unit spheres only; use \"serial\" with sizes".into(),
+        ));
+    }
     let board = Board::new(bed)?;
     let m = domains_per_side(l);
     assert!(m <= board.n, "{m} domains a side on {} cells", board.n);

@@ -111,13 +111,34 @@ impl Consolidation {
         &self,
         bed: &mut Bed,
         rng: &mut Stream,
+        observe: impl FnMut(Trial),
+    ) -> Result<ConsolidationReport, CycleError> {
+        // Unit spheres take the arithmetic of unit spheres (contact distance
+        // 1, no radius read, floors); a bed with sizes the same chain with
+        // each pair's contact distance and no floors.
+        if bed.packing.is_monodisperse() {
+            self.run::<true>(bed, rng, observe)
+        } else {
+            if self.scheme == Scheme::Floored {
+                return Err(CycleError::Unsupported(
+                    "mc = \"floored\" takes unit spheres only; use \"serial\" with sizes".into(),
+                ));
+            }
+            self.run::<false>(bed, rng, observe)
+        }
+    }
+
+    fn run<const UNIT: bool>(
+        &self,
+        bed: &mut Bed,
+        rng: &mut Stream,
         mut observe: impl FnMut(Trial),
     ) -> Result<ConsolidationReport, CycleError> {
         let n = bed.packing.len();
         let batch = self.batch.unwrap_or(n as u64).max(1);
         // Moves are made on unwrapped positions, checked against neighbour
         // lists; the packing and its grid are brought up to date at the end.
-        let mut walk = Walk::new(bed, self.d);
+        let mut walk = Walk::<UNIT>::new(bed, self.d);
         let floored = self.scheme == Scheme::Floored;
         let (mut trials, mut accepted_total) = (0u64, 0u64);
         let mut ahead: Vec<(u64, usize, Vec3)> = Vec::with_capacity(AHEAD as usize);
@@ -212,8 +233,11 @@ const NO_BLOCKER: u32 = u32::MAX;
 
 /// What the serial and floored schemes' trials read and change: the
 /// unwrapped centres, their neighbour lists and their floors.
-struct Walk {
+struct Walk<const UNIT: bool> {
     upos: Vec<Vec3>,
+    /// Each sphere's radius (empty when `UNIT`): the height of its centre
+    /// on the base.
+    radius: Vec<f64>,
     nb: Neighbours,
     floors: Floors,
     /// The sphere that rejected each sphere's last rejected trial (a list
@@ -226,16 +250,22 @@ struct Walk {
     short_steps: bool,
 }
 
-impl Walk {
+impl<const UNIT: bool> Walk<UNIT> {
     fn new(bed: &Bed, d: f64) -> Self {
         let n = bed.packing.len();
         let upos: Vec<Vec3> = (0..n).map(|i| bed.packing.unwrapped(i)).collect();
         let skin = skin_for(d);
-        let nb = Neighbours::build(bed.packing.bbox, &upos, skin);
+        let radius = if UNIT {
+            Vec::new()
+        } else {
+            bed.packing.radius.clone()
+        };
+        let nb = Neighbours::build(bed.packing.bbox, &upos, &radius, skin);
         let half_skin2 = 0.25 * skin * skin;
         let short_steps = 3.0 * d * d <= half_skin2;
         Self {
             upos,
+            radius,
             nb,
             // A floor needs a list that vouches for the sphere's whole cube
             // of trials (see `floor_due`).
@@ -258,7 +288,8 @@ impl Walk {
         let r = self.upos[i] + step;
         // The base first: a trial below it needs no neighbour work.
         let mut within_skin = true;
-        let ok = r.z >= 0.5 && {
+        let on_base = if UNIT { 0.5 } else { self.radius[i] };
+        let ok = r.z >= on_base && {
             within_skin = (r - nb.reference(i)).norm_squared() <= self.half_skin2;
             if !within_skin && self.short_steps {
                 // The list cannot vouch for this trial, but a list made
@@ -279,16 +310,20 @@ impl Walk {
                 // from trial to trial and the extra test costs more than it
                 // saves.
                 if !self.floors.tail() {
-                    nb.overlapped_listed(i, &r, &self.upos).is_some()
+                    nb.overlapped_listed::<UNIT>(i, &r, &self.upos).is_some()
                 } else {
                     let hint = self.blocker[i];
                     if hint != NO_BLOCKER
                         && !nb.wide
-                        && nb.overlaps_nearest(&r, &self.upos[hint as usize])
+                        && nb.overlaps_nearest(
+                            &r,
+                            &self.upos[hint as usize],
+                            nb.sigma::<UNIT>(i, hint as usize),
+                        )
                     {
                         true
                     } else {
-                        let found = nb.overlapped_listed(i, &r, &self.upos);
+                        let found = nb.overlapped_listed::<UNIT>(i, &r, &self.upos);
                         if let Some(j) = found {
                             self.blocker[i] = j;
                         }
@@ -296,7 +331,7 @@ impl Walk {
                     }
                 }
             } else {
-                nb.overlaps_any(i, &r, &self.upos)
+                nb.overlaps_any::<UNIT>(i, &r, &self.upos)
             }
         };
         observe(Trial {
@@ -307,7 +342,8 @@ impl Walk {
             by_floor: false,
         });
         if !ok {
-            if self.floors.missed(i) {
+            // Floors are of unit spheres: a bed with sizes has none.
+            if UNIT && self.floors.missed(i) {
                 self.floor_due(i);
             }
             return false;

@@ -3,6 +3,7 @@
 //! kernel over the spheres already placed, which never move.
 
 use crate::rng;
+use crate::sizes::{Place, SizeError, Sizes, radius_of};
 use packing_core::geometry::Vec3;
 use packing_core::{BoxError, CellGrid, Packing, PeriodicBox, SettleError, Settler, Support};
 
@@ -40,6 +41,9 @@ pub enum DepositError {
     /// The kernel failed.
     #[error(transparent)]
     Settle(#[from] SettleError),
+    /// Sizes the engine does not support.
+    #[error(transparent)]
+    Sizes(#[from] SizeError),
 }
 
 /// Height above the local top at which a new sphere starts: enough to clear
@@ -47,16 +51,110 @@ pub enum DepositError {
 /// lengthen the vertical fall, which ends at the same first contact.
 const DROP_CLEARANCE: f64 = 1.5;
 
-/// Deposits `params.n` spheres sequentially. `progress(k)` is called after
-/// every 1024 spheres and at the end with the number placed.
+/// Deposits `params.n` spheres of the unit diameter sequentially.
+/// `progress(k)` is called after every 1024 spheres and at the end with the
+/// number placed.
 pub fn deposit(
     params: &DepositParams,
+    progress: impl FnMut(usize),
+) -> Result<Packing, DepositError> {
+    deposit_sized(params, &Sizes::default(), progress)
+}
+
+/// Deposits `params.n` spheres whose diameters are drawn from `sizes`, after
+/// (or, at their heights, among) its intruders: the intruders on the base
+/// first, where they rest, then the drawn spheres in their seeded order,
+/// each dropped at a uniformly random (x, y) from above everything it
+/// could touch; an intruder at a height is dropped at its (x, y) once the
+/// highest centre has reached that height. Unit spheres without intruders
+/// are the paper's deposit, bit for bit.
+pub fn deposit_sized(
+    params: &DepositParams,
+    sizes: &Sizes,
     mut progress: impl FnMut(usize),
 ) -> Result<Packing, DepositError> {
     if params.n == 0 {
         return Err(DepositError::NoSpheres);
     }
     let bbox = PeriodicBox::new(params.box_length)?;
+    if sizes.is_unit() {
+        return unit_deposit(params, bbox, progress);
+    }
+    sizes.check(bbox.length())?;
+    let drawn = sizes.drawn_radii(params.n, params.seed);
+    let intruders: Vec<(f64, f64, f64, Place)> = sizes
+        .intruders
+        .iter()
+        .map(|i| {
+            let l = bbox.length();
+            let (x, y) = (i.x.unwrap_or(0.5 * l), i.y.unwrap_or(0.5 * l));
+            (x, y, radius_of(i.diameter), i.place)
+        })
+        .collect();
+    let radii = drawn.iter().copied().chain(intruders.iter().map(|i| i.2));
+    let grid = CellGrid::for_radii(bbox, radii);
+    let mut packing = Packing::new(bbox);
+    packing.pos.reserve(params.n + intruders.len());
+    let l = bbox.length();
+    let mut bed = (packing, grid, Settler::new(), rng::stream(params.seed, 0));
+    for &(x, y, r, place) in &intruders {
+        if place == Place::Base {
+            drop_sized(&mut bed, x, y, r, Some(r))?;
+        }
+    }
+    let mut waiting: Vec<(f64, f64, f64, f64)> = intruders
+        .iter()
+        .filter_map(|&(x, y, r, place)| match place {
+            Place::Height(h) => Some((x, y, r, h)),
+            Place::Base => None,
+        })
+        .collect();
+    for (k, &r) in drawn.iter().enumerate() {
+        while let Some(&(x, y, ri, h)) = waiting.first() {
+            if bed.0.max_height() < h {
+                break;
+            }
+            drop_sized(&mut bed, x, y, ri, None)?;
+            waiting.remove(0);
+        }
+        let x = l * rng::uniform(&mut bed.3);
+        let y = l * rng::uniform(&mut bed.3);
+        drop_sized(&mut bed, x, y, r, None)?;
+        if (k + 1) % 1024 == 0 {
+            progress(k + 1);
+        }
+    }
+    // An intruder higher than the bed grew: dropped on top.
+    for (x, y, ri, _) in waiting {
+        drop_sized(&mut bed, x, y, ri, None)?;
+    }
+    progress(params.n);
+    Ok(bed.0)
+}
+
+/// Drops a sphere of radius `r` at `(x, y)`, from height `z` or (None) from
+/// above everything it could touch with half a diameter to spare, and
+/// settles it with the deposit's stream as the tie-break source.
+fn drop_sized(
+    (packing, grid, settler, rng): &mut (Packing, CellGrid, Settler, rng::Stream),
+    x: f64,
+    y: f64,
+    r: f64,
+    z: Option<f64>,
+) -> Result<(), SettleError> {
+    let z = z.unwrap_or_else(|| grid.clear_height(x, y, r).max(r) + DROP_CLEARANCE - 1.0);
+    let id = packing.push_sized(Vec3::new(x, y, z), r, Support::None);
+    let mut tie = || rng::uniform(rng);
+    settler.settle(packing, grid, id.index(), &mut tie)?;
+    Ok(())
+}
+
+/// The paper's deposit of unit spheres.
+fn unit_deposit(
+    params: &DepositParams,
+    bbox: PeriodicBox,
+    mut progress: impl FnMut(usize),
+) -> Result<Packing, DepositError> {
     let mut rng = rng::stream(params.seed, 0);
     let mut packing = Packing::new(bbox);
     packing.pos.reserve(params.n);

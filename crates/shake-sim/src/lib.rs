@@ -21,12 +21,13 @@ mod neighbours;
 pub mod phase;
 pub mod rng;
 pub mod schedule;
+pub mod sizes;
 pub mod stabilize;
 mod trial;
 
 pub use bed::Bed;
 pub use cycle::{CycleReport, ShakeCycle, StageParams};
-pub use deposit::{DepositError, DepositParams, deposit};
+pub use deposit::{DepositError, DepositParams, deposit, deposit_sized};
 pub use footprint::Footprint;
 pub use phase::{
     ConsolidationReport, CycleError, DilationReport, Phase, PhaseKind, PhaseReport,

@@ -115,6 +115,10 @@ pub enum CycleError {
         /// The column's slots.
         capacity: usize,
     },
+    /// A phase asked of a bed it does not take (a scheme of unit spheres
+    /// on a bed with sizes).
+    #[error("{0}")]
+    Unsupported(String),
 }
 
 /// One phase of a cycle.

@@ -189,9 +189,16 @@ fn passes_guarded(
             if !same_centre {
                 // Every sphere near where i was or is now has another
                 // neighbourhood (i itself among them).
+                // Unit spheres: NEIGHBOURHOOD; with sizes, the same margin
+                // past sphere i's reach to the largest.
+                let reach = if bed.grid.all_unit() {
+                    NEIGHBOURHOOD
+                } else {
+                    bed.packing.radius[i] + bed.grid.largest_radius() + (NEIGHBOURHOOD - 1.0)
+                };
                 for c in [old_pos, new_pos] {
                     bed.grid
-                        .for_each_within(c, NEIGHBOURHOOD, |k, _, _| at_rest[k as usize] = false);
+                        .for_each_within(c, reach, |k, _, _| at_rest[k as usize] = false);
                 }
                 at_rest[i] = false;
             } else {

@@ -19,7 +19,7 @@ pub(crate) struct Trials {
 /// `n`, then a_z, and a_x and a_y only if a_z < 0; `None` for a trial that
 /// cannot go down (rejected before the other two are drawn), else the sphere
 /// and its step `d a`. Both schemes draw their trials with it.
-#[inline]
+#[inline(always)]
 pub(crate) fn draw_trial(rng: &mut Stream, n: usize, d: f64) -> Option<(usize, Vec3)> {
     let i = crate::rng::index(rng, n);
     let az = 2.0 * rng.random::<f64>() - 1.0;

@@ -12,11 +12,13 @@
 use packing_core::check::check_packing;
 use packing_core::geometry::Vec3;
 use rand::RngExt;
+use shake_sim::consolidate::Scheme;
 use shake_sim::consolidate::{Consolidation, Trial};
 use shake_sim::dilate::Dilation;
 use shake_sim::rng::{Stream, cycle_stream};
+use shake_sim::sizes::{By, Distribution, Intruder, Place, Sizes};
 use shake_sim::{Bed, Phase, ShakeCycle};
-use shake_sim::{DepositParams, StageParams, deposit};
+use shake_sim::{DepositParams, StageParams, deposit, deposit_sized};
 
 /// A deposited bed right after one dilation at `eps`.
 fn dilated_bed(n: usize, box_length: f64, eps: f64, seed: u64) -> Bed {
@@ -37,8 +39,9 @@ fn dilated_bed(n: usize, box_length: f64, eps: f64, seed: u64) -> Bed {
 }
 
 /// The rule of docs/model.md section 5, phase 2, with a check of every trial
-/// against every other sphere (nearest periodic image: L >= 3, so no other
-/// image can be within 1) and the base. Draws from the stream in the order
+/// against every other sphere (nearest periodic image: L >= 3 sums of radii,
+/// so no other image can be within contact) and the base, each pair at the
+/// sum of its radii. Draws from the stream in the order
 /// the phase documents: the sphere, a_z, then a_x and a_y if a_z < 0.
 /// Returns the trials that reached a check, the final unwrapped positions
 /// and N_MC.
@@ -62,6 +65,7 @@ fn brute_force(bed: &Bed, c: &Consolidation, rng: &mut Stream) -> (Vec<Trial>, V
                 2.0 * rng.random::<f64>() - 1.0,
             );
             let r = upos[i] + Vec3::new(ax * c.d, ay * c.d, az * c.d);
+            let radius = &bed.packing.radius;
             let hits_sphere = (0..n).any(|j| {
                 if j == i {
                     return false;
@@ -71,9 +75,10 @@ fn brute_force(bed: &Bed, c: &Consolidation, rng: &mut Stream) -> (Vec<Trial>, V
                 // The distance written as the phase writes it, so that a pair
                 // at distance 1 to the last bit is decided the same way.
                 let (dx, dy, dz) = (r.x - q.x - l * kx, r.y - q.y - l * ky, r.z - q.z);
-                dx * dx + dy * dy + dz * dz < 1.0
+                let sigma = radius[i] + radius[j];
+                dx * dx + dy * dy + dz * dz < sigma * sigma
             });
-            let ok = r.z >= 0.5 && !hits_sphere;
+            let ok = r.z >= radius[i] && !hits_sphere;
             log.push(Trial {
                 index: trials + t,
                 sphere: i as u32,
@@ -396,5 +401,83 @@ fn issue_mc_large_step_paper_bed_completes_40_cycles() {
             &check.overlaps[..check.overlaps.len().min(5)],
             &check.unstable[..check.unstable.len().min(5)]
         );
+    }
+}
+
+/// A bed of the given sizes, deposited and dilated once at `eps`.
+fn dilated_sized_bed(n: usize, box_length: f64, sizes: &Sizes, eps: f64, seed: u64) -> Bed {
+    let params = DepositParams {
+        n,
+        box_length,
+        seed,
+    };
+    let mut bed = Bed::new(deposit_sized(&params, sizes, |_| {}).unwrap());
+    assert!(check_packing(&bed.packing).is_ok());
+    Dilation { eps, lateral: true }
+        .apply(&mut bed, &mut cycle_stream(seed, 1))
+        .unwrap();
+    bed
+}
+
+/// With unequal spheres (a spread of 1 : 1.5, two sizes 1 : 3, a 1 : 5
+/// intruder) every decision, down to the phase's end, is the brute-force
+/// check's at each pair's contact distance, for steps on the lists and
+/// beyond them (the grid of references).
+#[test]
+fn with_sizes_every_decision_matches_a_check_against_every_sphere() {
+    let spread = Sizes {
+        distribution: Distribution::Uniform {
+            min: 1.0,
+            max: 1.5,
+            by: By::Number,
+        },
+        intruders: vec![],
+    };
+    let two = Sizes {
+        distribution: Distribution::Discrete {
+            diameters: vec![1.0, 3.0],
+            fractions: vec![0.5, 0.5],
+            by: By::Volume,
+        },
+        intruders: vec![],
+    };
+    let intruder = Sizes {
+        distribution: Distribution::Single(1.0),
+        intruders: vec![Intruder {
+            diameter: 5.0,
+            place: Place::Base,
+            x: None,
+            y: None,
+        }],
+    };
+    for (k, (sizes, l)) in [(spread, 6.0), (two, 9.5), (intruder, 9.0)]
+        .iter()
+        .enumerate()
+    {
+        let bed = dilated_sized_bed(300, *l, sizes, 0.5, 3 + k as u64);
+        assert!(!bed.packing.is_monodisperse());
+        let n = bed.packing.len() as u64;
+        for (s, d) in [0.01, 0.1, 0.5, 1.0].into_iter().enumerate() {
+            // One batch of 10 sweeps (e above 1 stops after it), then the
+            // phase to its own stop.
+            for (batch, e) in [(Some(10 * n), 2.0), (None, 0.05)] {
+                let (checked, accepted) = compare(
+                    &bed,
+                    Consolidation {
+                        d,
+                        e,
+                        batch,
+                        scheme: Scheme::Serial,
+                    },
+                    100 + 10 * k as u64 + s as u64,
+                );
+                if batch.is_some() {
+                    assert!(
+                        checked > 1000 && accepted > 10,
+                        "bed {k}, d = {d}: {checked} checked, {accepted} accepted"
+                    );
+                }
+            }
+        }
     }
 }

@@ -191,3 +191,54 @@ fn a_cycle_is_a_pure_function_of_its_stream() {
     };
     assert_eq!(run(), run());
 }
+
+/// Beds of unequal spheres (equal volumes of diameters 1 and 1.5; a 1 : 3
+/// intruder on the base) keep every invariant through whole cycles, under
+/// both readings of the stabilization, at both intensities.
+#[test]
+fn every_phase_keeps_the_invariants_with_sizes() {
+    use shake_sim::sizes::{By, Distribution, Intruder, Place, Sizes};
+    use shake_sim::{StabilizationRule, deposit_sized};
+    let mixtures = [
+        Sizes {
+            distribution: Distribution::Discrete {
+                diameters: vec![1.0, 1.5],
+                fractions: vec![0.5, 0.5],
+                by: By::Volume,
+            },
+            intruders: vec![],
+        },
+        Sizes {
+            distribution: Distribution::Single(1.0),
+            intruders: vec![Intruder {
+                diameter: 3.0,
+                place: Place::Base,
+                x: None,
+                y: None,
+            }],
+        },
+    ];
+    for (k, sizes) in mixtures.iter().enumerate() {
+        let params = DepositParams {
+            n: 400,
+            box_length: 7.0,
+            seed: 11 + k as u64,
+        };
+        for rule in [StabilizationRule::Passes, StabilizationRule::Queue] {
+            for eps in [0.5, 0.05] {
+                let mut bed = Bed::new(deposit_sized(&params, sizes, |_| {}).unwrap());
+                assert!(check_packing(&bed.packing).is_ok());
+                let p = StageParams {
+                    eps,
+                    stabilization: rule,
+                    ..StageParams::default()
+                };
+                let mut cycle = checked_cycle(&p);
+                for c in 1..=4 {
+                    cycle.run(&mut bed, &mut cycle_stream(5, c)).unwrap();
+                }
+                assert!(!bed.packing.is_monodisperse());
+            }
+        }
+    }
+}

@@ -80,6 +80,11 @@ pub(crate) struct Neighbours {
     pub(crate) grid: packing_core::CellGrid,
     /// A list being made (kept to save an allocation per refresh).
     pub(crate) scratch: Vec<u32>,
+    /// Each sphere's radius, or empty for a bed of unit spheres (whose
+    /// pairs are all at contact distance 1).
+    pub(crate) radius: Vec<f64>,
+    /// The largest radius (1/2 for unit spheres).
+    pub(crate) largest: f64,
 }
 
 /// The largest unwrapped coordinate an `f32` reference stands for: 2^20,
@@ -98,13 +103,13 @@ const HEAD: usize = 4;
 /// `shift` periods in x and y: the one pair test of the phase, so that the
 /// list and the grid decide a pair with the same bits.
 #[inline]
-fn overlaps_at(r: &Vec3, q: &Vec3, shift: [f64; 2], l: f64) -> bool {
+fn overlaps_at(r: &Vec3, q: &Vec3, shift: [f64; 2], l: f64, sigma: f64) -> bool {
     let (dx, dy, dz) = (
         r.x - q.x - l * shift[0],
         r.y - q.y - l * shift[1],
         r.z - q.z,
     );
-    overlapping(dx * dx + dy * dy + dz * dz, UNIT_SIGMA)
+    overlapping(dx * dx + dy * dy + dz * dz, sigma)
 }
 
 /// The nearest whole number to `t`, for `t` at least `0.01 / L` from a half
@@ -146,9 +151,26 @@ impl Neighbours {
     /// reference is within `1 + 2 s` of it, so where that is below half the
     /// box (with 0.01 to spare for round-off) there is one image in reach and
     /// the nearest period is its shift.
-    #[inline]
+    #[cfg(test)]
     pub(crate) fn narrow(l: f64, s: f64) -> bool {
-        2.0 * (1.0 + 2.0 * s + SEARCH_MARGIN) + 0.02 >= l
+        Self::narrow_for(l, s, UNIT_SIGMA)
+    }
+
+    /// [`Neighbours::narrow`] for a bed whose largest contact distance is
+    /// `sigma` (1 for unit spheres).
+    #[inline]
+    pub(crate) fn narrow_for(l: f64, s: f64, sigma: f64) -> bool {
+        2.0 * (sigma + 2.0 * s + SEARCH_MARGIN) + 0.02 >= l
+    }
+
+    /// The contact distance of spheres i and j: 1 when `UNIT`.
+    #[inline(always)]
+    pub(crate) fn sigma<const UNIT: bool>(&self, i: usize, j: usize) -> f64 {
+        if UNIT {
+            UNIT_SIGMA
+        } else {
+            self.radius[i] + self.radius[j]
+        }
     }
 
     #[inline]
@@ -173,22 +195,42 @@ impl Neighbours {
         Vec3::new(u.x as f32 as f64, u.y as f32 as f64, u.z as f32 as f64)
     }
 
-    pub(crate) fn build(bbox: packing_core::PeriodicBox, upos: &[Vec3], skin: f64) -> Self {
+    /// The lists of spheres at unwrapped `upos` under skin `skin`; `radius`
+    /// holds each sphere's radius, or is empty for unit spheres.
+    pub(crate) fn build(
+        bbox: packing_core::PeriodicBox,
+        upos: &[Vec3],
+        radius: &[f64],
+        skin: f64,
+    ) -> Self {
         let refs: Vec<Vec3> = upos.iter().map(Self::reference_at).collect();
         let wrapped: Vec<Vec3> = refs
             .iter()
             .map(|u| Vec3::new(bbox.wrap_coord(u.x).0, bbox.wrap_coord(u.y).0, u.z))
             .collect();
-        let grid = packing_core::CellGrid::from_positions(bbox, 1.0, &wrapped);
+        let (grid, largest) = if radius.is_empty() {
+            let grid = packing_core::CellGrid::from_positions(bbox, 1.0, &wrapped);
+            (grid, 0.5 * UNIT_SIGMA)
+        } else {
+            let mut grid = packing_core::CellGrid::for_radii(bbox, radius.iter().copied());
+            grid.reserve_height(wrapped.iter().map(|p| p.z).fold(0.0, f64::max));
+            for (i, p) in wrapped.iter().enumerate() {
+                grid.insert(i as u32, p, radius[i] as f32);
+            }
+            let largest = radius.iter().copied().fold(0.0, f64::max);
+            (grid, largest)
+        };
         let mut nb = Self {
             bbox,
             skin,
-            wide: Self::narrow(bbox.length(), skin),
+            wide: Self::narrow_for(bbox.length(), skin, 2.0 * largest),
             slots: Vec::new(),
             base: 0,
             stride: 0,
             grid,
             scratch: Vec::new(),
+            radius: radius.to_vec(),
+            largest,
         };
         // Every sphere's query first (flat, with their ends). A pair is then
         // taken from the query of its lower-numbered sphere and entered
@@ -357,24 +399,38 @@ impl Neighbours {
     }
 
     /// Appends to `out` the entries of the spheres whose references (`refs`
-    /// while building, else the records') are within `1 + skin` of sphere
-    /// i's reference `ri`.
+    /// while building, else the records') are within their contact distance
+    /// plus `skin` of sphere i's reference `ri` (`1 + skin` for unit spheres).
     #[inline]
     pub(crate) fn query(&self, i: usize, ri: &Vec3, refs: &[Vec3], out: &mut Vec<u32>) {
         let wi = self.wrapped(ri);
-        self.grid
-            .for_each_within(wi, 1.0 + self.skin + SEARCH_MARGIN, |j, q, _| {
-                if j as usize != i {
-                    out.push(j);
-                    if self.wide {
-                        let rj = refs
-                            .get(j as usize)
-                            .copied()
-                            .unwrap_or_else(|| self.reference(j as usize));
-                        out.push(pack_shift(self.shift_of(rj, q, wi, *ri)));
+        let mut push = |j: u32, q: Vec3| {
+            out.push(j);
+            if self.wide {
+                let rj = refs
+                    .get(j as usize)
+                    .copied()
+                    .unwrap_or_else(|| self.reference(j as usize));
+                out.push(pack_shift(self.shift_of(rj, q, wi, *ri)));
+            }
+        };
+        if self.radius.is_empty() {
+            self.grid
+                .for_each_within(wi, 1.0 + self.skin + SEARCH_MARGIN, |j, q, _| {
+                    if j as usize != i {
+                        push(j, q);
                     }
-                }
-            });
+                });
+        } else {
+            // Out to the largest contact distance, then each pair's own.
+            let reach = |rj: f64| self.radius[i] + rj + self.skin + SEARCH_MARGIN;
+            self.grid
+                .for_each_within(wi, reach(self.largest), |j, q, dist| {
+                    if j as usize != i && dist <= reach(self.radius[j as usize]) {
+                        push(j, q);
+                    }
+                });
+        }
     }
 
     /// Moves sphere i's reference to stand for `u` and recomputes its
@@ -454,17 +510,26 @@ impl Neighbours {
     /// The sphere on sphere i's list that sphere i at `r` overlaps, if any:
     /// exact when `r` is within half the skin of i's reference.
     #[inline(always)]
-    pub(crate) fn overlapped_listed(&self, i: usize, r: &Vec3, upos: &[Vec3]) -> Option<u32> {
+    pub(crate) fn overlapped_listed<const UNIT: bool>(
+        &self,
+        i: usize,
+        r: &Vec3,
+        upos: &[Vec3],
+    ) -> Option<u32> {
         let l = self.bbox.length();
         let e = self.entries(i);
         if self.wide {
             e.chunks_exact(2)
-                .find(|e| overlaps_at(r, &upos[e[0] as usize], unpack_shift(e[1]), l))
+                .find(|e| {
+                    let j = e[0] as usize;
+                    overlaps_at(r, &upos[j], unpack_shift(e[1]), l, self.sigma::<UNIT>(i, j))
+                })
                 .map(|e| e[0])
         } else {
-            e.iter()
-                .copied()
-                .find(|&j| self.overlaps_nearest(r, &upos[j as usize]))
+            e.iter().copied().find(|&j| {
+                let j = j as usize;
+                self.overlaps_nearest(r, &upos[j], self.sigma::<UNIT>(i, j))
+            })
         }
     }
 
@@ -472,14 +537,14 @@ impl Neighbours {
     /// unwrapped `q` (in a box where entries carry no shifts, see
     /// [`Neighbours::narrow`]): the list's own test of an entry.
     #[inline(always)]
-    pub(crate) fn overlaps_nearest(&self, r: &Vec3, q: &Vec3) -> bool {
+    pub(crate) fn overlaps_nearest(&self, r: &Vec3, q: &Vec3, sigma: f64) -> bool {
         let l = self.bbox.length();
         let inv_l = 1.0 / l;
         let shift = [
             nearest_period((r.x - q.x) * inv_l),
             nearest_period((r.y - q.y) * inv_l),
         ];
-        overlaps_at(r, q, shift, l)
+        overlaps_at(r, q, shift, l, sigma)
     }
 
     /// The spheres on sphere i's list (where `wide`, one listed at two
@@ -520,19 +585,31 @@ impl Neighbours {
 
     /// Whether sphere i at `r` overlaps any other sphere: the grid of
     /// references holds every sphere within half the skin of its reference,
-    /// so a box of half-width `1 + skin / 2` around `r` holds every sphere that
-    /// can overlap it.
+    /// so a box of half-width `sigma + skin / 2` around `r` holds every
+    /// sphere that can overlap it (sigma = 1 for unit spheres; with sizes
+    /// the grid grows the box for its larger bands).
     #[inline]
-    pub(crate) fn overlaps_any(&self, i: usize, r: &Vec3, upos: &[Vec3]) -> bool {
+    pub(crate) fn overlaps_any<const UNIT: bool>(&self, i: usize, r: &Vec3, upos: &[Vec3]) -> bool {
         let l = self.bbox.length();
         let wr = self.wrapped(r);
-        let reach = 1.0 + 0.5 * self.skin + SEARCH_MARGIN;
+        let sigma = if UNIT {
+            1.0
+        } else {
+            self.radius[i] + self.grid.base_radius()
+        };
+        let reach = sigma + 0.5 * self.skin + SEARCH_MARGIN;
         let half = Vec3::new(reach, reach, reach);
         self.grid.find_in_box(wr - half, wr + half, |j, q, _| {
             let j = j as usize;
             j != i && {
                 let s = self.shift_of(self.reference(j), q, wr, *r);
-                overlaps_at(r, &upos[j], [s[0] as f64, s[1] as f64], l)
+                overlaps_at(
+                    r,
+                    &upos[j],
+                    [s[0] as f64, s[1] as f64],
+                    l,
+                    self.sigma::<UNIT>(i, j),
+                )
             }
         })
     }

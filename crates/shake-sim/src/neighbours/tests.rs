@@ -100,7 +100,7 @@ fn the_records_hold_every_neighbour_within_the_skin_and_no_other() {
                 Vec3::new(x, y, 0.5 + rng.random::<f64>() * height)
             })
             .collect();
-        let mut nb = Neighbours::build(bbox, &pos, skin);
+        let mut nb = Neighbours::build(bbox, &pos, &[], skin);
         assert_eq!(nb.wide, Neighbours::narrow(l, skin));
         let stride = nb.stride;
         for step in 0..3000 {
