@@ -110,10 +110,10 @@ fn parquet_round_trip_is_bit_exact() {
     };
     let p = shake_sim::deposit(&params, |_| {}).unwrap();
     let path = dir.path().join("rt.parquet");
-    let md = store::frame_metadata("rt", 4.5, "{}");
+    let md = store::frame_metadata("rt", 4.5, "{}", false);
     store::write_table_atomic(
         &path,
-        store::frame_schema(),
+        store::frame_schema(false),
         &[store::frame_batch("rt", 7, &p)],
         &md,
     )
@@ -139,7 +139,7 @@ fn tamper(src: &Path, dst: &Path, edit: impl FnOnce(&mut packing_core::Packing))
         .collect();
     store::write_table_atomic(
         dst,
-        store::frame_schema(),
+        store::frame_schema(false),
         &[store::frame_batch(&run, cycle, &p)],
         &md,
     )
@@ -234,7 +234,7 @@ fn bad_files_get_one_line_errors() {
     let foreign = dir.path().join("foreign.parquet");
     let st = store::read_frames(&good).unwrap();
     let b = store::frame_batch("x", 0, &st.frames[0].2);
-    store::write_table_atomic(&foreign, store::frame_schema(), &[b], &[]).unwrap();
+    store::write_table_atomic(&foreign, store::frame_schema(false), &[b], &[]).unwrap();
     assert_one_line_error(
         &powder(&["verify", foreign.to_str().unwrap()]),
         "not a powder file",

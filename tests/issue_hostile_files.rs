@@ -45,7 +45,7 @@ fn edit_frames(src: &Path, dst: &Path, edit: impl FnOnce(&mut Frames)) {
         .iter()
         .map(|(r, c, p)| store::frame_batch(r, *c, p))
         .collect();
-    store::write_table_atomic(dst, store::frame_schema(), &batches, &md).unwrap();
+    store::write_table_atomic(dst, store::frame_schema(false), &batches, &md).unwrap();
 }
 
 /// Rewrites the table at `path` with column `name` replaced by `column`,

@@ -97,10 +97,11 @@ fn make_fixtures() -> Fixtures {
         "deposit-n220-L4-seed5",
         4.0,
         r#"{"kind":"deposit","n":220,"box_length":4.0,"seed":5}"#,
+        false,
     );
     store::write_table_atomic(
         &deposit,
-        store::frame_schema(),
+        store::frame_schema(false),
         &[store::frame_batch("deposit-n220-L4-seed5", 0, &p)],
         &md,
     )
@@ -142,7 +143,7 @@ fn make_fixtures() -> Fixtures {
         .collect();
     store::write_table_atomic(
         &running.join("checkpoint.parquet"),
-        store::frame_schema(),
+        store::frame_schema(false),
         &[store::frame_batch(rid, *c, p)],
         &md,
     )

@@ -775,7 +775,7 @@ fn rewrite_config(base: &Path, edits: &[ConfigEdit]) -> Res<Vec<u8>> {
         .iter()
         .map(|(r, c, p)| runner::store::frame_batch(r, *c, p))
         .collect();
-    let schema = runner::store::frame_schema();
+    let schema = runner::store::frame_schema(false);
     let props = WriterProperties::builder()
         .set_key_value_metadata(Some(
             kv.iter()

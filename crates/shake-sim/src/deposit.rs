@@ -61,8 +61,8 @@ pub fn deposit(
     deposit_sized(params, &Sizes::default(), progress)
 }
 
-/// Deposits `params.n` spheres whose diameters are drawn from `sizes`, after
-/// (or, at their heights, among) its intruders: the intruders on the base
+/// Deposits `params.n` spheres, `sizes`'s intruders among them and the
+/// others' diameters drawn from its distribution: the intruders on the base
 /// first, where they rest, then the drawn spheres in their seeded order,
 /// each dropped at a uniformly random (x, y) from above everything it
 /// could touch; an intruder at a height is dropped at its (x, y) once the
@@ -81,7 +81,13 @@ pub fn deposit_sized(
         return unit_deposit(params, bbox, progress);
     }
     sizes.check(bbox.length())?;
-    let drawn = sizes.drawn_radii(params.n, params.seed);
+    if sizes.intruders.len() >= params.n {
+        return Err(DepositError::Sizes(SizeError::Intruders {
+            intruders: sizes.intruders.len(),
+            n: params.n,
+        }));
+    }
+    let drawn = sizes.drawn_radii(params.n - sizes.intruders.len(), params.seed);
     let intruders: Vec<(f64, f64, f64, Place)> = sizes
         .intruders
         .iter()

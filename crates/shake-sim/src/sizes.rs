@@ -131,6 +131,16 @@ pub enum SizeError {
     /// Two intruders on the base overlap.
     #[error("intruder {1} overlaps intruder {0} on the base")]
     Overlap(usize, usize),
+    /// No sphere is left to draw: n counts the intruders too.
+    #[error(
+        "{intruders} intruders leave none of the n = {n} spheres to draw (n counts the intruders)"
+    )]
+    Intruders {
+        /// The intruders.
+        intruders: usize,
+        /// The spheres of the bed.
+        n: usize,
+    },
 }
 
 impl Sizes {

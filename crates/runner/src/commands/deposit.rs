@@ -69,8 +69,8 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         );
     }
     let batch = store::frame_batch(&run_id, 0, &packing);
-    let md = store::frame_metadata(&run_id, params.box_length, &params_json);
-    store::write_table_atomic(&out, store::frame_schema(), &[batch], &md)?;
+    let md = store::frame_metadata(&run_id, params.box_length, &params_json, false);
+    store::write_table_atomic(&out, batch.schema(), &[batch], &md)?;
 
     println!(
         "deposited {} spheres in L = {} (seed {}) in {secs:.3} s ({:.0} spheres/s)",

@@ -39,9 +39,11 @@
 mod choices;
 mod raw;
 mod rules;
+mod sizes;
 
 pub use raw::accepted_keys;
 pub use rules::{MAX_BATCH_SWEEPS, MIN_STEP};
+pub use sizes::{DistributionSpec, IntruderSpec, SizeSpec};
 
 use anyhow::{Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
@@ -118,6 +120,10 @@ pub struct Scene {
     pub box_length: f64,
     /// Seed.
     pub seed: u64,
+    /// The spheres' sizes (left out of the manifest for unit spheres, so
+    /// that runs of scenes without sizes keep their manifests and ids).
+    #[serde(default, skip_serializing_if = "SizeSpec::is_unit")]
+    pub sizes: SizeSpec,
     /// The first configuration.
     pub initial: Initial,
     /// The shaking stages, in order.
@@ -156,6 +162,7 @@ impl Scene {
         rules::n(self.n as i128).map_err(|w| refused("n", &self.n, w))?;
         rules::box_length(self.box_length)
             .map_err(|w| refused("box_length", &self.box_length, w))?;
+        self.sizes.check(self.n, self.box_length)?;
         if self.stages.is_empty() {
             return Err("stages: a scene needs at least one stage".into());
         }
@@ -168,6 +175,7 @@ impl Scene {
             rules::batch(st.batch.into(), self.n)
                 .map_err(|w| refused(&key("batch"), &st.batch, w))?;
             rules::scheme(st.mc, self.box_length)
+                .and_then(|mc| rules::scheme_for_sizes(mc, &self.sizes))
                 .map_err(|w| refused(&key("mc"), &format!("{:?}", st.mc.name()), w))?;
         }
         rules::total_cycles(self.stages.iter().map(|s| s.cycles))
@@ -228,6 +236,10 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
         rules::box_length(s.box_length).map_err(|w| refused("system.box", &s.box_length, w))?;
     let seed = s.seed.unwrap_or(1);
     let seed = rules::seed(seed.into()).map_err(|w| refused("system.seed", &seed, w))?;
+    let sizes = sizes::spec_of(s).map_err(|e| anyhow!("{f}: {e}"))?;
+    sizes
+        .check(n, box_length)
+        .map_err(|e| anyhow!("{f}: {e}"))?;
     let initial = initial(raw.initial).map_err(|e| anyhow!("{f}: {e}"))?;
     let raw_stages = raw.stage.unwrap_or_default();
     if raw_stages.is_empty() {
@@ -251,11 +263,16 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
     let store_every = store_every.unwrap_or(default_every);
     let store_every = rules::store_every(store_every.into())
         .map_err(|w| refused("output.store_every", &store_every, w))?;
+    for (k, st) in stages.iter().enumerate() {
+        rules::scheme_for_sizes(st.mc, &sizes)
+            .map_err(|w| refused(&format!("stage[{k}].mc"), &format!("{:?}", st.mc.name()), w))?;
+    }
     Ok(Scene {
         name,
         n,
         box_length,
         seed,
+        sizes,
         initial,
         stages,
         store_every,

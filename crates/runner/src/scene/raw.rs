@@ -22,6 +22,32 @@ pub(super) struct RawSystem {
     #[serde(rename = "box")]
     pub(super) box_length: f64,
     pub(super) seed: Option<i64>,
+    pub(super) diameter: Option<f64>,
+    pub(super) sizes: Option<RawSizes>,
+    pub(super) intruder: Option<Vec<RawIntruder>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawSizes {
+    pub(super) kind: String,
+    pub(super) by: Option<String>,
+    pub(super) diameters: Option<Vec<f64>>,
+    pub(super) fractions: Option<Vec<f64>>,
+    pub(super) median: Option<f64>,
+    pub(super) width: Option<f64>,
+    pub(super) min: Option<f64>,
+    pub(super) max: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawIntruder {
+    pub(super) diameter: f64,
+    pub(super) at: Option<String>,
+    pub(super) height: Option<f64>,
+    pub(super) x: Option<f64>,
+    pub(super) y: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -61,6 +87,8 @@ pub fn accepted_keys() -> Vec<(&'static str, &'static [&'static str])> {
     vec![
         ("", fields_of::<RawScene>()),
         ("system", fields_of::<RawSystem>()),
+        ("system.sizes", fields_of::<RawSizes>()),
+        ("system.intruder", fields_of::<RawIntruder>()),
         ("initial", fields_of::<RawInitial>()),
         ("stage", fields_of::<RawStage>()),
         ("output", fields_of::<RawOutput>()),

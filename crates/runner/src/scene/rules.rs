@@ -104,6 +104,16 @@ pub(super) fn scheme(mc: Scheme, box_length: f64) -> Result<Scheme, Refusal> {
     }
 }
 
+/// The consolidation scheme of a bed of `sizes`: only the serial scheme
+/// decides pairs of unequal spheres.
+pub(super) fn scheme_for_sizes(mc: Scheme, sizes: &super::SizeSpec) -> Result<Scheme, Refusal> {
+    if mc != Scheme::Serial && !sizes.is_unit() {
+        Err("takes unit spheres only: a bed with sizes needs mc = \"serial\"".into())
+    } else {
+        Ok(mc)
+    }
+}
+
 /// The stages' cycles together.
 pub(super) fn total_cycles(cycles: impl IntoIterator<Item = u64>) -> Result<u64, Refusal> {
     cycles

@@ -237,6 +237,7 @@ fn docs_scenes_md_lists_every_key_the_parsers_accept() {
         let heading = match table {
             "" => "A scene's tables".to_string(),
             "stage" => "`[[stage]]`".to_string(),
+            "system.intruder" => "`[[system.intruder]]`".to_string(),
             t => format!("`[{t}]`"),
         };
         assert_eq!(doc_keys(&tables, &heading), sorted(keys), "{heading}");
@@ -307,6 +308,6 @@ fn docs_scenes_md_defaults_are_the_parsers() {
             checked.push(row[0].clone());
         }
     }
-    // seed, d, e, lateral, monte_carlo, stabilization, mc, kind.
-    assert_eq!(checked.len(), 8, "{checked:?}");
+    // seed, diameter, d, e, lateral, monte_carlo, stabilization, mc, kind.
+    assert_eq!(checked.len(), 9, "{checked:?}");
 }

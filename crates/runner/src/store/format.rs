@@ -6,6 +6,12 @@
 /// change of columns or of their meaning.
 pub const SCHEMA_VERSION: u32 = 1;
 
+/// The version of the files of a bed with sizes: its frames have a
+/// `radius` column. Files of unit spheres stay at [`SCHEMA_VERSION`], with
+/// the columns and bytes they had before sizes; a reader takes both, and a
+/// frame without `radius` as spheres of diameter 1.
+pub const SIZED_SCHEMA_VERSION: u32 = 2;
+
 /// The largest box a stored file may claim: the largest a run accepts on
 /// this machine (see [`crate::limits`]), whose two cell grids cover the box's
 /// L x L columns even when they are empty (1.1 kB a column). A footer that

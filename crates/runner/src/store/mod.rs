@@ -50,9 +50,10 @@ pub fn program() -> String {
     }
 }
 
-/// The frame table's schema.
-pub fn frame_schema() -> SchemaRef {
-    Arc::new(Schema::new(vec![
+/// The frame table's schema; `sized` adds the `radius` column of a bed
+/// with sizes (schema version [`SIZED_SCHEMA_VERSION`]).
+pub fn frame_schema(sized: bool) -> SchemaRef {
+    let mut fields = vec![
         Field::new("run_id", DataType::Utf8, false),
         Field::new("cycle", DataType::UInt64, false),
         Field::new("id", DataType::UInt32, false),
@@ -65,10 +66,16 @@ pub fn frame_schema() -> SchemaRef {
         Field::new("support_a", DataType::UInt32, true),
         Field::new("support_b", DataType::UInt32, true),
         Field::new("support_c", DataType::UInt32, true),
-    ]))
+    ];
+    if sized {
+        fields.push(Field::new("radius", DataType::Float64, false));
+    }
+    Arc::new(Schema::new(fields))
 }
 
-/// One frame as a record batch of the frame schema.
+/// One frame as a record batch of the frame schema: with the `radius`
+/// column unless every sphere has the unit diameter (whose frames keep the
+/// columns, and the bytes, they had before sizes).
 pub fn frame_batch(run_id: &str, cycle: u64, p: &Packing) -> RecordBatch {
     let n = p.len();
     let sup = |k: usize| -> UInt32Array {
@@ -77,7 +84,7 @@ pub fn frame_batch(run_id: &str, cycle: u64, p: &Packing) -> RecordBatch {
             .map(|s| s.spheres().get(k).map(|id| id.0))
             .collect()
     };
-    let cols: Vec<ArrayRef> = vec![
+    let mut cols: Vec<ArrayRef> = vec![
         Arc::new(StringArray::from(vec![run_id; n])),
         Arc::new(UInt64Array::from(vec![cycle; n])),
         Arc::new(UInt32Array::from_iter_values(0..n as u32)),
@@ -93,13 +100,28 @@ pub fn frame_batch(run_id: &str, cycle: u64, p: &Packing) -> RecordBatch {
         Arc::new(sup(1)),
         Arc::new(sup(2)),
     ];
-    RecordBatch::try_new(frame_schema(), cols).expect("frame columns match the frame schema")
+    let sized = !p.is_monodisperse();
+    if sized {
+        cols.push(Arc::new(Float64Array::from(p.radius.clone())));
+    }
+    RecordBatch::try_new(frame_schema(sized), cols).expect("frame columns match the frame schema")
 }
 
-/// The metadata every frame file carries.
-pub fn frame_metadata(run_id: &str, box_length: f64, params_json: &str) -> Vec<(String, String)> {
+/// The metadata every frame file carries; `sized` for the files of a bed
+/// with sizes, whose frames have the `radius` column.
+pub fn frame_metadata(
+    run_id: &str,
+    box_length: f64,
+    params_json: &str,
+    sized: bool,
+) -> Vec<(String, String)> {
+    let version = if sized {
+        SIZED_SCHEMA_VERSION
+    } else {
+        SCHEMA_VERSION
+    };
     vec![
-        (keys::SCHEMA_VERSION.into(), SCHEMA_VERSION.to_string()),
+        (keys::SCHEMA_VERSION.into(), version.to_string()),
         (keys::KIND.into(), "frames".into()),
         (keys::PROGRAM.into(), program()),
         (keys::BOX_LENGTH.into(), format!("{box_length:?}")),

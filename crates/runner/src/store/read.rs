@@ -3,7 +3,10 @@
 //! (docs/data-format.md says what a reader guarantees), and a panic of the
 //! parquet crate on a corrupt file becomes an error naming the file.
 
-use super::format::{MAX_PER_UNIT_CUBE, SCHEMA_VERSION, keys, max_box_length, max_rows, one_line};
+use super::format::{
+    MAX_PER_UNIT_CUBE, SCHEMA_VERSION, SIZED_SCHEMA_VERSION, keys, max_box_length, max_rows,
+    one_line,
+};
 use anyhow::{Context, Result, anyhow, bail};
 use arrow::array::{Array, RecordBatch};
 use packing_core::{Packing, PeriodicBox};
@@ -139,9 +142,14 @@ pub(super) fn metadata_of(
             path.display(),
             keys::SCHEMA_VERSION
         ),
-        Some(v) if v.parse::<u32>().ok() != Some(SCHEMA_VERSION) => {
+        Some(v)
+            if !matches!(
+                v.parse::<u32>().ok(),
+                Some(SCHEMA_VERSION | SIZED_SCHEMA_VERSION)
+            ) =>
+        {
             bail!(
-                "{}: metadata field {} = {v:?} is not the supported version {SCHEMA_VERSION}",
+                "{}: metadata field {} = {v:?} is not a supported version ({SCHEMA_VERSION} or {SIZED_SCHEMA_VERSION})",
                 path.display(),
                 keys::SCHEMA_VERSION
             )
@@ -299,17 +307,19 @@ pub fn grid_bytes(p: &Packing) -> f64 {
     g.bytes + g.columns * (cap - room) * 32.0
 }
 
-/// Refuses a frame that no packing can be: more centres in a unit cube
-/// than non-overlapping spheres allow, or a cell grid too large to build.
+/// Refuses a frame that no packing can be: more centres in a cube as wide
+/// as the smallest sphere (a unit cube for unit spheres) than
+/// non-overlapping spheres allow, or a cell grid too large to build.
 pub(super) fn check_density(path: &Path, cycle: u64, p: &Packing) -> Result<()> {
+    let side = 2.0 * p.radius.iter().copied().fold(0.5, f64::min);
     let mut cubes: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
     for (i, r) in p.pos.iter().enumerate() {
-        let key = [r.x, r.y, r.z].map(|c| c.floor() as i64);
+        let key = [r.x, r.y, r.z].map(|c| (c / side).floor() as i64);
         let cube = cubes.entry(key).or_default();
         cube.push(i);
         if cube.len() > MAX_PER_UNIT_CUBE {
             bail!(
-                "{}: cycle {cycle}: spheres {:?} have their centres in one unit cube: they overlap (not a packing)",
+                "{}: cycle {cycle}: spheres {:?} have their centres in one cube as wide as the smallest sphere: they overlap (not a packing)",
                 path.display(),
                 cube
             );

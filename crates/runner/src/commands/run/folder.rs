@@ -127,7 +127,7 @@ pub(super) fn write_checkpoint(
     frame: RecordBatch,
     md: &[(String, String)],
 ) -> Result<()> {
-    store::write_table(path, store::frame_schema(), &[frame], md, false)
+    store::write_table(path, frame.schema(), &[frame], md, false)
 }
 
 /// Cycles of the parts of `table` present in the run folder, sorted.

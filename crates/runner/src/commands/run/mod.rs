@@ -91,7 +91,8 @@ pub fn execute(
     store::remove_stale_temps(&store::RunDir(dir).parts())?;
     let params_json = serde_json::to_string(scene)?;
     let md = |kind: &str| -> Vec<(String, String)> {
-        let mut m = store::frame_metadata(run_id, scene.box_length, &params_json);
+        let sized = !scene.sizes.is_unit();
+        let mut m = store::frame_metadata(run_id, scene.box_length, &params_json, sized);
         for kv in m.iter_mut() {
             if kv.0 == store::keys::KIND {
                 kv.1 = kind.to_string();

@@ -10,7 +10,7 @@ use crate::store;
 use anyhow::{Context, Result, anyhow, bail};
 use packing_core::Packing;
 use packing_core::check::check_packing;
-use shake_sim::{CycleReport, DepositParams, deposit};
+use shake_sim::{CycleReport, DepositParams, deposit_sized};
 use std::path::Path;
 
 /// The rows of the run in `dir` if it is complete already (after checking
@@ -204,7 +204,7 @@ pub(super) fn initial_packing(scene: &Scene, show_progress: bool) -> Result<Pack
                 seed: scene.seed,
             };
             let mut bar = show_progress.then(|| Progress::new("deposit", scene.n as u64));
-            let p = deposit(&params, |k| {
+            let p = deposit_sized(&params, &scene.sizes.sizes(), |k| {
                 if let Some(b) = &mut bar {
                     b.update(k as u64, None)
                 }

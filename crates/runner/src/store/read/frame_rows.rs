@@ -28,6 +28,8 @@ pub(super) struct FrameColumns<'a> {
     on_base: &'a BooleanArray,
     /// `support_a`, `support_b`, `support_c`.
     sups: [&'a UInt32Array; 3],
+    /// `radius`, in the files of a bed with sizes.
+    radius: Option<&'a Float64Array>,
 }
 
 impl<'a> FrameColumns<'a> {
@@ -53,6 +55,17 @@ impl<'a> FrameColumns<'a> {
             column::<UInt32Array>(path, b, "support_b")?,
             column::<UInt32Array>(path, b, "support_c")?,
         ];
+        // Frames of unit spheres have no radius column.
+        let radius = match b.column_by_name("radius") {
+            None => None,
+            Some(_) => {
+                let r = column::<Float64Array>(path, b, "radius")?;
+                if let Some(k) = (0..r.len()).find(|&k| r.is_null(k)) {
+                    bail!("{f}: row {k}: column `radius` is null");
+                }
+                Some(r)
+            }
+        };
         // Only the support columns may hold nulls.
         let required: [(&str, &dyn Array); 9] = [
             ("run_id", run),
@@ -77,6 +90,7 @@ impl<'a> FrameColumns<'a> {
             image: [ix, iy],
             on_base,
             sups,
+            radius,
         })
     }
 
@@ -123,7 +137,16 @@ impl<'a> FrameColumns<'a> {
         p.pos.push(pos);
         p.image.push(image);
         p.support.push(support);
-        p.radius.push(packing_core::geometry::UNIT_RADIUS);
+        let radius = match self.radius {
+            None => packing_core::geometry::UNIT_RADIUS,
+            Some(col) => {
+                let r = col.value(r);
+                packing_core::packing::check_radius(r).map_err(|e| {
+                    anyhow::anyhow!("{f}: row {r}: sphere {i}: column `radius`: {e}")
+                })?
+            }
+        };
+        p.radius.push(radius);
         Ok(())
     }
 
