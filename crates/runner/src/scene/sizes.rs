@@ -277,7 +277,7 @@ pub(super) fn spec_of(s: &RawSystem) -> Result<SizeSpec, String> {
             );
         }
         (None, None) => None,
-        (None, Some(d)) if d == 1.0 => None,
+        (None, Some(1.0)) => None,
         (None, Some(d)) => Some(DistributionSpec::Single { diameter: d }),
         (Some(r), None) => Some(distribution_of(r)?),
     };
