@@ -125,6 +125,13 @@ pub enum HoleError {
         /// The widest band tried.
         band: f64,
     },
+    /// Spheres other than unit ones: between four of unequal sizes the hole
+    /// is the sphere tangent to all four, which the Delaunay triangulation
+    /// of the centres (exact for equal spheres) does not give.
+    #[error(
+        "holes are computed between spheres of the unit diameter only: between four spheres of unequal sizes the hole is the sphere tangent to all four, which needs the additively weighted Delaunay triangulation (the Delaunay triangulation of the centres this pass builds is exact only for equal spheres)"
+    )]
+    Sizes,
 }
 
 impl From<DelaunayError> for HoleError {
@@ -284,6 +291,9 @@ impl Holes {
 
     /// Finds the bulk holes of one frame.
     pub fn accumulate(&mut self, cycle: u64, packing: &Packing) -> Result<(), HoleError> {
+        if !packing.is_monodisperse() {
+            return Err(HoleError::Sizes);
+        }
         let slab = Slab::bulk(packing, self.params.margin)?;
         let (holes, tetrahedra, image_band) = holes_in(packing, slab, &self.params)?;
         self.rows.push(HoleFrame {

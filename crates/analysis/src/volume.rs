@@ -6,17 +6,19 @@ use crate::slab::{Slab, SlabError};
 use packing_core::Packing;
 use std::f64::consts::PI;
 
-/// The volume of a sphere of diameter 1 centred at height `zc` that lies
+/// The volume of a sphere of radius `r` centred at height `zc` that lies
 /// between the planes `lo` and `hi`: the integral of the cross-section
-/// `pi (1/4 - u^2)` over the part of `[lo - zc, hi - zc]` inside `[-1/2, 1/2]`.
+/// `pi (r^2 - u^2)` over the part of `[lo - zc, hi - zc]` inside `[-r, r]`.
+/// (For a unit sphere, r^2 = 1/4 exactly: the arithmetic of diameter 1.)
 #[inline]
-pub fn sphere_volume_between(zc: f64, lo: f64, hi: f64) -> f64 {
-    let a = (lo - zc).clamp(-0.5, 0.5);
-    let b = (hi - zc).clamp(-0.5, 0.5);
+pub fn sphere_volume_between(zc: f64, r: f64, lo: f64, hi: f64) -> f64 {
+    let a = (lo - zc).clamp(-r, r);
+    let b = (hi - zc).clamp(-r, r);
     if b <= a {
         return 0.0;
     }
-    let f = |u: f64| PI * (0.25 * u - u * u * u / 3.0);
+    let r2 = r * r;
+    let f = |u: f64| PI * (r2 * u - u * u * u / 3.0);
     f(b) - f(a)
 }
 
@@ -61,13 +63,13 @@ pub fn homogeneity(packing: &Packing, slab: Slab, width: f64) -> Homogeneity {
     let half = |lo: f64, hi: f64| volume_fraction_in(packing, Slab { lo, hi });
     let layers = ((slab.thickness() / width).floor() as usize).max(1);
     let mut v = vec![0.0; layers];
-    for p in &packing.pos {
+    for (p, &r) in packing.pos.iter().zip(&packing.radius) {
         let rel = |z: f64| (z - slab.lo) / width;
-        let k0 = rel(p.z - 0.5).floor().max(0.0) as usize;
-        let k1 = (rel(p.z + 0.5).floor().max(0.0) as usize).min(layers - 1);
+        let k0 = rel(p.z - r).floor().max(0.0) as usize;
+        let k1 = (rel(p.z + r).floor().max(0.0) as usize).min(layers - 1);
         for (k, slot) in v.iter_mut().enumerate().take(k1 + 1).skip(k0) {
             let lo = slab.lo + k as f64 * width;
-            *slot += sphere_volume_between(p.z, lo, lo + width);
+            *slot += sphere_volume_between(p.z, r, lo, lo + width);
         }
     }
     let l = packing.bbox.length();
@@ -105,7 +107,8 @@ pub fn volume_fraction_in(packing: &Packing, slab: Slab) -> f64 {
     let v: f64 = packing
         .pos
         .iter()
-        .map(|p| sphere_volume_between(p.z, slab.lo, slab.hi))
+        .zip(&packing.radius)
+        .map(|(p, &r)| sphere_volume_between(p.z, r, slab.lo, slab.hi))
         .sum();
     v / (l * l * slab.thickness())
 }
@@ -150,15 +153,16 @@ impl VolumeFraction {
 /// with exact partial volumes. Returns (lower bound, phi) per slab.
 pub fn volume_profile(packing: &Packing, width: f64) -> Vec<(f64, f64)> {
     let l = packing.bbox.length();
-    let top = packing.pos.iter().map(|p| p.z + 0.5).fold(0.0, f64::max);
+    let spheres = || packing.pos.iter().zip(&packing.radius);
+    let top = spheres().map(|(p, r)| p.z + r).fold(0.0, f64::max);
     let n = (top / width).ceil() as usize;
     let mut v = vec![0.0; n];
-    for p in &packing.pos {
-        let k0 = (((p.z - 0.5) / width).floor().max(0.0)) as usize;
-        let k1 = (((p.z + 0.5) / width).floor() as usize).min(n.saturating_sub(1));
+    for (p, &r) in spheres() {
+        let k0 = (((p.z - r) / width).floor().max(0.0)) as usize;
+        let k1 = (((p.z + r) / width).floor() as usize).min(n.saturating_sub(1));
         for (k, slot) in v.iter_mut().enumerate().take(k1 + 1).skip(k0) {
             let lo = k as f64 * width;
-            *slot += sphere_volume_between(p.z, lo, lo + width);
+            *slot += sphere_volume_between(p.z, r, lo, lo + width);
         }
     }
     v.into_iter()
@@ -262,8 +266,15 @@ mod tests {
     #[test]
     fn partial_volume_matches_numerical_integration() {
         let whole = PI / 6.0;
-        assert!((sphere_volume_between(0.0, -1.0, 1.0) - whole).abs() < 1e-15);
-        assert_eq!(sphere_volume_between(0.0, 0.6, 2.0), 0.0);
+        assert!((sphere_volume_between(0.0, 0.5, -1.0, 1.0) - whole).abs() < 1e-15);
+        assert_eq!(sphere_volume_between(0.0, 0.5, 0.6, 2.0), 0.0);
+        // Another radius: the whole ball, and a cap of height h, pi h^2 (3r - h) / 3.
+        let r: f64 = 1.5;
+        let ball = 4.0 / 3.0 * PI * r.powi(3);
+        assert!((sphere_volume_between(2.0, r, -1.0, 9.0) - ball).abs() < 1e-13);
+        let h: f64 = 0.4;
+        let cap = PI * h * h * (3.0 * r - h) / 3.0;
+        assert!((sphere_volume_between(2.0, r, 2.0 + r - h, 9.0) - cap).abs() < 1e-13);
         for &(zc, lo, hi) in &[
             (0.3f64, 0.0f64, 0.5f64),
             (1.0, 0.8, 3.0),
@@ -279,7 +290,7 @@ mod tests {
                     PI * (0.25 - u * u) * h
                 })
                 .sum();
-            let exact = sphere_volume_between(zc, lo, hi);
+            let exact = sphere_volume_between(zc, 0.5, lo, hi);
             assert!(
                 (exact - num).abs() < 1e-10,
                 "zc={zc} [{lo},{hi}]: {exact} vs {num}"
@@ -296,7 +307,8 @@ mod tests {
         assert!((total - whole).abs() < 1e-14, "{total}");
         assert_eq!(prof.len(), 13);
         // Two slabs that split the sphere add up to the whole.
-        let s = sphere_volume_between(0.37, -5.0, 0.2) + sphere_volume_between(0.37, 0.2, 5.0);
+        let s = sphere_volume_between(0.37, 0.5, -5.0, 0.2)
+            + sphere_volume_between(0.37, 0.5, 0.2, 5.0);
         assert!((s - whole).abs() < 1e-15);
     }
 }
