@@ -128,11 +128,12 @@ pub enum HoleError {
     /// Spheres other than unit ones: between four of unequal sizes the hole
     /// is the sphere tangent to all four, which the Delaunay triangulation
     /// of the centres (exact for equal spheres) does not give.
-    #[error(
-        "holes are computed between spheres of the unit diameter only: between four spheres of unequal sizes the hole is the sphere tangent to all four, which needs the additively weighted Delaunay triangulation (the Delaunay triangulation of the centres this pass builds is exact only for equal spheres)"
-    )]
+    #[error("{UNIT_ONLY}")]
     Sizes,
 }
+
+/// Why the holes pass takes beds of unit spheres only.
+pub const UNIT_ONLY: &str = "holes are computed between spheres of the unit diameter only: between four spheres of unequal sizes the hole is the sphere tangent to all four, which needs the additively weighted Delaunay triangulation (the Delaunay triangulation of the centres this pass builds is exact only for equal spheres)";
 
 impl From<DelaunayError> for HoleError {
     fn from(e: DelaunayError) -> Self {

@@ -25,6 +25,7 @@ pub mod holes;
 pub mod pairs;
 pub mod pass;
 pub mod registry;
+pub mod segregation;
 pub mod slab;
 pub mod steady;
 pub mod surface;

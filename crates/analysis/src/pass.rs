@@ -74,6 +74,30 @@ pub struct Pass {
     pub frames: FrameNeed,
     /// What it is computed from, and how.
     pub source: Source,
+    /// The beds it measures: a run of another bed skips it, with the reason.
+    pub beds: Beds,
+}
+
+/// The beds a pass measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Beds {
+    /// Every bed.
+    Any,
+    /// Beds of unit spheres only, for the reason given.
+    UnitOnly(&'static str),
+    /// Beds with sizes only, for the reason given.
+    WithSizes(&'static str),
+}
+
+impl Beds {
+    /// Why a bed (of unit spheres if `unit`) is skipped, if it is.
+    pub fn skips(self, unit: bool) -> Option<&'static str> {
+        match self {
+            Beds::UnitOnly(why) if !unit => Some(why),
+            Beds::WithSizes(why) if unit => Some(why),
+            _ => None,
+        }
+    }
 }
 
 impl Pass {

@@ -5,7 +5,7 @@ use crate::pass::{Pass, Source};
 
 /// Every pass, in the order they run (the steady-state summary last, since
 /// it reads the others' tables).
-pub static PASSES: [&Pass; 9] = [
+pub static PASSES: [&Pass; 10] = [
     &crate::compute::VOLUME,
     &crate::compute::COORDINATION,
     &crate::compute::CONTACTS,
@@ -14,6 +14,7 @@ pub static PASSES: [&Pass; 9] = [
     &crate::compute::HOLES,
     &crate::compute::SURFACE,
     &crate::compute::BRIDGES,
+    &crate::compute::SEGREGATION,
     &crate::steady::PASS,
 ];
 

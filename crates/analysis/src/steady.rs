@@ -10,7 +10,7 @@
 //! [`MIN_BLOCKS`] blocks (the plateau, or its best lower bound when the
 //! series is too short to reach one).
 
-use crate::pass::{FrameNeed, Pass, Source};
+use crate::pass::{Beds, FrameNeed, Pass, Source};
 use crate::table::{Column, PassOutput, Table};
 
 /// Steady-state means with block-averaging errors, from the main tables of
@@ -27,7 +27,15 @@ pub const PASS: Pass = Pass {
         })
     },
     frames: FrameNeed::Any,
-    source: Source::Summary(&["volume", "coordination", "holes", "surface", "bridges"]),
+    source: Source::Summary(&[
+        "volume",
+        "coordination",
+        "holes",
+        "surface",
+        "bridges",
+        "segregation",
+    ]),
+    beds: Beds::Any,
 };
 
 /// The version of the steady-state summary (see
@@ -241,6 +249,18 @@ pub const PER_FRAME_INPUTS: [(&str, &[(&str, &str)]); 4] = [
     ("surface", &[("sigma2", "sigma2"), ("z0", "z0")]),
     ("bridges", &[("pairs", "bridge_pairs")]),
 ];
+
+/// The per-frame inputs of a bed with sizes, beside [`PER_FRAME_INPUTS`]:
+/// the segregation index and the heights of the smallest and the largest
+/// size class.
+pub const SIZED_INPUTS: (&str, &[(&str, &str)]) = (
+    "segregation",
+    &[
+        ("index", "segregation_index"),
+        ("height_small", "height_small"),
+        ("height_large", "height_large"),
+    ],
+);
 
 /// What the steady summary is computed from: the columns and rows of the
 /// other passes' tables that the runner reads back.

@@ -3,7 +3,7 @@
 //! a row; the summary averages the steady window.
 
 use super::common::*;
-use crate::pass::{BulkParams, FrameNeed, Frames, Pass, Source, key, nothing};
+use crate::pass::{Beds, BulkParams, FrameNeed, Frames, Pass, Source, key, nothing};
 use crate::table::{Column, PassOutput, Table};
 use crate::{Coordination, SurfaceWidth, VolumeFraction, VolumeParams, bridges_of, volume_profile};
 
@@ -16,6 +16,7 @@ pub const VOLUME: Pass = Pass {
     params: |_| key(&VolumeParams::default(), nothing()),
     frames: FrameNeed::Any,
     source: Source::Frames(|f, from, progress| volume(f, &VolumeParams::default(), from, progress)),
+    beds: Beds::Any,
 };
 
 /// Bulk coordination and P(n).
@@ -29,6 +30,7 @@ pub const COORDINATION: Pass = Pass {
     source: Source::Frames(|f, from, progress| {
         coordination(f, BulkParams::default().margin, from, progress)
     }),
+    beds: Beds::Any,
 };
 
 /// Surface width and bed height.
@@ -40,6 +42,7 @@ pub const SURFACE: Pass = Pass {
     params: |_| key(&BulkParams::default(), nothing()),
     frames: FrameNeed::Any,
     source: Source::Frames(surface),
+    beds: Beds::Any,
 };
 
 /// Bridges (mutual supports).
@@ -51,7 +54,109 @@ pub const BRIDGES: Pass = Pass {
     params: |_| key(&BulkParams::default(), nothing()),
     frames: FrameNeed::Any,
     source: Source::Frames(bridges),
+    beds: Beds::Any,
 };
+
+/// Size segregation: class heights, the index, the intruders' heights.
+pub const SEGREGATION: Pass = Pass {
+    name: "segregation",
+    about: "Size segregation: each size class's mean height, the index, intruder heights",
+    version: 1,
+    tables: &["segregation", "class_heights", "intruder_heights"],
+    params: |_| {
+        serde_json::json!({
+            "classes": format!("distinct diameters, or two at the median beyond {}", crate::segregation::MAX_CLASSES),
+        })
+    },
+    frames: FrameNeed::Any,
+    source: Source::Frames(|f, from, progress| segregation(f, from, progress)),
+    beds: Beds::WithSizes("a bed of unit spheres has one size class: nothing segregates"),
+};
+
+/// `segregation` (the index per frame, with the heights of the smallest and
+/// the largest class), `class_heights` (every class's mean height per
+/// frame) and `intruder_heights` (the height of each sphere alone in its
+/// class).
+pub(super) fn segregation(
+    frames: Frames,
+    from_cycle: u64,
+    progress: &dyn Progress,
+) -> Result<PassOutput, PassError> {
+    let rows = per_frame("segregation", frames, progress, |c, p| {
+        Ok::<_, std::convert::Infallible>(crate::segregation::segregation_of(c, p))
+    })?;
+    let first = |r: &crate::segregation::SegregationFrame| r.classes[0];
+    let last = |r: &crate::segregation::SegregationFrame| r.classes[r.classes.len() - 1];
+    let main = Table::new(
+        "segregation",
+        vec![
+            ("cycle", Column::U64(rows.iter().map(|r| r.cycle).collect())),
+            ("index", Column::F64(rows.iter().map(|r| r.index).collect())),
+            (
+                "height_small",
+                Column::F64(rows.iter().map(|r| first(r).mean_height).collect()),
+            ),
+            (
+                "height_large",
+                Column::F64(rows.iter().map(|r| last(r).mean_height).collect()),
+            ),
+        ],
+    );
+    let classes: Vec<(u64, crate::segregation::ClassHeight)> = rows
+        .iter()
+        .flat_map(|r| r.classes.iter().map(|c| (r.cycle, *c)))
+        .collect();
+    let class_heights = Table::new(
+        "class_heights",
+        vec![
+            ("cycle", Column::U64(classes.iter().map(|c| c.0).collect())),
+            (
+                "class",
+                Column::U32(classes.iter().map(|c| c.1.class).collect()),
+            ),
+            (
+                "diameter_min",
+                Column::F64(classes.iter().map(|c| c.1.diameter_min).collect()),
+            ),
+            (
+                "diameter_max",
+                Column::F64(classes.iter().map(|c| c.1.diameter_max).collect()),
+            ),
+            (
+                "count",
+                Column::U64(classes.iter().map(|c| c.1.count as u64).collect()),
+            ),
+            (
+                "mean_height",
+                Column::F64(classes.iter().map(|c| c.1.mean_height).collect()),
+            ),
+        ],
+    );
+    let alone: Vec<(u64, (u32, f64, f64))> = rows
+        .iter()
+        .flat_map(|r| r.alone.iter().map(|a| (r.cycle, *a)))
+        .collect();
+    let intruders = Table::new(
+        "intruder_heights",
+        vec![
+            ("cycle", Column::U64(alone.iter().map(|a| a.0).collect())),
+            ("id", Column::U32(alone.iter().map(|a| a.1.0).collect())),
+            (
+                "diameter",
+                Column::F64(alone.iter().map(|a| a.1.1).collect()),
+            ),
+            ("z", Column::F64(alone.iter().map(|a| a.1.2).collect())),
+        ],
+    );
+    Ok(PassOutput {
+        summary: mean_line(
+            "segregation index",
+            rows.iter().map(|r| (r.cycle, r.index)),
+            from_cycle,
+        ),
+        tables: vec![main, class_heights, intruders],
+    })
+}
 
 /// `volume` (bulk phi per frame) and `volume_profile` (phi per layer).
 pub(super) fn volume(

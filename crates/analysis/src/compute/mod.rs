@@ -14,7 +14,7 @@ mod windowed;
 
 pub use common::{PassError, Progress, Silent};
 
-pub use frames::{BRIDGES, COORDINATION, SURFACE, VOLUME};
+pub use frames::{BRIDGES, COORDINATION, SEGREGATION, SURFACE, VOLUME};
 pub use windowed::{CONTACTS, DISPLACEMENT, HOLES, PAIRS};
 
 #[cfg(test)]

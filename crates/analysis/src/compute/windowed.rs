@@ -7,7 +7,7 @@ use crate::contacts::{ContactAutocorrelation, ContactFrame};
 use crate::displacement::Displacements;
 use crate::holes::slice;
 use crate::pairs::Pairs;
-use crate::pass::{FrameNeed, Frames, Pass, Source, key};
+use crate::pass::{Beds, FrameNeed, Frames, Pass, Source, key};
 use crate::table::{Column, PassOutput, Table};
 use crate::{ContactParams, DisplacementParams, HoleParams, Holes, PairParams, SMALLEST_HOLE};
 
@@ -27,6 +27,7 @@ pub const CONTACTS: Pass = Pass {
     source: Source::Frames(|f, from, progress| {
         contacts(f, ContactParams::default(), from, progress)
     }),
+    beds: Beds::Any,
 };
 
 /// h(r) and g(z).
@@ -38,6 +39,7 @@ pub const PAIRS: Pass = Pass {
     params: |from| key(&PairParams::default(), window_key(from)),
     frames: FrameNeed::Any,
     source: Source::Frames(|f, from, progress| pairs(f, PairParams::default(), from, progress)),
+    beds: Beds::Any,
 };
 
 /// H(r) and G(z).
@@ -49,6 +51,7 @@ pub const DISPLACEMENT: Pass = Pass {
     params: |from| key(&DisplacementParams::default(), window_key(from)),
     frames: FrameNeed::PairsWithin(|| 1),
     source: Source::Frames(|f, from, _| displacement(f, DisplacementParams::default(), from)),
+    beds: Beds::Any,
 };
 
 /// Delaunay holes, their clusters and a slice.
@@ -65,6 +68,7 @@ pub const HOLES: Pass = Pass {
     },
     frames: FrameNeed::Any,
     source: Source::Frames(|f, from, progress| holes(f, HoleParams::default(), from, progress)),
+    beds: Beds::UnitOnly(crate::holes::UNIT_ONLY),
 };
 use rayon::prelude::*;
 

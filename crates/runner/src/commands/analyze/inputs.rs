@@ -26,6 +26,8 @@ pub(super) struct RunInputs {
     pub(super) fingerprint: String,
     pub(super) from_cycle: u64,
     pub(super) box_length: f64,
+    /// Whether the bed is of unit spheres (some passes take one kind only).
+    pub(super) unit_spheres: bool,
     pub(super) frames: Option<Vec<(u64, Packing)>>,
 }
 

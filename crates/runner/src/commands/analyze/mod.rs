@@ -121,6 +121,7 @@ fn open(dir: &Path, o: &Options) -> Result<Opened> {
         fingerprint: store::fingerprint(&frames_path)?,
         from_cycle,
         box_length: manifest.scene.box_length,
+        unit_spheres: manifest.scene.sizes.is_unit(),
         frames: None,
     };
     let mut chosen: Vec<&'static Pass> = if o.passes.is_empty() {
@@ -180,6 +181,12 @@ fn plan_of(op: &Opened, pass: &Pass, force: bool) -> Result<(Key, PassPlan)> {
         FrameNeed::Any => None,
     };
     let plan = match stale_reason(&op.ctx.dir, pass, &key) {
+        _ if pass.beds.skips(op.ctx.unit_spheres).is_some() => PassPlan::Skipped(
+            pass.beds
+                .skips(op.ctx.unit_spheres)
+                .unwrap_or_default()
+                .into(),
+        ),
         None if !force => PassPlan::UpToDate,
         _ if sparse && within.is_some_and(|w| !gaps.iter().any(|&g| g <= w)) => {
             let what = match within {
@@ -299,10 +306,13 @@ fn input_of(pass: &Pass, ctx: &RunInputs) -> Result<String> {
         return Ok(format!("frames:{}", ctx.fingerprint));
     };
     // The keys of the tables it summarizes: fresh ones are computed first.
+    // A pass this bed skips is no input (so that the keys of runs made
+    // before the pass existed stay what they were).
     let mut parts = Vec::new();
     for p in of
         .iter()
         .filter_map(|name| analysis::registry::by_name(name))
+        .filter(|p| p.beds.skips(ctx.unit_spheres).is_none())
     {
         let md = store::read_metadata(&table_path(&ctx.dir, p.tables[0])).ok();
         let get = |k: &str| {

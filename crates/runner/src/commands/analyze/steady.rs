@@ -4,14 +4,15 @@
 use super::inputs::*;
 use crate::store::{self, column, numeric_values};
 use analysis::PassOutput;
-use analysis::steady::PER_FRAME_INPUTS;
+use analysis::steady::{PER_FRAME_INPUTS, SIZED_INPUTS};
 use anyhow::{Context, Result};
 use arrow::array::{Float64Array, UInt32Array, UInt64Array};
 
 /// The steady-state means of the per-frame tables: one row per quantity.
 pub(super) fn steady(ctx: &RunInputs) -> Result<PassOutput> {
     let mut series = Vec::new();
-    for (table, columns) in PER_FRAME_INPUTS {
+    let sized = (!ctx.unit_spheres).then_some(SIZED_INPUTS);
+    for (table, columns) in PER_FRAME_INPUTS.into_iter().chain(sized) {
         let path = table_path(&ctx.dir, table);
         let (_, batches) = store::read_table(&path)
             .with_context(|| format!("steady needs the {table} table (run its pass)"))?;
@@ -35,9 +36,15 @@ pub(super) fn steady(ctx: &RunInputs) -> Result<PassOutput> {
         );
         pn.extend((0..b.num_rows()).map(|r| (c.value(r), n.value(r), f.value(r))));
     }
+    // A bed with sizes has no holes table (its pass takes unit spheres).
     let mut radii = Vec::new();
     let path = table_path(&ctx.dir, "holes");
-    for b in &store::read_table(&path)?.1 {
+    let holes = if path.exists() {
+        store::read_table(&path)?.1
+    } else {
+        Vec::new()
+    };
+    for b in &holes {
         let (c, r) = (
             column::<UInt64Array>(&path, b, "cycle")?,
             column::<Float64Array>(&path, b, "radius")?,

@@ -1,0 +1,150 @@
+//! Size segregation (docs/model.md section 7.10): the spheres of a bed with
+//! sizes grouped in size classes, each class's mean centre height, the
+//! segregation index of the largest class against the smallest, and the
+//! height of every sphere that is a class by itself (an intruder).
+
+use packing_core::Packing;
+
+/// A bed with more distinct radii than this (a continuous distribution) is
+/// split in two classes at its median diameter.
+pub const MAX_CLASSES: usize = 8;
+
+/// One size class of a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClassHeight {
+    /// The class's number, from the smallest spheres.
+    pub class: u32,
+    /// The class's smallest diameter.
+    pub diameter_min: f64,
+    /// Its largest diameter (the same for a class of one size).
+    pub diameter_max: f64,
+    /// Its spheres.
+    pub count: usize,
+    /// The mean height of their centres.
+    pub mean_height: f64,
+}
+
+/// The segregation of one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegregationFrame {
+    /// The frame's cycle.
+    pub cycle: u64,
+    /// Its classes, smallest first.
+    pub classes: Vec<ClassHeight>,
+    /// `(h_large - h_small) / (h_large + h_small)`, the mean centre heights
+    /// of the largest and the smallest class: positive when the large rise.
+    pub index: f64,
+    /// The spheres alone in their class: (id, diameter, centre height).
+    pub alone: Vec<(u32, f64, f64)>,
+}
+
+/// The class of each sphere of `packing`, and the classes' diameter ranges:
+/// one class per distinct radius when there are at most [`MAX_CLASSES`],
+/// else the spheres below the median diameter and those at or above it.
+pub fn classes_of(packing: &Packing) -> (Vec<u32>, Vec<(f64, f64)>) {
+    let mut distinct: Vec<f64> = packing.radius.clone();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup();
+    if distinct.len() <= MAX_CLASSES {
+        let class = packing
+            .radius
+            .iter()
+            .map(|r| distinct.partition_point(|d| d < r) as u32)
+            .collect();
+        let ranges = distinct.iter().map(|r| (2.0 * r, 2.0 * r)).collect();
+        return (class, ranges);
+    }
+    let mut sorted = packing.radius.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let class: Vec<u32> = packing
+        .radius
+        .iter()
+        .map(|&r| u32::from(r >= median))
+        .collect();
+    let below = sorted.partition_point(|&r| r < median);
+    let ranges = vec![
+        (2.0 * sorted[0], 2.0 * sorted[below.saturating_sub(1)]),
+        (2.0 * median, 2.0 * sorted[sorted.len() - 1]),
+    ];
+    (class, ranges)
+}
+
+/// The segregation of one frame.
+pub fn segregation_of(cycle: u64, packing: &Packing) -> SegregationFrame {
+    let (class, ranges) = classes_of(packing);
+    let mut sum = vec![(0usize, 0.0f64); ranges.len()];
+    for (k, p) in class.iter().zip(&packing.pos) {
+        let s = &mut sum[*k as usize];
+        s.0 += 1;
+        s.1 += p.z;
+    }
+    let classes: Vec<ClassHeight> = ranges
+        .iter()
+        .zip(&sum)
+        .enumerate()
+        .map(|(k, (&(lo, hi), &(count, total)))| ClassHeight {
+            class: k as u32,
+            diameter_min: lo,
+            diameter_max: hi,
+            count,
+            mean_height: total / count as f64,
+        })
+        .collect();
+    let (small, large) = (
+        classes[0].mean_height,
+        classes[classes.len() - 1].mean_height,
+    );
+    let alone = (0..packing.len())
+        .filter(|&i| classes[class[i] as usize].count == 1)
+        .map(|i| (i as u32, 2.0 * packing.radius[i], packing.pos[i].z))
+        .collect();
+    SegregationFrame {
+        cycle,
+        index: (large - small) / (large + small),
+        classes,
+        alone,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use packing_core::geometry::Vec3;
+    use packing_core::{PeriodicBox, Support};
+
+    /// Two sizes, the large ones all above: the classes, their heights and
+    /// the index by hand; an intruder is found alone; a continuous spread
+    /// splits at its median.
+    #[test]
+    fn classes_heights_and_the_index() {
+        let mut p = Packing::new(PeriodicBox::new(10.0).unwrap());
+        for k in 0..4 {
+            p.push_sized(Vec3::new(k as f64, 0.0, 0.5), 0.5, Support::None);
+        }
+        for k in 0..2 {
+            p.push_sized(Vec3::new(2.0 * k as f64, 5.0, 3.0), 0.75, Support::None);
+        }
+        let s = segregation_of(4, &p);
+        assert_eq!(s.classes.len(), 2);
+        assert_eq!((s.classes[0].count, s.classes[1].count), (4, 2));
+        assert_eq!(
+            (s.classes[0].mean_height, s.classes[1].mean_height),
+            (0.5, 3.0)
+        );
+        assert!((s.index - 2.5 / 3.5).abs() < 1e-15);
+        assert!(s.alone.is_empty());
+        p.push_sized(Vec3::new(5.0, 5.0, 7.0), 1.5, Support::None);
+        let s = segregation_of(5, &p);
+        assert_eq!(s.alone, vec![(6, 3.0, 7.0)]);
+        assert!((s.index - 6.5 / 7.5).abs() < 1e-15);
+        let mut q = Packing::new(PeriodicBox::new(10.0).unwrap());
+        for k in 0..20 {
+            let r = (0.5 + 0.01 * k as f64) as f32 as f64;
+            q.push_sized(Vec3::new(k as f64 * 0.4, 0.0, k as f64), r, Support::None);
+        }
+        let (class, ranges) = classes_of(&q);
+        assert_eq!(ranges.len(), 2);
+        assert_eq!(class.iter().filter(|&&c| c == 0).count(), 10);
+    }
+}
