@@ -77,6 +77,9 @@ fn toml_value() -> impl Strategy<Value = String> {
             "-9223372036854775809", "9223372036854775807", "-9223372036854775808",
             "4294967295", "4294967296", "1300", "150", "1e6", "1e5", "\"serial\"",
             "\"checkerboard\"", "\"floored\"", "\"passes\"", "\"queue\"",
+            "\"discrete\"", "\"lognormal\"", "\"uniform\"", "\"number\"", "\"volume\"",
+            "\"base\"", "[1.0, 1.5]", "[0.5, 0.5]", "[0.5, 0.4]", "[1.0, 6.0]", "[0.0, 1.0]",
+            "[nan, 1.0]", "1.5", "2.5", "0.05", "-1.5",
         ])
         .prop_map(String::from),
         2 => hostile_i64().prop_map(|v| v.to_string()),
@@ -115,59 +118,105 @@ const SCENE_KEYS: [(&str, &str); 19] = [
     ("system", "colour"),
 ];
 
-/// A scene text: a valid scene with some keys overridden, removed or
-/// added; or random sections and keys over the scene's vocabulary; or the
-/// bytes of a shipped scene mutated.
-fn scene_text() -> impl Strategy<Value = String> {
-    let overrides = prop::collection::vec(
-        (
-            prop::sample::select(SCENE_KEYS.to_vec()),
-            prop::option::weighted(0.85, toml_value()),
-            0usize..3,
-        ),
-        1..5,
-    )
-    .prop_map(|edits| {
-        let mut sections: Vec<(String, Vec<(String, String)>)> = vec![
-            (
-                "[system]".into(),
-                vec![("n".into(), "100".into()), ("box".into(), "5.0".into())],
-            ),
-            (
-                "[initial]".into(),
-                vec![("kind".into(), "\"deposit\"".into())],
-            ),
-            (
-                "[[stage]]".into(),
-                vec![("eps".into(), "0.3".into()), ("cycles".into(), "3".into())],
-            ),
-            (
-                "[[stage]]".into(),
-                vec![("eps".into(), "0.05".into()), ("cycles".into(), "2".into())],
-            ),
-            ("[output]".into(), vec![("store_every".into(), "1".into())]),
-        ];
-        for ((sec, key), value, which) in edits {
-            let idx: Vec<usize> = sections
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| s.0.trim_matches(['[', ']']) == sec)
-                .map(|(i, _)| i)
-                .collect();
-            let s = &mut sections[idx[which % idx.len()]].1;
-            s.retain(|(k, _)| k != key);
-            if let Some(v) = value {
-                s.push((key.to_string(), v));
-            }
-        }
-        sections
+/// The keys of a bed's sizes, over a base scene that has them.
+const SIZE_KEYS: [(&str, &str); 14] = [
+    ("system", "diameter"),
+    ("system.sizes", "kind"),
+    ("system.sizes", "by"),
+    ("system.sizes", "diameters"),
+    ("system.sizes", "fractions"),
+    ("system.sizes", "median"),
+    ("system.sizes", "width"),
+    ("system.sizes", "min"),
+    ("system.sizes", "max"),
+    ("system.intruder", "diameter"),
+    ("system.intruder", "at"),
+    ("system.intruder", "height"),
+    ("system.intruder", "x"),
+    ("system.sizes", "colour"),
+];
+
+/// A scene of sections (header, keys) with `edits` made: each key of a
+/// section named `sec` (the `which`-th such) overridden, or removed.
+fn edited_scene(
+    mut sections: Vec<(String, Vec<(String, String)>)>,
+    edits: Vec<((&str, &str), Option<String>, usize)>,
+) -> String {
+    for ((sec, key), value, which) in edits {
+        let idx: Vec<usize> = sections
             .iter()
-            .map(|(h, kv)| {
-                let body: String = kv.iter().map(|(k, v)| format!("{k} = {v}\n")).collect();
-                format!("{h}\n{body}")
-            })
-            .collect::<String>()
-    });
+            .enumerate()
+            .filter(|(_, s)| s.0.trim_matches(['[', ']']) == sec)
+            .map(|(i, _)| i)
+            .collect();
+        let s = &mut sections[idx[which % idx.len()]].1;
+        s.retain(|(k, _)| k != key);
+        if let Some(v) = value {
+            s.push((key.to_string(), v));
+        }
+    }
+    sections
+        .iter()
+        .map(|(h, kv)| {
+            let body: String = kv.iter().map(|(k, v)| format!("{k} = {v}\n")).collect();
+            format!("{h}\n{body}")
+        })
+        .collect::<String>()
+}
+
+fn section(header: &str, kv: &[(&str, &str)]) -> (String, Vec<(String, String)>) {
+    (
+        header.into(),
+        kv.iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect(),
+    )
+}
+
+/// A scene text: a valid scene (of unit spheres, or with sizes) with some
+/// keys overridden, removed or added; or random sections and keys over the
+/// scene's vocabulary; or the bytes of a shipped scene mutated.
+fn scene_text() -> impl Strategy<Value = String> {
+    let edits = |keys: Vec<(&'static str, &'static str)>| {
+        prop::collection::vec(
+            (
+                prop::sample::select(keys),
+                prop::option::weighted(0.85, toml_value()),
+                0usize..3,
+            ),
+            1..5,
+        )
+    };
+    let unit_base = || {
+        vec![
+            section("[system]", &[("n", "100"), ("box", "5.0")]),
+            section("[initial]", &[("kind", "\"deposit\"")]),
+            section("[[stage]]", &[("eps", "0.3"), ("cycles", "3")]),
+            section("[[stage]]", &[("eps", "0.05"), ("cycles", "2")]),
+            section("[output]", &[("store_every", "1")]),
+        ]
+    };
+    let overrides = edits(SCENE_KEYS.to_vec()).prop_map(move |e| edited_scene(unit_base(), e));
+    let sized_base = || {
+        vec![
+            section("[system]", &[("n", "100"), ("box", "8.0")]),
+            section(
+                "[system.sizes]",
+                &[
+                    ("kind", "\"discrete\""),
+                    ("diameters", "[1.0, 1.5]"),
+                    ("fractions", "[0.5, 0.5]"),
+                    ("by", "\"volume\""),
+                ],
+            ),
+            section(
+                "[[system.intruder]]",
+                &[("diameter", "2.0"), ("at", "\"base\"")],
+            ),
+            section("[[stage]]", &[("eps", "0.3"), ("cycles", "3")]),
+        ]
+    };
+    let sized = edits(SIZE_KEYS.to_vec()).prop_map(move |e| edited_scene(sized_base(), e));
     let header = prop::sample::select(vec![
         "[system]",
         "[initial]",
@@ -209,7 +258,7 @@ fn scene_text() -> impl Strategy<Value = String> {
         let text = std::fs::read(&files[i.index(files.len())]).unwrap();
         String::from_utf8_lossy(&apply_bytes(text, &e)).into_owned()
     });
-    prop_oneof![5 => overrides, 3 => random, 2 => shipped]
+    prop_oneof![5 => overrides, 3 => sized, 3 => random, 2 => shipped]
 }
 
 /// Scene files: parsed and validated, or refused in one line naming the

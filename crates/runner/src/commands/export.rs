@@ -36,13 +36,15 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     for (run, cycle, p) in &stored.frames {
         let l = p.bbox.length();
         // The cell's height only frames the picture: pbc is off along z.
-        let h = (p.max_height() + 1.0).ceil();
+        let h = (p.max_height() + 2.0 * p.largest_radius()).ceil();
         text.push_str(&format!("{}\n", p.len()));
         text.push_str(&format!(
             "Lattice=\"{l:?} 0.0 0.0 0.0 {l:?} 0.0 0.0 0.0 {h:?}\" Properties=species:S:1:pos:R:3:radius:R:1:id:I:1 pbc=\"T T F\" run=\"{run}\" cycle={cycle}\n"
         ));
-        for (i, r) in p.pos.iter().enumerate() {
-            text.push_str(&format!("S {:?} {:?} {:?} 0.5 {i}\n", r.x, r.y, r.z));
+        // Each sphere's own radius (OVITO's `radius` property): 0.5 for a
+        // unit sphere, as before sizes.
+        for (i, (r, radius)) in p.pos.iter().zip(&p.radius).enumerate() {
+            text.push_str(&format!("S {:?} {:?} {:?} {radius:?} {i}\n", r.x, r.y, r.z));
         }
     }
     // The one atomic writer: a failed write removes its temporary file and

@@ -44,7 +44,7 @@ fn parameter_columns(p: &Point, rows: usize) -> Vec<(&'static str, ArrayRef)> {
     let f = |v: f64| -> ArrayRef { Arc::new(Float64Array::from(vec![v; rows])) };
     let u = |v: u64| -> ArrayRef { Arc::new(UInt64Array::from(vec![v; rows])) };
     let b = |v: bool| -> ArrayRef { Arc::new(BooleanArray::from(vec![v; rows])) };
-    vec![
+    let mut columns = vec![
         ("point", u(p.index as u64)),
         ("param_n", u(s.n as u64)),
         ("param_box", f(s.box_length)),
@@ -60,7 +60,20 @@ fn parameter_columns(p: &Point, rows: usize) -> Vec<(&'static str, ArrayRef)> {
             Arc::new(StringArray::from(vec![st.stabilization.name(); rows])),
         ),
         ("param_cycles", u(s.total_cycles())),
-    ]
+    ];
+    // A bed with sizes: the keys of its sizes an axis can vary (NaN where
+    // the scene has none). Left out for unit spheres, whose datasets keep
+    // their columns.
+    if !s.sizes.is_unit() {
+        let width = match &s.sizes.distribution {
+            Some(crate::scene::DistributionSpec::Lognormal { width, .. }) => *width,
+            _ => f64::NAN,
+        };
+        let intruder = s.sizes.intruders.first().map_or(f64::NAN, |i| i.diameter);
+        columns.push(("param_intruder_diameter", f(intruder)));
+        columns.push(("param_sizes_width", f(width)));
+    }
+    columns
 }
 
 /// A batch with the point's parameters in front of `b`'s columns.

@@ -28,10 +28,12 @@ use axes::{collect_axes, count_points, point_values};
 
 /// The keys an axis may vary, in the order points are enumerated (the last
 /// varies fastest): the system's, then every stage's.
-pub const AXIS_KEYS: [&str; 11] = [
+pub const AXIS_KEYS: [&str; 13] = [
     "n",
     "box",
     "seed",
+    "intruder_diameter",
+    "sizes_width",
     "eps",
     "d",
     "e",
@@ -50,6 +52,42 @@ pub const MAX_POINTS: usize = 100_000;
 
 fn is_system_key(k: &str) -> bool {
     matches!(k, "n" | "box" | "seed")
+}
+
+/// The table under `[system]` and the key an axis of the sizes sets:
+/// `intruder_diameter` the diameter of every `[[system.intruder]]`,
+/// `sizes_width` the width of `[system.sizes]`.
+fn sizes_key(k: &str) -> Option<(&'static str, &'static str)> {
+    match k {
+        "intruder_diameter" => Some(("intruder", "diameter")),
+        "sizes_width" => Some(("sizes", "width")),
+        _ => None,
+    }
+}
+
+/// Sets `field` of the base scene's `[system.<table>]` (every one, for an
+/// array of tables), which must be there.
+fn set_sizes_key(scene: &mut toml::Table, table: &str, field: &str, v: toml::Value) -> Result<()> {
+    let missing =
+        || anyhow!("scene.system.{table}: the base scene has none, so there is no {field} to vary");
+    let Some(toml::Value::Table(system)) = scene.get_mut("system") else {
+        return Err(missing());
+    };
+    match system.get_mut(table) {
+        Some(toml::Value::Table(t)) => {
+            t.insert(field.to_string(), v);
+        }
+        Some(toml::Value::Array(a)) if !a.is_empty() => {
+            for t in a {
+                let toml::Value::Table(t) = t else {
+                    return Err(missing());
+                };
+                t.insert(field.to_string(), v.clone());
+            }
+        }
+        _ => return Err(missing()),
+    }
+    Ok(())
 }
 
 /// A resolved sweep.
@@ -251,6 +289,9 @@ fn valid_name(s: &str) -> bool {
 /// Sets an axis key in the base scene: a system key in `[system]`, a stage
 /// key in every `[[stage]]`.
 fn set_key(scene: &mut toml::Table, key: &str, v: toml::Value) -> Result<()> {
+    if let Some((table, field)) = sizes_key(key) {
+        return set_sizes_key(scene, table, field, v);
+    }
     if is_system_key(key) {
         let system = scene
             .entry("system")
