@@ -107,11 +107,71 @@ pub fn segregation_of(cycle: u64, packing: &Packing) -> SegregationFrame {
     }
 }
 
+/// How an intruder rose over a run (docs/model.md section 7.9).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rise {
+    /// Its height at the first frame.
+    pub start: f64,
+    /// Its mean height over the last third of the frames: where it ends.
+    pub end: f64,
+    /// The first cycle at which it has made 90 % of its way from `start`
+    /// to `end`; NaN when it did not rise by a diameter.
+    pub cycles_to_90: f64,
+    /// `0.9 (end - start) / cycles_to_90`, diameters per cycle: its mean
+    /// speed over the rise; 0 when it did not rise by a diameter.
+    pub rate: f64,
+}
+
+/// The rise of an intruder from its heights `(cycle, z)` in cycle order
+/// (at least three frames).
+pub fn rise(z: &[(f64, f64)]) -> Option<Rise> {
+    if z.len() < 3 {
+        return None;
+    }
+    let start = z[0].1;
+    let last = &z[z.len() - z.len() / 3..];
+    let end = last.iter().map(|p| p.1).sum::<f64>() / last.len() as f64;
+    if end - start < 1.0 {
+        return Some(Rise {
+            start,
+            end,
+            cycles_to_90: f64::NAN,
+            rate: 0.0,
+        });
+    }
+    let target = start + 0.9 * (end - start);
+    let t90 = z
+        .iter()
+        .find(|p| p.1 >= target)
+        .map_or(f64::NAN, |p| p.0 - z[0].0);
+    Some(Rise {
+        start,
+        end,
+        cycles_to_90: t90,
+        rate: 0.9 * (end - start) / t90,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use packing_core::geometry::Vec3;
     use packing_core::{PeriodicBox, Support};
+
+    /// A rise at 0.5 a cycle from 1.5 to 9.5, then a plateau: 90 % of the
+    /// way at cycle 15, 0.48 diameters a cycle; one that stays is rate 0.
+    #[test]
+    fn a_rise_and_its_rate() {
+        let z: Vec<(f64, f64)> = (0..60)
+            .map(|c| (c as f64, (1.5 + 0.5 * c as f64).min(9.5)))
+            .collect();
+        let r = rise(&z).unwrap();
+        assert_eq!((r.start, r.end, r.cycles_to_90), (1.5, 9.5, 15.0));
+        assert!((r.rate - 0.48).abs() < 1e-12);
+        let flat: Vec<(f64, f64)> = (0..10).map(|c| (c as f64, 1.5)).collect();
+        assert_eq!(rise(&flat).unwrap().rate, 0.0);
+        assert!(rise(&flat[..2]).is_none());
+    }
 
     /// Two sizes, the large ones all above: the classes, their heights and
     /// the index by hand; an intruder is found alone; a continuous spread

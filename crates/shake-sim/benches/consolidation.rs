@@ -6,9 +6,10 @@ use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_mai
 use shake_sim::consolidate::{Consolidation, Scheme};
 use shake_sim::dilate::Dilation;
 use shake_sim::rng::cycle_stream;
+use shake_sim::sizes::{By, Distribution, Intruder, Place, Sizes};
 use shake_sim::stabilize::{Stabilization, StabilizationRule};
 use shake_sim::{Bed, Phase};
-use shake_sim::{DepositParams, deposit};
+use shake_sim::{DepositParams, ShakeCycle, StageParams, deposit, deposit_sized};
 
 fn dilated_bed() -> Bed {
     dilated_bed_of(1300)
@@ -145,6 +146,107 @@ fn bench_to_end(c: &mut Criterion) {
     g.finish();
 }
 
+/// A bed of 2000 spheres of `sizes` in a box of `l`, right after a
+/// dilation at eps = 0.5.
+fn dilated_sized_bed(sizes: &Sizes, l: f64) -> Bed {
+    let params = DepositParams {
+        n: 2000,
+        box_length: l,
+        seed: 1,
+    };
+    let mut bed = Bed::new(deposit_sized(&params, sizes, |_| {}).unwrap());
+    Dilation {
+        eps: 0.5,
+        lateral: true,
+    }
+    .apply(&mut bed, &mut cycle_stream(1, 1))
+    .unwrap();
+    bed
+}
+
+/// Beds with sizes against unit beds of the same n and box (issue #29):
+/// Monte Carlo trials per second (one batch of 10^6 trials at d = 0.01),
+/// and a whole shake cycle at the shipped setting (d = 0.01, e = 1e-4 over
+/// batches of 10 N) per sphere. 1:3 is equal volumes of diameters 1 and 3
+/// in L = 10, 1:5 equal volumes of 1 and 5 in L = 15, and the intruder one
+/// sphere of diameter 5 among unit spheres in L = 10.
+fn bench_sizes(c: &mut Criterion) {
+    let mixture = |large: f64| Sizes {
+        distribution: Distribution::Discrete {
+            diameters: vec![1.0, large],
+            fractions: vec![0.5, 0.5],
+            by: By::Volume,
+        },
+        intruders: vec![],
+    };
+    let intruder = Sizes {
+        distribution: Distribution::Single(1.0),
+        intruders: vec![Intruder {
+            diameter: 5.0,
+            place: Place::Base,
+            x: None,
+            y: None,
+        }],
+    };
+    let beds = [
+        ("unit_L10", Sizes::default(), 10.0),
+        ("1to3_L10", mixture(3.0), 10.0),
+        ("intruder5_L10", intruder, 10.0),
+        ("unit_L15", Sizes::default(), 15.0),
+        ("1to5_L15", mixture(5.0), 15.0),
+    ];
+    let trials = 1_000_000u64;
+    let mut g = c.benchmark_group("shake_sim::sizes_trials");
+    g.throughput(Throughput::Elements(trials));
+    g.sample_size(10);
+    for (name, sizes, l) in &beds {
+        let bed = dilated_sized_bed(sizes, *l);
+        g.bench_function(format!("n2000_{name}"), |b| {
+            consolidate_each_time(
+                b,
+                &bed,
+                Consolidation {
+                    d: 0.01,
+                    e: 1.1,
+                    batch: Some(trials),
+                    scheme: Scheme::Serial,
+                },
+            )
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("shake_sim::sizes_cycle");
+    g.throughput(Throughput::Elements(2000));
+    g.sample_size(10);
+    for (name, sizes, l) in &beds {
+        let params = DepositParams {
+            n: 2000,
+            box_length: *l,
+            seed: 1,
+        };
+        let bed = Bed::new(deposit_sized(&params, sizes, |_| {}).unwrap());
+        let stage = StageParams {
+            eps: 0.5,
+            e: 1e-4,
+            batch: Some(20_000),
+            ..StageParams::default()
+        };
+        g.bench_function(format!("n2000_{name}"), |b| {
+            b.iter_batched(
+                || bed.clone(),
+                |mut bed| {
+                    ShakeCycle::new(&stage)
+                        .run(&mut bed, &mut cycle_stream(1, 1))
+                        .unwrap();
+                    bed
+                },
+                BatchSize::LargeInput,
+            )
+        });
+    }
+    g.finish();
+}
+
 /// Times consolidation `c` of a fresh copy of `bed` each iteration.
 fn consolidate_each_time(b: &mut criterion::Bencher, bed: &Bed, mut c: Consolidation) {
     b.iter_batched(
@@ -157,5 +259,5 @@ fn consolidate_each_time(b: &mut criterion::Bencher, bed: &Bed, mut c: Consolida
     )
 }
 
-criterion_group!(benches, bench, bench_scale, bench_to_end);
+criterion_group!(benches, bench, bench_scale, bench_to_end, bench_sizes);
 criterion_main!(benches);

@@ -14,7 +14,7 @@
 //! a grid lookup for most trials at the paper's steps.
 
 use crate::bed::Bed;
-use crate::floor::{Floors, floor_of_moves};
+use crate::floor::{Floors, floor_of_pairs};
 use crate::neighbours::Neighbours;
 pub use crate::neighbours::{SKIN, skin_for};
 use crate::phase::{ConsolidationReport, CycleError, Phase, PhaseKind, PhaseReport};
@@ -114,16 +114,11 @@ impl Consolidation {
         observe: impl FnMut(Trial),
     ) -> Result<ConsolidationReport, CycleError> {
         // Unit spheres take the arithmetic of unit spheres (contact distance
-        // 1, no radius read, floors); a bed with sizes the same chain with
-        // each pair's contact distance and no floors.
+        // 1, no radius read); a bed with sizes the same chain with each
+        // pair's contact distance.
         if bed.packing.is_monodisperse() {
             self.run::<true>(bed, rng, observe)
         } else {
-            if self.scheme == Scheme::Floored {
-                return Err(CycleError::Unsupported(
-                    "mc = \"floored\" takes unit spheres only; use \"serial\" with sizes".into(),
-                ));
-            }
             self.run::<false>(bed, rng, observe)
         }
     }
@@ -342,8 +337,7 @@ impl<const UNIT: bool> Walk<UNIT> {
             by_floor: false,
         });
         if !ok {
-            // Floors are of unit spheres: a bed with sizes has none.
-            if UNIT && self.floors.missed(i) {
+            if self.floors.missed(i) {
                 self.floor_due(i);
             }
             return false;
@@ -389,8 +383,14 @@ impl<const UNIT: bool> Walk<UNIT> {
             }
         }
         self.nb.offsets(i, &p, &self.upos, &mut self.floors.scratch);
-        let floor = floor_of_moves(&self.floors.scratch, p.z - 0.5, d);
         let (nb, w) = (&self.nb, self.nb.width());
+        // Each listed neighbour at its own contact distance (1 when UNIT).
+        let sigma2 = |k: usize| {
+            let s = nb.sigma::<UNIT>(i, nb.entries(i)[k * w] as usize);
+            s * s
+        };
+        let base = if UNIT { 0.5 } else { self.radius[i] };
+        let floor = floor_of_pairs(&self.floors.scratch, sigma2, p.z - base, d);
         self.floors.set(i, &floor, d, |k| nb.entries(i)[k * w]);
     }
 }

@@ -11,8 +11,9 @@
 //! **Why a floor is true.** A trial moves sphere i by `δ` in the cube
 //! `[-d, d]^3` and is accepted only if `δ_z < 0`, the centre stays at or
 //! above the base, and `|δ - c_j| >= 1` for every neighbour j at offset
-//! `c_j` (from i's centre to j's). Over a box B of moves in which
-//! `|δ|^2 <= M`, the last condition implies the half-space
+//! `c_j` (from i's centre to j's; with sizes, `|δ - c_j| >= s_j`, the
+//! pair's contact distance, in place of 1 throughout). Over a box B of
+//! moves in which `|δ|^2 <= M`, the last condition implies the half-space
 //! `c_j·δ <= b_j = (M + |c_j|^2 - 1) / 2`, since
 //! `|δ - c_j|^2 = |δ|^2 - 2 c_j·δ + |c_j|^2`. For any weights `λ_j >= 0`, an
 //! accepted `δ` in B then has
@@ -61,11 +62,23 @@ pub struct Floor {
     pub witnesses: usize,
 }
 
-/// The floor of the moves of a sphere whose neighbours sit at `offsets`
-/// (from its centre to theirs, every neighbour that a move of the sphere
-/// within the cube could overlap) and whose centre is `above_base` above
-/// the lowest height a centre may take.
+/// The floor of the moves of a unit sphere whose unit neighbours sit at
+/// `offsets` (from its centre to theirs, every neighbour that a move of the
+/// sphere within the cube could overlap) and whose centre is `above_base`
+/// above the lowest height a centre may take.
 pub fn floor_of_moves(offsets: &[Vec3], above_base: f64, d: f64) -> Floor {
+    floor_of_pairs(offsets, |_| 1.0, above_base, d)
+}
+
+/// [`floor_of_moves`] with each neighbour `k` at its own squared contact
+/// distance `sigma2(k)` (1 for unit spheres, the same arithmetic).
+#[inline]
+pub fn floor_of_pairs(
+    offsets: &[Vec3],
+    sigma2: impl Fn(usize) -> f64,
+    above_base: f64,
+    d: f64,
+) -> Floor {
     // The box of moves that could be accepted: lower, and not through the base.
     // (Never above 0: a centre a tolerance below the base can go nowhere.)
     let lo_z = (-d).max(-above_base - MARGIN).min(0.0);
@@ -74,7 +87,7 @@ pub fn floor_of_moves(offsets: &[Vec3], above_base: f64, d: f64) -> Floor {
     let mut from = [0usize; MOST];
     let mut k = 0;
     for (at, c) in offsets.iter().enumerate() {
-        let b = 0.5 * (m + c.norm_squared() - 1.0) + MARGIN;
+        let b = 0.5 * (m + c.norm_squared() - sigma2(at)) + MARGIN;
         // The half-space's largest c·δ over the box: if it is within b, the
         // neighbour cannot be reached from the box, and its weight is 0.
         let reach = d * (c.x.abs() + c.y.abs()) + (c.z * lo_z).max(0.0);
@@ -413,6 +426,54 @@ mod tests {
         assert!(
             proven > 2000,
             "a floor was proven in {proven} of 3000 nests"
+        );
+    }
+
+    /// With each neighbour at its own contact distance (sizes from 1 : 5 to
+    /// 5 : 1 against the moving sphere), no accepted move lies below the
+    /// floor either.
+    #[test]
+    fn with_sizes_no_accepted_move_lies_below_the_floor() {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(8);
+        let mut proven = 0;
+        for case in 0..2000 {
+            let d = [0.004, 0.01, 0.05, 0.2][case % 4];
+            let gap = d * [0.0, 0.01, 0.1, 0.5, 2.0][case % 5];
+            let unit = nest(&mut rng, gap, case % 7);
+            let sigma: Vec<f64> = unit
+                .iter()
+                .map(|_| 0.6 + 2.4 * rng.random::<f64>())
+                .collect();
+            let offsets: Vec<Vec3> = unit.iter().zip(&sigma).map(|(c, s)| c * *s).collect();
+            let above_base = if case % 11 == 0 { 0.3 * d } else { 10.0 };
+            let found = floor_of_pairs(&offsets, |k| sigma[k] * sigma[k], above_base, d);
+            let floor = found.depth;
+            assert!((-d..=0.0).contains(&floor), "floor {floor} outside [-d, 0]");
+            proven += usize::from(floor > -d);
+            let witnesses: Vec<usize> = found.witness[..found.witnesses].to_vec();
+            for t in 0..2000 {
+                let mut step = Vec3::new(
+                    d * (2.0 * rng.random::<f64>() - 1.0),
+                    d * (2.0 * rng.random::<f64>() - 1.0),
+                    d * (2.0 * rng.random::<f64>() - 1.0),
+                );
+                if t % 2 == 1 {
+                    step.z = floor - (floor + d) * rng.random::<f64>().powi(8);
+                }
+                let accepted = step.z < 0.0
+                    && above_base + step.z >= 0.0
+                    && witnesses
+                        .iter()
+                        .all(|&k| (step - offsets[k]).norm_squared() >= sigma[k] * sigma[k]);
+                assert!(
+                    step.z >= floor || !accepted,
+                    "case {case}: move {step:?} accepted below the floor {floor}"
+                );
+            }
+        }
+        assert!(
+            proven > 1300,
+            "a floor was proven in {proven} of 2000 nests"
         );
     }
 

@@ -460,8 +460,8 @@ fn with_sizes_every_decision_matches_a_check_against_every_sphere() {
         for (s, d) in [0.01, 0.1, 0.5, 1.0].into_iter().enumerate() {
             // One batch of 10 sweeps (e above 1 stops after it), then the
             // phase to its own stop.
-            for (batch, e) in [(Some(10 * n), 2.0), (None, 0.05)] {
-                let (checked, accepted) = compare(
+            for (batch, e) in [(Some(10 * n), 2.0), (None, 0.001)] {
+                let ((checked, accepted), floors) = compare_counting_floors(
                     &bed,
                     Consolidation {
                         d,
@@ -475,6 +475,12 @@ fn with_sizes_every_decision_matches_a_check_against_every_sphere() {
                     assert!(
                         checked > 1000 && accepted > 10,
                         "bed {k}, d = {d}: {checked} checked, {accepted} accepted"
+                    );
+                } else if d == 0.01 {
+                    // The floors of unequal pairs reject trials there.
+                    assert!(
+                        floors > 100,
+                        "bed {k}, d = {d}: {floors} rejected by floors"
                     );
                 }
             }

@@ -13,6 +13,7 @@ use std::process::ExitCode;
 
 pub mod figure;
 pub mod run_figures;
+mod size_figures;
 pub mod sweep_figures;
 mod ticks;
 

@@ -65,6 +65,7 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
     cx.volume_profile(&mut out)?;
     cx.surface_width(&mut out)?;
     cx.bed_slice(&mut out)?;
+    super::size_figures::run_figures(run, name, &mut out)?;
     Ok(out)
 }
 
@@ -274,6 +275,11 @@ impl<'a> Context<'a> {
     fn hole_radii(&self, out: &mut RunFigures) -> Result<()> {
         let (name, when) = (self.name, &self.when);
         match Tab::load(&self.analysis("hole_radius_density"))? {
+            // A bed with sizes has no holes (its pass takes unit spheres).
+            Some(t) if t.rows() == 0 => out.skipped.push((
+                "hole_radii".into(),
+                "no holes: the holes pass takes beds of unit spheres".into(),
+            )),
             Some(t) => {
                 let pts: Vec<(f64, f64)> = t
                     .num("radius")?
@@ -387,9 +393,18 @@ impl<'a> Context<'a> {
                     body: Body::Slice { width, discs },
                 });
             }
-            None => out.missing("bed_slice", "hole_slice"),
+            // A bed with sizes has no holes pass: its slice from the frames.
+            None => match super::size_figures::slice_of_frames(self.run)? {
+                Some(fig) if !self.unit_spheres()? => out.figures.push(fig),
+                _ => out.missing("bed_slice", "hole_slice"),
+            },
         }
         Ok(())
+    }
+
+    /// Whether the run's bed is of unit spheres (its manifest's scene).
+    fn unit_spheres(&self) -> Result<bool> {
+        Ok(crate::commands::run::read_manifest(self.run)?.is_none_or(|m| m.scene.sizes.is_unit()))
     }
 }
 

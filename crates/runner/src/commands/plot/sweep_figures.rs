@@ -74,6 +74,7 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
     };
     sweep.steady_figures(log_x, &mut out)?;
     sweep.per_run_figures(&mut out)?;
+    super::size_figures::rise_figures(&sweep.dataset, &name, &mut out)?;
     Ok(out)
 }
 
@@ -226,6 +227,24 @@ impl Axis<'_> {
                 "horizontal separation r (diameters)",
                 "radial pair correlation h(r)",
             ),
+            (
+                "intruder_z_t",
+                "intruder_heights",
+                "cycle",
+                "z",
+                None,
+                "shake cycle t",
+                "intruder centre height z",
+            ),
+            (
+                "segregation_t",
+                "segregation",
+                "cycle",
+                "index",
+                None,
+                "shake cycle t",
+                "segregation index",
+            ),
         ] {
             let figure = PerRun {
                 fig,
@@ -281,6 +300,10 @@ impl Axis<'_> {
                     e.2 += 1;
                 }
             }
+        }
+        if !any && matches!(table, "intruder_heights" | "segregation") {
+            // Tables of beds with sizes: a sweep of unit spheres has none.
+            return Ok(());
         }
         if !any {
             out.skipped.push((

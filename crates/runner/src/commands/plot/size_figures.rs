@@ -1,0 +1,212 @@
+//! The figures of beds with sizes, from the segregation pass's tables and
+//! the stored frames: the segregation index and each class's height against
+//! cycles, an intruder's height against cycles, the bed cut by y = L/2 with
+//! each sphere at its own radius; and, for a sweep, the intruders' rise
+//! rate against their diameter.
+
+use super::figure::{Body, Disc, Figure, Series};
+use super::run_figures::{RunFigures, Tab};
+use anyhow::Result;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The figures of a run of a bed with sizes (none for unit spheres: their
+/// runs have no segregation tables).
+pub(super) fn run_figures(run: &Path, name: &str, out: &mut RunFigures) -> Result<()> {
+    let analysis = |t: &str| crate::store::RunDir(run).analysis_table(t);
+    if let Some(t) = Tab::load(&analysis("segregation"))? {
+        let pts = t.num("cycle")?.into_iter().zip(t.num("index")?).collect();
+        out.figures.push(Figure::chart(
+            "segregation_t",
+            format!("{name}: segregation index against cycles"),
+            "shake cycle t",
+            "(h_large - h_small) / (h_large + h_small)",
+            vec![Series::line("", pts)],
+        ));
+    }
+    if let Some(t) = Tab::load(&analysis("class_heights"))? {
+        let (c, class, lo, hi, h) = (
+            t.num("cycle")?,
+            t.num("class")?,
+            t.num("diameter_min")?,
+            t.num("diameter_max")?,
+            t.num("mean_height")?,
+        );
+        let mut by_class: BTreeMap<u64, (String, Vec<(f64, f64)>)> = BTreeMap::new();
+        for k in 0..c.len() {
+            let label = if lo[k] == hi[k] {
+                format!("diameter {}", lo[k])
+            } else {
+                format!("diameters {:.3}-{:.3}", lo[k], hi[k])
+            };
+            let e = by_class
+                .entry(class[k] as u64)
+                .or_insert((label, Vec::new()));
+            e.1.push((c[k], h[k]));
+        }
+        let series = by_class
+            .into_values()
+            .map(|(label, pts)| Series::line(label, pts))
+            .collect();
+        out.figures.push(Figure::chart(
+            "class_heights_t",
+            format!("{name}: mean centre height of each size class against cycles"),
+            "shake cycle t",
+            "mean centre height (diameters)",
+            series,
+        ));
+    }
+    if let Some(t) = Tab::load(&analysis("intruder_heights"))? {
+        let (c, id, z) = (t.num("cycle")?, t.num("id")?, t.num("z")?);
+        let mut by_id: BTreeMap<u64, Vec<(f64, f64)>> = BTreeMap::new();
+        for k in 0..c.len() {
+            by_id.entry(id[k] as u64).or_default().push((c[k], z[k]));
+        }
+        if !by_id.is_empty() {
+            let series = by_id
+                .into_iter()
+                .map(|(i, pts)| Series::line(format!("sphere {i}"), pts))
+                .collect();
+            out.figures.push(Figure::chart(
+                "intruder_z_t",
+                format!("{name}: intruder centre height against cycles"),
+                "shake cycle t",
+                "centre height z (diameters)",
+                series,
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The bed cut by the plane y = L/2 from the last stored frame, each sphere
+/// a disc of its own radius (the figure a bed with sizes has in place of
+/// the holes pass's slice).
+pub(super) fn slice_of_frames(run: &Path) -> Result<Option<Figure>> {
+    let frames = crate::store::RunDir(run).frames();
+    if !frames.is_file() {
+        return Ok(None);
+    }
+    let stored = crate::store::read_frames(&frames)?;
+    let Some((_, cycle, p)) = stored.frames.last() else {
+        return Ok(None);
+    };
+    let l = p.bbox.length();
+    let plane = 0.5 * l;
+    let mut discs = Vec::new();
+    for (c, &r) in p.pos.iter().zip(&p.radius) {
+        // The nearest image of the centre across the plane.
+        let dy = (c.y - plane) - l * ((c.y - plane) / l).round();
+        if dy.abs() < r {
+            discs.push(Disc {
+                x: c.x,
+                z: c.z,
+                radius: (r * r - dy * dy).sqrt(),
+                hole: false,
+            });
+        }
+    }
+    Ok(Some(Figure {
+        name: "bed_slice".into(),
+        title: format!(
+            "cycle {cycle}, plane y = L/2: {} spheres, each at its own radius",
+            discs.len()
+        ),
+        x_label: "x (diameters)".into(),
+        y_label: "height z (diameters)".into(),
+        body: Body::Slice { width: l, discs },
+    }))
+}
+
+/// For a sweep whose runs have intruders: each intruder's rise rate
+/// (`analysis::segregation::rise`) against its diameter, a curve per eps,
+/// the mean over seeds with the seeds' standard error; and where it ends.
+pub(super) fn rise_figures(
+    dataset: &crate::store::DatasetDir,
+    name: &str,
+    out: &mut RunFigures,
+) -> Result<()> {
+    let Some(points) = Tab::load(&dataset.points())? else {
+        return Ok(());
+    };
+    if !points
+        .columns()
+        .iter()
+        .any(|c| c == "param_intruder_diameter")
+    {
+        return Ok(());
+    }
+    let (runs, status) = (points.text("run_id")?, points.text("status")?);
+    let (diameter, eps) = (
+        points.num("param_intruder_diameter")?,
+        points.num("param_eps")?,
+    );
+    // (eps, diameter) -> per seed (rate, end).
+    let mut by: BTreeMap<(u64, u64), Vec<(f64, f64)>> = BTreeMap::new();
+    for k in 0..runs.len() {
+        if status[k] != "complete" {
+            continue;
+        }
+        let path = crate::store::RunDir(&dataset.run(&runs[k])).analysis_table("intruder_heights");
+        let Some(t) = Tab::load(&path)? else { continue };
+        let z: Vec<(f64, f64)> = t.num("cycle")?.into_iter().zip(t.num("z")?).collect();
+        if let Some(r) = analysis::segregation::rise(&z) {
+            by.entry((eps[k].to_bits(), diameter[k].to_bits()))
+                .or_default()
+                .push((r.rate, r.end));
+        }
+    }
+    if by.is_empty() {
+        return Ok(());
+    }
+    for (fig, pick, label) in [
+        (
+            "rise_rate_diameter",
+            0usize,
+            "rise rate (diameters per cycle)",
+        ),
+        ("end_height_diameter", 1, "final centre height (diameters)"),
+    ] {
+        let mut curves: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
+        for (&(e, d), seeds) in &by {
+            let v: Vec<f64> = seeds
+                .iter()
+                .map(|s| if pick == 0 { s.0 } else { s.1 })
+                .collect();
+            let n = v.len() as f64;
+            let mean = v.iter().sum::<f64>() / n;
+            let se = if v.len() > 1 {
+                (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+            } else {
+                0.0
+            };
+            curves
+                .entry(e)
+                .or_default()
+                .push((f64::from_bits(d), mean, se));
+        }
+        let series = curves
+            .into_iter()
+            .map(|(e, mut pts)| {
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Series::with_errors(
+                    format!("eps {}", f64::from_bits(e)),
+                    pts.iter().map(|p| (p.0, p.1)).collect(),
+                    pts.iter().map(|p| p.2).collect(),
+                )
+            })
+            .collect();
+        out.figures.push(Figure {
+            name: fig.into(),
+            title: format!("{name}: {label} against the intruder's diameter (mean over seeds)"),
+            x_label: "intruder diameter".into(),
+            y_label: label.into(),
+            body: Body::Chart {
+                series,
+                log_x: false,
+                marks: Vec::new(),
+            },
+        });
+    }
+    Ok(())
+}
