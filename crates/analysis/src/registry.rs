@@ -64,6 +64,6 @@ mod tests {
         for p in summarized() {
             assert!(rank(p) < rank(steady), "{}", p.name);
         }
-        assert_eq!(summarized().len(), 5);
+        assert_eq!(summarized().len(), 6);
     }
 }

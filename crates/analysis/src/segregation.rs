@@ -3,6 +3,9 @@
 //! segregation index of the largest class against the smallest, and the
 //! height of every sphere that is a class by itself (an intruder).
 
+use crate::coordination::contact_numbers;
+use crate::slab::{Slab, SlabError};
+use crate::volume::sphere_volume_between;
 use packing_core::Packing;
 
 /// A bed with more distinct radii than this (a continuous distribution) is
@@ -107,6 +110,81 @@ pub fn segregation_of(cycle: u64, packing: &Packing) -> SegregationFrame {
     }
 }
 
+/// What one size class of a frame measures in the bulk (docs/model.md
+/// section 7.9): its spheres' volume fraction in the slab (the class's
+/// share of phi), and the coordination of its bulk spheres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClassBulk {
+    /// The class's number, from the smallest.
+    pub class: u32,
+    /// The volume of the class's spheres inside the bulk slab, over the
+    /// slab's volume (the classes' values sum to phi).
+    pub phi: f64,
+    /// The class's spheres whose centres are in the slab.
+    pub spheres: usize,
+    /// Their mean number of contacts (with spheres of any class, and the
+    /// base).
+    pub coordination: f64,
+    /// `histogram[n]`: how many of them have n contacts.
+    pub histogram: Vec<usize>,
+    /// The class's volume fraction in the layers `[k w, (k + 1) w)` from
+    /// the base up, w the layer width asked for.
+    pub profile: Vec<f64>,
+}
+
+/// The bulk measures of each size class of a frame, in the slab `margin`
+/// from the base and from the bed height, with a height profile in layers
+/// of `layer`.
+pub fn class_bulk(packing: &Packing, margin: f64, layer: f64) -> Result<Vec<ClassBulk>, SlabError> {
+    let slab = Slab::bulk(packing, margin)?;
+    let (class, ranges) = classes_of(packing);
+    let l = packing.bbox.length();
+    let contacts = contact_numbers(packing);
+    let top = packing
+        .pos
+        .iter()
+        .zip(&packing.radius)
+        .map(|(p, r)| p.z + r)
+        .fold(0.0, f64::max);
+    let layers = (top / layer).ceil() as usize;
+    let mut out: Vec<ClassBulk> = (0..ranges.len())
+        .map(|k| ClassBulk {
+            class: k as u32,
+            phi: 0.0,
+            spheres: 0,
+            coordination: 0.0,
+            histogram: Vec::new(),
+            profile: vec![0.0; layers],
+        })
+        .collect();
+    for (i, (p, &r)) in packing.pos.iter().zip(&packing.radius).enumerate() {
+        let c = &mut out[class[i] as usize];
+        c.phi += sphere_volume_between(p.z, r, slab.lo, slab.hi);
+        let k0 = ((p.z - r) / layer).floor().max(0.0) as usize;
+        let k1 = (((p.z + r) / layer).floor() as usize).min(layers.saturating_sub(1));
+        for k in k0..=k1 {
+            let lo = k as f64 * layer;
+            c.profile[k] += sphere_volume_between(p.z, r, lo, lo + layer);
+        }
+        if slab.contains(p.z) {
+            c.spheres += 1;
+            c.coordination += contacts[i] as f64;
+            if c.histogram.len() <= contacts[i] {
+                c.histogram.resize(contacts[i] + 1, 0);
+            }
+            c.histogram[contacts[i]] += 1;
+        }
+    }
+    for c in &mut out {
+        c.phi /= l * l * slab.thickness();
+        c.coordination /= c.spheres.max(1) as f64;
+        for v in &mut c.profile {
+            *v /= l * l * layer;
+        }
+    }
+    Ok(out)
+}
+
 /// How an intruder rose over a run (docs/model.md section 7.9).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rise {
@@ -171,6 +249,31 @@ mod tests {
         let flat: Vec<(f64, f64)> = (0..10).map(|c| (c as f64, 1.5)).collect();
         assert_eq!(rise(&flat).unwrap().rate, 0.0);
         assert!(rise(&flat[..2]).is_none());
+    }
+
+    /// The classes' bulk phi adds up to the bed's, and their profiles to
+    /// its profile; coordination per class counts contacts of every class.
+    #[test]
+    fn class_measures_add_up_to_the_beds() {
+        use crate::volume::{volume_fraction_in, volume_profile};
+        let mut p = Packing::new(PeriodicBox::new(6.0).unwrap());
+        let mut next = packing_core::test_util::lcg(4);
+        for k in 0..400 {
+            let r = if k % 4 == 0 { 0.75 } else { 0.5 };
+            let c = Vec3::new(6.0 * next(), 6.0 * next(), r + 20.0 * next());
+            p.push_sized(c, r, Support::None);
+        }
+        let classes = class_bulk(&p, 5.0, 0.1).unwrap();
+        let slab = Slab::bulk(&p, 5.0).unwrap();
+        let phi: f64 = classes.iter().map(|c| c.phi).sum();
+        assert!((phi - volume_fraction_in(&p, slab)).abs() < 1e-12);
+        let whole = volume_profile(&p, 0.1);
+        for (k, (_, v)) in whole.iter().enumerate() {
+            let sum: f64 = classes.iter().map(|c| c.profile[k]).sum();
+            assert!((sum - v).abs() < 1e-12, "layer {k}");
+        }
+        let spheres: usize = classes.iter().map(|c| c.spheres).sum();
+        assert_eq!(spheres, p.pos.iter().filter(|q| slab.contains(q.z)).count());
     }
 
     /// Two sizes, the large ones all above: the classes, their heights and

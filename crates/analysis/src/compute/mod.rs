@@ -10,11 +10,13 @@
 
 mod common;
 mod frames;
+mod sized;
 mod windowed;
 
 pub use common::{PassError, Progress, Silent};
 
-pub use frames::{BRIDGES, COORDINATION, SEGREGATION, SURFACE, VOLUME};
+pub use frames::{BRIDGES, COORDINATION, SURFACE, VOLUME};
+pub use sized::SEGREGATION;
 pub use windowed::{CONTACTS, DISPLACEMENT, HOLES, PAIRS};
 
 #[cfg(test)]

@@ -56,6 +56,45 @@ pub(super) fn run_figures(run: &Path, name: &str, out: &mut RunFigures) -> Resul
             series,
         ));
     }
+    if let Some(t) = Tab::load(&analysis("class_profile"))? {
+        // Each class's phi per layer, averaged over the steady window.
+        let from = super::run_figures::Steady::load(run)?.map_or(0.0, |s| s.first);
+        let (c, class, z, phi) = (
+            t.num("cycle")?,
+            t.num("class")?,
+            t.num("z_lo")?,
+            t.num("phi")?,
+        );
+        let mut sums: BTreeMap<u64, BTreeMap<u64, (f64, f64, usize)>> = BTreeMap::new();
+        for k in (0..c.len()).filter(|&k| c[k] >= from) {
+            let e = sums
+                .entry(class[k] as u64)
+                .or_default()
+                .entry(z[k].to_bits())
+                .or_insert((z[k], 0.0, 0));
+            e.1 += phi[k];
+            e.2 += 1;
+        }
+        let series = sums
+            .into_iter()
+            .map(|(k, layers)| {
+                // phi against height: the layers' centres on the y axis.
+                let mut pts: Vec<(f64, f64)> = layers
+                    .into_values()
+                    .map(|(z, s, n)| (s / n as f64, z + 0.5 * analysis::volume::LAYER))
+                    .collect();
+                pts.sort_by(|a, b| a.1.total_cmp(&b.1));
+                Series::line(format!("class {k}"), pts)
+            })
+            .collect();
+        out.figures.push(Figure::chart(
+            "class_phi_z",
+            format!("{name}: volume fraction of each size class against height (steady window)"),
+            "volume fraction of the class",
+            "height z (diameters)",
+            series,
+        ));
+    }
     if let Some(t) = Tab::load(&analysis("intruder_heights"))? {
         let (c, id, z) = (t.num("cycle")?, t.num("id")?, t.num("z")?);
         let mut by_id: BTreeMap<u64, Vec<(f64, f64)>> = BTreeMap::new();
