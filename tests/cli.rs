@@ -607,15 +607,23 @@ fn analyze(run: &Path, extra: &[&str]) -> String {
     text(&o.stdout)
 }
 
-/// Every pass's name, in running order, as the analysis crate lists them.
+/// Every pass that measures a bed of unit spheres (the beds these tests
+/// run), in running order, as the analysis crate lists them.
+fn unit_passes() -> impl Iterator<Item = &'static analysis::Pass> {
+    analysis::PASSES
+        .iter()
+        .copied()
+        .filter(|p| p.beds.skips(true).is_none())
+}
+
+/// The names of [`unit_passes`].
 fn passes() -> Vec<&'static str> {
-    analysis::PASSES.iter().map(|p| p.name).collect()
+    unit_passes().map(|p| p.name).collect()
 }
 
 /// Every table and the version of the pass that writes it.
 fn table_versions() -> Vec<(String, u32)> {
-    analysis::PASSES
-        .iter()
+    unit_passes()
         .flat_map(|p| {
             p.tables
                 .iter()
@@ -737,7 +745,13 @@ fn analyze_uses_the_pairs_that_sparse_frames_store() {
     let run = run_with("sparse", "store_every = 3\n");
     assert_eq!(cycles_of(&run), [0, 2, 3, 5, 6, 8, 9]);
     let s = analyze(&run, &["--from-cycle", "2"]);
-    assert!(!s.contains("skipped"), "{s}");
+    // No pass skipped for want of pairs (segregation is skipped for the
+    // bed: it is of unit spheres).
+    assert!(
+        !s.lines()
+            .any(|l| l.contains("skipped") && !l.starts_with("segregation")),
+        "{s}"
+    );
     assert!(
         s.contains("displacement") && s.contains(" 3 cycles;"),
         "{s}"

@@ -309,7 +309,12 @@ impl Reference {
             analysis == analysis_tables(&plain),
             "the hook changed a table"
         );
-        let tables: usize = analysis::PASSES.iter().map(|p| p.tables.len()).sum();
+        // The passes that measure its bed of unit spheres.
+        let tables: usize = analysis::PASSES
+            .iter()
+            .filter(|p| p.beds.skips(true).is_none())
+            .map(|p| p.tables.len())
+            .sum();
         assert_eq!(analysis.len(), tables, "every table of every pass");
 
         let timings = timings_shape(&run.join("timings.parquet"));

@@ -40,8 +40,11 @@ pub(super) fn segregation(
     progress: &dyn Progress,
 ) -> Result<PassOutput, PassError> {
     let measured = per_frame("segregation", frames, progress, |c, p| {
-        let bulk = crate::segregation::class_bulk(p, crate::BULK_MARGIN, crate::volume::LAYER)?;
-        Ok::<_, crate::SlabError>((crate::segregation::segregation_of(c, p), bulk))
+        // A bed too shallow for a bulk slab still has its classes'
+        // heights; it has no class_bulk, class_pn or class_profile rows.
+        let bulk = crate::segregation::class_bulk(p, crate::BULK_MARGIN, crate::volume::LAYER)
+            .unwrap_or_default();
+        Ok::<_, std::convert::Infallible>((crate::segregation::segregation_of(c, p), bulk))
     })?;
     let rows: Vec<&crate::segregation::SegregationFrame> = measured.iter().map(|m| &m.0).collect();
     let first = |r: &&crate::segregation::SegregationFrame| r.classes[0];
