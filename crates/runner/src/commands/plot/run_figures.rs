@@ -65,7 +65,9 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
     cx.volume_profile(&mut out)?;
     cx.surface_width(&mut out)?;
     cx.bed_slice(&mut out)?;
-    super::size_figures::run_figures(run, name, &mut out)?;
+    let from = cx.steady.as_ref().map_or(0.0, |s| s.first);
+    out.figures
+        .extend(super::size_figures::run_figures(run, name, from)?);
     Ok(out)
 }
 

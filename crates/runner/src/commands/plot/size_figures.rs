@@ -5,15 +5,17 @@
 //! rate against their diameter.
 
 use super::figure::{Body, Disc, Figure, Series};
-use super::run_figures::{RunFigures, Tab};
+use crate::store::Tab;
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The figures of a run of a bed with sizes (none for unit spheres: their
-/// runs have no segregation tables).
-pub(super) fn run_figures(run: &Path, name: &str, out: &mut RunFigures) -> Result<()> {
+/// runs have no segregation tables); `from` is the steady window's first
+/// cycle.
+pub(super) fn run_figures(run: &Path, name: &str, from: f64) -> Result<Vec<Figure>> {
     let analysis = |t: &str| crate::store::RunDir(run).analysis_table(t);
+    let mut out = Figures::default();
     if let Some(t) = Tab::load(&analysis("segregation"))? {
         let pts = t.num("cycle")?.into_iter().zip(t.num("index")?).collect();
         out.figures.push(Figure::chart(
@@ -58,7 +60,6 @@ pub(super) fn run_figures(run: &Path, name: &str, out: &mut RunFigures) -> Resul
     }
     if let Some(t) = Tab::load(&analysis("class_profile"))? {
         // Each class's phi per layer, averaged over the steady window.
-        let from = super::run_figures::Steady::load(run)?.map_or(0.0, |s| s.first);
         let (c, class, z, phi) = (
             t.num("cycle")?,
             t.num("class")?,
@@ -115,7 +116,13 @@ pub(super) fn run_figures(run: &Path, name: &str, out: &mut RunFigures) -> Resul
             ));
         }
     }
-    Ok(())
+    Ok(out.figures)
+}
+
+/// Figures being gathered.
+#[derive(Default)]
+struct Figures {
+    figures: Vec<Figure>,
 }
 
 /// The bed cut by the plane y = L/2 from the last stored frame, each sphere
@@ -160,20 +167,17 @@ pub(super) fn slice_of_frames(run: &Path) -> Result<Option<Figure>> {
 /// For a sweep whose runs have intruders: each intruder's rise rate
 /// (`analysis::segregation::rise`) against its diameter, a curve per eps,
 /// the mean over seeds with the seeds' standard error; and where it ends.
-pub(super) fn rise_figures(
-    dataset: &crate::store::DatasetDir,
-    name: &str,
-    out: &mut RunFigures,
-) -> Result<()> {
+pub(super) fn rise_figures(dataset: &crate::store::DatasetDir, name: &str) -> Result<Vec<Figure>> {
+    let mut out = Figures::default();
     let Some(points) = Tab::load(&dataset.points())? else {
-        return Ok(());
+        return Ok(out.figures);
     };
     if !points
         .columns()
         .iter()
         .any(|c| c == "param_intruder_diameter")
     {
-        return Ok(());
+        return Ok(out.figures);
     }
     let (runs, status) = (points.text("run_id")?, points.text("status")?);
     let (diameter, eps) = (
@@ -196,7 +200,7 @@ pub(super) fn rise_figures(
         }
     }
     if by.is_empty() {
-        return Ok(());
+        return Ok(out.figures);
     }
     for (fig, pick, label) in [
         (
@@ -247,5 +251,5 @@ pub(super) fn rise_figures(
             },
         });
     }
-    Ok(())
+    Ok(out.figures)
 }

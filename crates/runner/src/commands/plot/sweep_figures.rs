@@ -74,7 +74,8 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
     };
     sweep.steady_figures(log_x, &mut out)?;
     sweep.per_run_figures(&mut out)?;
-    super::size_figures::rise_figures(&sweep.dataset, &name, &mut out)?;
+    out.figures
+        .extend(super::size_figures::rise_figures(&sweep.dataset, &name)?);
     Ok(out)
 }
 
