@@ -75,7 +75,8 @@ validate:
     cargo test --release -p runner --test validate_steady_state -- --ignored
 
 # The stabilization soak: both readings, five intensities, with and without
-# lateral shifts and Monte Carlo, 5,120 cycles, every one checked.
+# lateral shifts and Monte Carlo, 5,120 cycles of unit spheres and 6,144
+# with sizes, every one checked.
 soak:
     cargo test -p shake-sim --test soak -- --ignored --nocapture
 
