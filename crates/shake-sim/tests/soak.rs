@@ -162,7 +162,10 @@ fn both_readings_keep_every_invariant_with_sizes() {
             }
         }
     }
-    println!("{cycles_run} cycles with sizes, {} failures", failures.len());
+    println!(
+        "{cycles_run} cycles with sizes, {} failures",
+        failures.len()
+    );
     assert!(
         failures.is_empty(),
         "{cycles_run} cycles:\n{}",

@@ -384,8 +384,7 @@ impl Settler {
         }
         let mut best: Option<(Face, f64)> = None;
         for &face in &faces {
-            let (a, b) = self.face_contacts(face);
-            let q = Path::new(p, radius, face, &a, &b, e).at(ESCAPE_PROBE);
+            let q = Path::new(p, radius, face, &self.contacts, e).at(ESCAPE_PROBE);
             let clear = self
                 .contacts
                 .iter()
@@ -398,21 +397,6 @@ impl Settler {
         best.map(|(f, _)| f)
             .or(faces.first().copied())
             .unwrap_or(Face::Free)
-    }
-
-    /// The contacts a face keeps (the first twice on one, a placeholder on
-    /// none).
-    fn face_contacts(&self, face: Face) -> (Contact, Contact) {
-        let none = Contact {
-            id: u32::MAX,
-            centre: Vec3::zeros(),
-            sigma: 0.0,
-        };
-        match face {
-            Face::Free => (none, none),
-            Face::One(a) => (self.contacts[a], self.contacts[a]),
-            Face::Two(a, b) => (self.contacts[a], self.contacts[b]),
-        }
     }
 
     /// Runs one segment from `p` along `face` in direction `dir` and returns
@@ -456,13 +440,13 @@ impl Settler {
         dir: &Vec3,
     ) -> Vec3 {
         self.cands.clear();
-        let (a, b) = self.face_contacts(face);
-        let kept_centres = [a.centre, b.centre];
-        let kept = match face {
-            Face::Free => &kept_centres[..0],
-            Face::One(_) => &kept_centres[..1],
-            Face::Two(..) => &kept_centres[..],
+        let c = &self.contacts;
+        let (kept_centres, count) = match face {
+            Face::Free => ([Vec3::zeros(); 2], 0),
+            Face::One(a) => ([c[a].centre, c[a].centre], 1),
+            Face::Two(a, b) => ([c[a].centre, c[b].centre], 2),
         };
+        let kept = &kept_centres[..count];
         let mut scan = Scan::<UNIT> {
             grid,
             skip: i as u32,
@@ -471,7 +455,7 @@ impl Settler {
             kept,
             cands: &mut self.cands,
         };
-        match Path::new(p, radius, face, &a, &b, dir) {
+        match Path::new(p, radius, face, &self.contacts, dir) {
             Path::Fall(fall) => fall.first_event(&mut scan),
             Path::Meridian(meridian) => meridian.first_event(&mut scan, p),
             Path::Circle(circle) => circle.first_event(&mut scan, p),

@@ -92,19 +92,14 @@ pub(super) enum Path {
 
 impl Path {
     /// The path from `p` of a sphere of radius `radius` that keeps the
-    /// contacts of `face` (`a` and, on two, `b`), starting along `dir`.
-    pub(super) fn new(
-        p: &Vec3,
-        radius: f64,
-        face: Face,
-        a: &Contact,
-        b: &Contact,
-        dir: &Vec3,
-    ) -> Path {
+    /// contacts of `face` (indices into `contacts`), starting along `dir`.
+    pub(super) fn new(p: &Vec3, radius: f64, face: Face, contacts: &[Contact], dir: &Vec3) -> Path {
         match face {
             Face::Free => Path::Fall(Fall { start: *p, radius }),
-            Face::One(_) => Path::Meridian(Meridian::new(p, radius, a, dir)),
-            Face::Two(..) => Path::Circle(Circle::new(p, radius, a, b, dir)),
+            Face::One(a) => Path::Meridian(Meridian::new(p, radius, &contacts[a], dir)),
+            Face::Two(a, b) => {
+                Path::Circle(Circle::new(p, radius, &contacts[a], &contacts[b], dir))
+            }
         }
     }
 
