@@ -95,6 +95,31 @@ fn a_bidisperse_run_is_verified_analyzed_and_exported() {
     assert_eq!(radii, stored.frames[0].2.radius);
 }
 
+/// A run of a bed with sizes killed after its 7th checkpoint resumes to
+/// the bytes of an uninterrupted one.
+#[test]
+fn a_bidisperse_run_resumes_to_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("bi.toml"), BIDISPERSE).unwrap();
+    ok(&powder(&["run", "bi.toml", "--out", "whole"], d));
+    let killed = Command::new(env!("CARGO_BIN_EXE_powder"))
+        .args(["run", "bi.toml", "--out", "cut"])
+        .current_dir(d)
+        .env("POWDER_CRASH_AT", "checkpoint.renamed:7")
+        .output()
+        .unwrap();
+    assert!(!killed.status.success(), "the crash point was not reached");
+    let resumed = powder(&["run", "bi.toml", "--out", "cut"], d);
+    ok(&resumed);
+    let said = format!("{}{}", text(&resumed.stdout), text(&resumed.stderr));
+    assert!(said.contains("resuming after cycle"), "{said}");
+    for f in ["frames.parquet", "cycles.parquet"] {
+        let (a, b) = (d.join("whole").join(f), d.join("cut").join(f));
+        assert_eq!(std::fs::read(a).unwrap(), std::fs::read(b).unwrap(), "{f}");
+    }
+}
+
 /// An intruder on the base: its height per cycle is in intruder_heights,
 /// from its radius at cycle 0.
 #[test]
