@@ -1,4 +1,4 @@
-//! Size segregation (docs/model.md section 7.10): the spheres of a bed with
+//! Size segregation (docs/model.md section 7.9): the spheres of a bed with
 //! sizes grouped in size classes, each class's mean centre height, the
 //! segregation index of the largest class against the smallest, and the
 //! height of every sphere that is a class by itself (an intruder).
