@@ -745,11 +745,16 @@ fn analyze_uses_the_pairs_that_sparse_frames_store() {
     let run = run_with("sparse", "store_every = 3\n");
     assert_eq!(cycles_of(&run), [0, 2, 3, 5, 6, 8, 9]);
     let s = analyze(&run, &["--from-cycle", "2"]);
-    // No pass skipped for want of pairs (segregation is skipped for the
-    // bed: it is of unit spheres).
+    // No pass skipped for want of pairs (those of beds with sizes are
+    // skipped for this bed of unit spheres).
+    let of_sizes: Vec<&str> = analysis::PASSES
+        .iter()
+        .filter(|p| p.beds.skips(true).is_some())
+        .map(|p| p.name)
+        .collect();
     assert!(
-        !s.lines()
-            .any(|l| l.contains("skipped") && !l.starts_with("segregation")),
+        !s.lines().any(|l| l.contains("skipped")
+            && !of_sizes.iter().any(|n| l.starts_with(n))),
         "{s}"
     );
     assert!(

@@ -185,6 +185,48 @@ pub fn class_bulk(packing: &Packing, margin: f64, layer: f64) -> Result<Vec<Clas
     Ok(out)
 }
 
+/// How one size class moved over one cycle: its spheres' mean vertical
+/// displacement (the class's drift: positive when it rises) and their mean
+/// squared displacement, from unwrapped centres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClassMotion {
+    /// The class's number, from the smallest.
+    pub class: u32,
+    /// Its spheres.
+    pub spheres: usize,
+    /// Their mean change of centre height.
+    pub mean_dz: f64,
+    /// Their mean squared displacement.
+    pub mean_dr2: f64,
+}
+
+/// The motion of each size class from `before` to `after` (the same
+/// spheres, one cycle apart).
+pub fn class_motion(before: &Packing, after: &Packing) -> Vec<ClassMotion> {
+    let (class, ranges) = classes_of(after);
+    let mut out: Vec<ClassMotion> = (0..ranges.len())
+        .map(|k| ClassMotion {
+            class: k as u32,
+            spheres: 0,
+            mean_dz: 0.0,
+            mean_dr2: 0.0,
+        })
+        .collect();
+    for i in 0..after.len().min(before.len()) {
+        let d = after.unwrapped(i) - before.unwrapped(i);
+        let c = &mut out[class[i] as usize];
+        c.spheres += 1;
+        c.mean_dz += d.z;
+        c.mean_dr2 += d.norm_squared();
+    }
+    for c in &mut out {
+        let n = c.spheres.max(1) as f64;
+        c.mean_dz /= n;
+        c.mean_dr2 /= n;
+    }
+    out
+}
+
 /// How an intruder rose over a run (docs/model.md section 7.9).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rise {
@@ -274,6 +316,25 @@ mod tests {
         }
         let spheres: usize = classes.iter().map(|c| c.spheres).sum();
         assert_eq!(spheres, p.pos.iter().filter(|q| slab.contains(q.z)).count());
+    }
+
+    /// A class moved up by 0.5 and one by a sideways 0.3 across the
+    /// periodic boundary: their drifts and mean squared displacements.
+    #[test]
+    fn class_motion_by_hand() {
+        let bbox = PeriodicBox::new(5.0).unwrap();
+        let (mut a, mut b) = (Packing::new(bbox), Packing::new(bbox));
+        for k in 0..3 {
+            let c = Vec3::new(k as f64, 1.0, 2.0);
+            a.push_sized(c, 0.5, Support::None);
+            b.push_sized(c + Vec3::new(0.0, 0.0, 0.5), 0.5, Support::None);
+        }
+        a.push_sized(Vec3::new(4.9, 3.0, 4.0), 0.75, Support::None);
+        b.push_sized(Vec3::new(5.2, 3.0, 4.0), 0.75, Support::None);
+        let m = class_motion(&a, &b);
+        assert_eq!((m[0].spheres, m[1].spheres), (3, 1));
+        assert!((m[0].mean_dz - 0.5).abs() < 1e-15 && (m[0].mean_dr2 - 0.25).abs() < 1e-15);
+        assert!(m[1].mean_dz.abs() < 1e-15 && (m[1].mean_dr2 - 0.09).abs() < 1e-12);
     }
 
     /// Two sizes, the large ones all above: the classes, their heights and

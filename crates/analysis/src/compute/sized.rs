@@ -196,3 +196,67 @@ fn class_tables(
     );
     vec![bulk, pn, profile]
 }
+
+/// Each size class's motion over one cycle.
+pub const CLASS_MOTION: Pass = Pass {
+    name: "class_motion",
+    about: "Each size class's drift and mean squared displacement over one cycle",
+    version: 1,
+    tables: &["class_motion"],
+    params: |_| serde_json::json!({ "over": "one cycle" }),
+    frames: FrameNeed::PairsWithin(|| 1),
+    source: Source::Frames(|f, from, _| class_motion(f, from)),
+    beds: Beds::WithSizes("a bed of unit spheres has one size class"),
+};
+
+/// `class_motion`: per pair of consecutive stored frames, each class's mean
+/// vertical displacement and mean squared displacement.
+pub(super) fn class_motion(frames: Frames, from_cycle: u64) -> Result<PassOutput, PassError> {
+    let mut rows: Vec<(u64, crate::segregation::ClassMotion)> = Vec::new();
+    for k in 0..frames.len().saturating_sub(1) {
+        if frames[k + 1].0 == frames[k].0 + 1 {
+            let cycle = frames[k + 1].0;
+            rows.extend(
+                crate::segregation::class_motion(&frames[k].1, &frames[k + 1].1)
+                    .into_iter()
+                    .map(|m| (cycle, m)),
+            );
+        }
+    }
+    if rows.is_empty() {
+        return Err(PassError::NoCycle(0));
+    }
+    let largest = rows.iter().map(|r| r.1.class).max().unwrap_or(0);
+    let table = Table::new(
+        "class_motion",
+        vec![
+            ("cycle", Column::U64(rows.iter().map(|r| r.0).collect())),
+            (
+                "class",
+                Column::U32(rows.iter().map(|r| r.1.class).collect()),
+            ),
+            (
+                "spheres",
+                Column::U64(rows.iter().map(|r| r.1.spheres as u64).collect()),
+            ),
+            (
+                "mean_dz",
+                Column::F64(rows.iter().map(|r| r.1.mean_dz).collect()),
+            ),
+            (
+                "mean_dr2",
+                Column::F64(rows.iter().map(|r| r.1.mean_dr2).collect()),
+            ),
+        ],
+    );
+    Ok(PassOutput {
+        summary: mean_line(
+            "drift of the largest class (per cycle)",
+            rows.iter()
+                .filter(|r| r.1.class == largest)
+                .map(|r| (r.0, r.1.mean_dz)),
+            from_cycle,
+        ),
+        tables: vec![table],
+    })
+}
