@@ -753,8 +753,8 @@ fn analyze_uses_the_pairs_that_sparse_frames_store() {
         .map(|p| p.name)
         .collect();
     assert!(
-        !s.lines().any(|l| l.contains("skipped")
-            && !of_sizes.iter().any(|n| l.starts_with(n))),
+        !s.lines()
+            .any(|l| l.contains("skipped") && !of_sizes.iter().any(|n| l.starts_with(n))),
         "{s}"
     );
     assert!(
