@@ -292,7 +292,7 @@ impl Holes {
 
     /// Finds the bulk holes of one frame.
     pub fn accumulate(&mut self, cycle: u64, packing: &Packing) -> Result<(), HoleError> {
-        if !packing.is_monodisperse() {
+        if !packing.all_unit() {
             return Err(HoleError::Sizes);
         }
         let slab = Slab::bulk(packing, self.params.margin)?;

@@ -73,9 +73,13 @@ pub fn classes_of(packing: &Packing) -> (Vec<u32>, Vec<(f64, f64)>) {
     (class, ranges)
 }
 
-/// The segregation of one frame.
-pub fn segregation_of(cycle: u64, packing: &Packing) -> SegregationFrame {
-    let (class, ranges) = classes_of(packing);
+/// The segregation of one frame, whose spheres' classes and classes'
+/// diameters are `classes` ([`classes_of`]).
+pub fn segregation_of(
+    cycle: u64,
+    packing: &Packing,
+    (class, ranges): &(Vec<u32>, Vec<(f64, f64)>),
+) -> SegregationFrame {
     let mut sum = vec![(0usize, 0.0f64); ranges.len()];
     for (k, p) in class.iter().zip(&packing.pos) {
         let s = &mut sum[*k as usize];
@@ -132,12 +136,17 @@ pub struct ClassBulk {
     pub profile: Vec<f64>,
 }
 
-/// The bulk measures of each size class of a frame, in the slab `margin`
-/// from the base and from the bed height, with a height profile in layers
-/// of `layer`.
-pub fn class_bulk(packing: &Packing, margin: f64, layer: f64) -> Result<Vec<ClassBulk>, SlabError> {
+/// The bulk measures of each size class of a frame, whose spheres' classes
+/// and classes' diameters are `classes` ([`classes_of`]), in the slab
+/// `margin` from the base and from the bed height, with a height profile in
+/// layers of `layer`.
+pub fn class_bulk(
+    packing: &Packing,
+    (class, ranges): &(Vec<u32>, Vec<(f64, f64)>),
+    margin: f64,
+    layer: f64,
+) -> Result<Vec<ClassBulk>, SlabError> {
     let slab = Slab::bulk(packing, margin)?;
-    let (class, ranges) = classes_of(packing);
     let l = packing.bbox.length();
     let contacts = contact_numbers(packing);
     let top = packing
@@ -305,7 +314,7 @@ mod tests {
             let c = Vec3::new(6.0 * next(), 6.0 * next(), r + 20.0 * next());
             p.push_sized(c, r, Support::None);
         }
-        let classes = class_bulk(&p, 5.0, 0.1).unwrap();
+        let classes = class_bulk(&p, &classes_of(&p), 5.0, 0.1).unwrap();
         let slab = Slab::bulk(&p, 5.0).unwrap();
         let phi: f64 = classes.iter().map(|c| c.phi).sum();
         assert!((phi - volume_fraction_in(&p, slab)).abs() < 1e-12);
@@ -349,7 +358,7 @@ mod tests {
         for k in 0..2 {
             p.push_sized(Vec3::new(2.0 * k as f64, 5.0, 3.0), 0.75, Support::None);
         }
-        let s = segregation_of(4, &p);
+        let s = segregation_of(4, &p, &classes_of(&p));
         assert_eq!(s.classes.len(), 2);
         assert_eq!((s.classes[0].count, s.classes[1].count), (4, 2));
         assert_eq!(
@@ -359,7 +368,7 @@ mod tests {
         assert!((s.index - 2.5 / 3.5).abs() < 1e-15);
         assert!(s.alone.is_empty());
         p.push_sized(Vec3::new(5.0, 5.0, 7.0), 1.5, Support::None);
-        let s = segregation_of(5, &p);
+        let s = segregation_of(5, &p, &classes_of(&p));
         assert_eq!(s.alone, vec![(6, 3.0, 7.0)]);
         assert!((s.index - 6.5 / 7.5).abs() < 1e-15);
         let mut q = Packing::new(PeriodicBox::new(10.0).unwrap());

@@ -130,7 +130,7 @@ impl CellGrid {
     /// A grid holding every sphere of `packing` with its radius (for unit
     /// spheres, [`CellGrid::from_positions`] at cells of 1: the same grid).
     pub fn from_packing(packing: &crate::Packing) -> Self {
-        if packing.is_monodisperse() {
+        if packing.all_unit() {
             return Self::from_positions(packing.bbox, 1.0, &packing.pos);
         }
         let mut g = Self::for_radii(packing.bbox, packing.radius.iter().copied());

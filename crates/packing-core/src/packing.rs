@@ -151,7 +151,7 @@ impl Packing {
     }
 
     /// Whether every sphere has the unit diameter (true when empty).
-    pub fn is_monodisperse(&self) -> bool {
+    pub fn all_unit(&self) -> bool {
         self.radius.iter().all(|&r| r == UNIT_RADIUS)
     }
 

@@ -35,7 +35,7 @@ impl Bed {
     pub fn bed_volume_fraction(&self) -> f64 {
         let l = self.packing.bbox.length();
         let p = &self.packing;
-        if p.is_monodisperse() {
+        if p.all_unit() {
             return p.len() as f64 * PI / 6.0 / (l * l * (p.max_height() + 0.5));
         }
         let volume: f64 = p.radius.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).sum();

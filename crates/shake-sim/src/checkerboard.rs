@@ -85,7 +85,7 @@ pub(crate) fn consolidate(
         l >= MIN_BOX,
         "the checkerboard scheme needs a box of at least {MIN_BOX}"
     );
-    if !bed.packing.is_monodisperse() {
+    if !bed.packing.all_unit() {
         return Err(CycleError::Unsupported(
             "mc = \"checkerboard\" takes unit spheres only; use \"serial\" with sizes".into(),
         ));

@@ -116,7 +116,7 @@ impl Consolidation {
         // Unit spheres take the arithmetic of unit spheres (contact distance
         // 1, no radius read); a bed with sizes the same chain with each
         // pair's contact distance.
-        if bed.packing.is_monodisperse() {
+        if bed.packing.all_unit() {
             self.run::<true>(bed, rng, observe)
         } else {
             self.run::<false>(bed, rng, observe)

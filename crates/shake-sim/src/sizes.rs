@@ -150,9 +150,9 @@ impl Sizes {
         self.distribution == Distribution::Single(2.0 * UNIT_RADIUS) && self.intruders.is_empty()
     }
 
-    /// The smallest and the largest diameter the bed can hold.
-    pub fn range(&self) -> (f64, f64) {
-        let (mut lo, mut hi) = match &self.distribution {
+    /// The smallest and the largest diameter the distribution draws.
+    fn drawn_range(&self) -> (f64, f64) {
+        match &self.distribution {
             Distribution::Single(d) => (*d, *d),
             Distribution::Discrete { diameters, .. } => diameters
                 .iter()
@@ -160,24 +160,22 @@ impl Sizes {
             Distribution::Lognormal { min, max, .. } | Distribution::Uniform { min, max, .. } => {
                 (*min, *max)
             }
-        };
-        for i in &self.intruders {
-            lo = lo.min(i.diameter);
-            hi = hi.max(i.diameter);
         }
-        (lo, hi)
+    }
+
+    /// The smallest and the largest diameter the bed can hold.
+    pub fn range(&self) -> (f64, f64) {
+        self.intruders
+            .iter()
+            .fold(self.drawn_range(), |(lo, hi), i| {
+                (lo.min(i.diameter), hi.max(i.diameter))
+            })
     }
 
     /// The sum of the two largest radii the bed can hold: its largest
     /// contact distance (the drawn spheres can hold two of their largest).
     pub fn largest_sigma(&self) -> f64 {
-        let drawn_max = match &self.distribution {
-            Distribution::Single(d) => *d,
-            Distribution::Discrete { diameters, .. } => {
-                diameters.iter().copied().fold(0.0, f64::max)
-            }
-            Distribution::Lognormal { max, .. } | Distribution::Uniform { max, .. } => *max,
-        };
+        let drawn_max = self.drawn_range().1;
         let mut radii: Vec<f64> = self.intruders.iter().map(|i| 0.5 * i.diameter).collect();
         radii.extend([0.5 * drawn_max, 0.5 * drawn_max]);
         radii.sort_by(|a, b| b.total_cmp(a));
@@ -289,13 +287,10 @@ fn counts(n: usize, fractions: &[f64]) -> Vec<usize> {
             .total_cmp(&(exact[a] - exact[a].floor()))
             .then(a.cmp(&b))
     });
-    let mut left = n.saturating_sub(c.iter().sum());
-    for &k in order.iter().cycle().take(left.min(c.len() * n.max(1))) {
-        if left == 0 {
-            break;
-        }
+    // The floors leave fewer than one sphere per diameter to place.
+    let left = n.saturating_sub(c.iter().sum());
+    for &k in order.iter().take(left) {
         c[k] += 1;
-        left -= 1;
     }
     c
 }

@@ -455,7 +455,7 @@ fn with_sizes_every_decision_matches_a_check_against_every_sphere() {
         .enumerate()
     {
         let bed = dilated_sized_bed(300, *l, sizes, 0.5, 3 + k as u64);
-        assert!(!bed.packing.is_monodisperse());
+        assert!(!bed.packing.all_unit());
         let n = bed.packing.len() as u64;
         for (s, d) in [0.01, 0.1, 0.5, 1.0].into_iter().enumerate() {
             // One batch of 10 sweeps (e above 1 stops after it), then the

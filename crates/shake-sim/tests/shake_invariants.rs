@@ -237,7 +237,7 @@ fn every_phase_keeps_the_invariants_with_sizes() {
                 for c in 1..=4 {
                     cycle.run(&mut bed, &mut cycle_stream(5, c)).unwrap();
                 }
-                assert!(!bed.packing.is_monodisperse());
+                assert!(!bed.packing.all_unit());
             }
         }
     }

@@ -42,9 +42,12 @@ pub(super) fn segregation(
     let measured = per_frame("segregation", frames, progress, |c, p| {
         // A bed too shallow for a bulk slab still has its classes'
         // heights; it has no class_bulk, class_pn or class_profile rows.
-        let bulk = crate::segregation::class_bulk(p, crate::BULK_MARGIN, crate::volume::LAYER)
-            .unwrap_or_default();
-        Ok::<_, std::convert::Infallible>((crate::segregation::segregation_of(c, p), bulk))
+        let classes = crate::segregation::classes_of(p);
+        let bulk =
+            crate::segregation::class_bulk(p, &classes, crate::BULK_MARGIN, crate::volume::LAYER)
+                .unwrap_or_default();
+        let heights = crate::segregation::segregation_of(c, p, &classes);
+        Ok::<_, std::convert::Infallible>((heights, bulk))
     })?;
     let rows: Vec<&crate::segregation::SegregationFrame> = measured.iter().map(|m| &m.0).collect();
     let first = |r: &&crate::segregation::SegregationFrame| r.classes[0];

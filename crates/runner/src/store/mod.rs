@@ -100,7 +100,7 @@ pub fn frame_batch(run_id: &str, cycle: u64, p: &Packing) -> RecordBatch {
         Arc::new(sup(1)),
         Arc::new(sup(2)),
     ];
-    let sized = !p.is_monodisperse();
+    let sized = !p.all_unit();
     if sized {
         cols.push(Arc::new(Float64Array::from(p.radius.clone())));
     }

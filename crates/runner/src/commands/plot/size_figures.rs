@@ -15,10 +15,10 @@ use std::path::Path;
 /// cycle.
 pub(super) fn run_figures(run: &Path, name: &str, from: f64) -> Result<Vec<Figure>> {
     let analysis = |t: &str| crate::store::RunDir(run).analysis_table(t);
-    let mut out = Figures::default();
+    let mut out: Vec<Figure> = Vec::new();
     if let Some(t) = Tab::load(&analysis("segregation"))? {
         let pts = t.num("cycle")?.into_iter().zip(t.num("index")?).collect();
-        out.figures.push(Figure::chart(
+        out.push(Figure::chart(
             "segregation_t",
             format!("{name}: segregation index against cycles"),
             "shake cycle t",
@@ -50,7 +50,7 @@ pub(super) fn run_figures(run: &Path, name: &str, from: f64) -> Result<Vec<Figur
             .into_values()
             .map(|(label, pts)| Series::line(label, pts))
             .collect();
-        out.figures.push(Figure::chart(
+        out.push(Figure::chart(
             "class_heights_t",
             format!("{name}: mean centre height of each size class against cycles"),
             "shake cycle t",
@@ -88,7 +88,7 @@ pub(super) fn run_figures(run: &Path, name: &str, from: f64) -> Result<Vec<Figur
                 Series::line(format!("class {k}"), pts)
             })
             .collect();
-        out.figures.push(Figure::chart(
+        out.push(Figure::chart(
             "class_phi_z",
             format!("{name}: volume fraction of each size class against height (steady window)"),
             "volume fraction of the class",
@@ -107,7 +107,7 @@ pub(super) fn run_figures(run: &Path, name: &str, from: f64) -> Result<Vec<Figur
                 .into_iter()
                 .map(|(i, pts)| Series::line(format!("sphere {i}"), pts))
                 .collect();
-            out.figures.push(Figure::chart(
+            out.push(Figure::chart(
                 "intruder_z_t",
                 format!("{name}: intruder centre height against cycles"),
                 "shake cycle t",
@@ -116,13 +116,7 @@ pub(super) fn run_figures(run: &Path, name: &str, from: f64) -> Result<Vec<Figur
             ));
         }
     }
-    Ok(out.figures)
-}
-
-/// Figures being gathered.
-#[derive(Default)]
-struct Figures {
-    figures: Vec<Figure>,
+    Ok(out)
 }
 
 /// The bed cut by the plane y = L/2 from the last stored frame, each sphere
@@ -168,16 +162,16 @@ pub(super) fn slice_of_frames(run: &Path) -> Result<Option<Figure>> {
 /// (`analysis::segregation::rise`) against its diameter, a curve per eps,
 /// the mean over seeds with the seeds' standard error; and where it ends.
 pub(super) fn rise_figures(dataset: &crate::store::DatasetDir, name: &str) -> Result<Vec<Figure>> {
-    let mut out = Figures::default();
+    let mut out: Vec<Figure> = Vec::new();
     let Some(points) = Tab::load(&dataset.points())? else {
-        return Ok(out.figures);
+        return Ok(out);
     };
     if !points
         .columns()
         .iter()
         .any(|c| c == "param_intruder_diameter")
     {
-        return Ok(out.figures);
+        return Ok(out);
     }
     let (runs, status) = (points.text("run_id")?, points.text("status")?);
     let (diameter, eps) = (
@@ -200,7 +194,7 @@ pub(super) fn rise_figures(dataset: &crate::store::DatasetDir, name: &str) -> Re
         }
     }
     if by.is_empty() {
-        return Ok(out.figures);
+        return Ok(out);
     }
     for (fig, pick, label) in [
         (
@@ -212,21 +206,16 @@ pub(super) fn rise_figures(dataset: &crate::store::DatasetDir, name: &str) -> Re
     ] {
         let mut curves: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
         for (&(e, d), seeds) in &by {
-            let v: Vec<f64> = seeds
+            // A rise has no block error: the seeds' spread is its error.
+            let v: Vec<(f64, f64)> = seeds
                 .iter()
-                .map(|s| if pick == 0 { s.0 } else { s.1 })
+                .map(|s| (if pick == 0 { s.0 } else { s.1 }, 0.0))
                 .collect();
-            let n = v.len() as f64;
-            let mean = v.iter().sum::<f64>() / n;
-            let se = if v.len() > 1 {
-                (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
-            } else {
-                0.0
-            };
+            let m = analysis::mean_over_seeds(&v).expect("a point has a seed");
             curves
                 .entry(e)
                 .or_default()
-                .push((f64::from_bits(d), mean, se));
+                .push((f64::from_bits(d), m.mean, m.error));
         }
         let series = curves
             .into_iter()
@@ -239,7 +228,7 @@ pub(super) fn rise_figures(dataset: &crate::store::DatasetDir, name: &str) -> Re
                 )
             })
             .collect();
-        out.figures.push(Figure {
+        out.push(Figure {
             name: fig.into(),
             title: format!("{name}: {label} against the intruder's diameter (mean over seeds)"),
             x_label: "intruder diameter".into(),
@@ -251,5 +240,5 @@ pub(super) fn rise_figures(dataset: &crate::store::DatasetDir, name: &str) -> Re
             },
         });
     }
-    Ok(out.figures)
+    Ok(out)
 }
