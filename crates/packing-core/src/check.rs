@@ -4,22 +4,48 @@
 //! centres ([`CellGrid::for_each_contact`]), so a check of a file cannot be fooled by
 //! support columns that disagree with the positions.
 
+use crate::container::touches_wall;
 use crate::geometry::on_base;
 use crate::grid::CellGrid;
 use crate::packing::Packing;
 use crate::stability;
 use crate::tolerance::OVERLAP_TOL;
 
-/// One overlapping pair, or a sphere overlapping the base (`j = None`).
+/// One overlapping pair, or a sphere overlapping the base (`j` and `wall`
+/// both `None`) or a wall.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Overlap {
     /// The first sphere.
     pub i: u32,
-    /// The second sphere, or `None` for the base.
+    /// The second sphere, or `None` for the base or a wall.
     pub j: Option<u32>,
+    /// The wall (index into the container's walls), if it is one.
+    pub wall: Option<u16>,
     /// How far the pair is inside contact: the sum of the radii minus the
     /// distance, or the radius minus `z`.
     pub depth: f64,
+}
+
+impl std::fmt::Display for Overlap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (self.j, self.wall) {
+            (Some(j), _) => write!(
+                f,
+                "spheres {} and {j} overlap by {:.3e}",
+                self.i, self.depth
+            ),
+            (None, Some(w)) => write!(
+                f,
+                "sphere {} overlaps wall {w} by {:.3e}",
+                self.i, self.depth
+            ),
+            (None, None) => write!(
+                f,
+                "sphere {} overlaps the base by {:.3e}",
+                self.i, self.depth
+            ),
+        }
+    }
 }
 
 /// What a check found.
@@ -31,6 +57,12 @@ pub struct CheckReport {
     pub contacts: usize,
     /// Spheres touching the base.
     pub on_base: usize,
+    /// Sphere-wall contacts (within the contact tolerance).
+    pub wall_contacts: usize,
+    /// Spheres that parry3d finds outside the container by more than
+    /// [`OVERLAP_TOL`] (an oracle independent of the walls' planes), with
+    /// how far.
+    pub outside: Vec<(u32, f64)>,
     /// Overlaps beyond [`OVERLAP_TOL`].
     pub overlaps: Vec<Overlap>,
     /// Spheres that are not stable, with their number of contacts.
@@ -45,7 +77,10 @@ pub struct CheckReport {
 impl CheckReport {
     /// Whether nothing overlaps and every sphere is stable.
     pub fn is_ok(&self) -> bool {
-        self.overlaps.is_empty() && self.unstable.is_empty() && self.non_finite.is_empty()
+        self.overlaps.is_empty()
+            && self.unstable.is_empty()
+            && self.non_finite.is_empty()
+            && self.outside.is_empty()
     }
 }
 
@@ -88,6 +123,7 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
                 rep.overlaps.push(Overlap {
                     i: i as u32,
                     j: Some(j),
+                    wall: None,
                     depth,
                 });
             }
@@ -101,8 +137,30 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
             rep.overlaps.push(Overlap {
                 i: i as u32,
                 j: None,
+                wall: None,
                 depth: base_depth,
             });
+        }
+        for (k, w) in packing.container.walls().iter().enumerate() {
+            let gap = w.gap(&p, r);
+            if -gap > OVERLAP_TOL {
+                rep.overlaps.push(Overlap {
+                    i: i as u32,
+                    j: None,
+                    wall: Some(k as u16),
+                    depth: -gap,
+                });
+            }
+            if touches_wall(gap) {
+                rep.wall_contacts += 1;
+                normals.push(w.normal);
+            }
+        }
+        if packing.container.is_walled() {
+            let out = r - packing.container.boundary_distance(&p);
+            if out > OVERLAP_TOL {
+                rep.outside.push((i as u32, out));
+            }
         }
         let on_base = on_base(p.z, r);
         if on_base {

@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod check;
+pub mod container;
 pub mod geometry;
 pub mod grid;
 pub mod packing;
@@ -24,7 +25,8 @@ pub mod stability;
 pub mod test_util;
 pub mod tolerance;
 
+pub use container::{Container, ContainerKind, Wall};
 pub use geometry::{BoxError, PeriodicBox};
 pub use grid::{CellGrid, GridSize};
-pub use packing::{Packing, SphereId, Support};
+pub use packing::{Packing, SphereId, Support, WalledSupport};
 pub use settle::{SettleError, SettleOutcome, Settler, TieBreak};

@@ -1,6 +1,7 @@
 //! A packing: the box, the sphere centres with their image counters, and the
 //! supports each sphere came to rest on.
 
+use crate::container::Container;
 use crate::geometry::{PeriodicBox, UNIT_RADIUS, Vec3};
 
 /// The identity of a sphere: its index in the packing.
@@ -24,6 +25,41 @@ pub enum Support {
     Base,
     /// A stable set of three spheres, in increasing id order.
     Spheres([SphereId; 3]),
+    /// A stable set of three contacts of which one or more are walls of the
+    /// container.
+    Walled(WalledSupport),
+}
+
+/// Three supports of which one or more are walls: the spheres in
+/// increasing id order, then the walls (indices into the container's
+/// walls) in increasing order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WalledSupport {
+    spheres: [SphereId; 2],
+    walls: [u16; 3],
+    sphere_count: u8,
+}
+
+impl WalledSupport {
+    /// The support of `spheres` (at most 2) and `walls` (3 in all with the
+    /// spheres, one at least), each sorted here.
+    pub fn new(spheres: &[SphereId], walls: &[u16]) -> Self {
+        assert!(
+            spheres.len() <= 2 && spheres.len() + walls.len() == 3,
+            "three supports, one or more of them walls"
+        );
+        let mut s = [SphereId(0); 2];
+        s[..spheres.len()].copy_from_slice(spheres);
+        s[..spheres.len()].sort();
+        let mut w = [0; 3];
+        w[..walls.len()].copy_from_slice(walls);
+        w[..walls.len()].sort();
+        Self {
+            spheres: s,
+            walls: w,
+            sphere_count: spheres.len() as u8,
+        }
+    }
 }
 
 impl Support {
@@ -31,6 +67,15 @@ impl Support {
     pub fn spheres(&self) -> &[SphereId] {
         match self {
             Support::Spheres(s) => s,
+            Support::Walled(w) => &w.spheres[..w.sphere_count as usize],
+            _ => &[],
+        }
+    }
+
+    /// The supporting walls (indices into the container's walls), if any.
+    pub fn walls(&self) -> &[u16] {
+        match self {
+            Support::Walled(w) => &w.walls[..3 - w.sphere_count as usize],
             _ => &[],
         }
     }
@@ -53,6 +98,8 @@ pub struct Packing {
     /// Each sphere's radius: a single-precision number (see
     /// [`Packing::push_sized`]).
     pub radius: Vec<f64>,
+    /// The side walls, if any ([`Container::periodic`] has none).
+    pub container: Container,
 }
 
 /// Why a radius cannot be a sphere's.
@@ -92,7 +139,18 @@ impl Packing {
             image: Vec::new(),
             support: Vec::new(),
             radius: Vec::new(),
+            container: Container::periodic(),
         }
+    }
+
+    /// An empty packing inside `container`, in the periodic box of the
+    /// container's period (see [`Container`]).
+    pub fn in_container(container: Container) -> Result<Self, crate::BoxError> {
+        let bbox = PeriodicBox::new(container.period())?;
+        Ok(Self {
+            container,
+            ..Self::new(bbox)
+        })
     }
 
     /// Number of spheres.

@@ -99,3 +99,12 @@ pub fn stored_bed(text: &str) -> Packing {
     assert_eq!(p.len(), head[1].parse::<usize>().unwrap());
     p
 }
+
+/// The number in the environment variable `name`, or `default`: how far a
+/// property test explores.
+pub fn env_or(name: &str, default: u64) -> u64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}

@@ -5,6 +5,7 @@
 //! (distances from parry3d) finds stable and clear of overlaps.
 
 mod common;
+use common::env_or;
 use packing_core::check::check_packing;
 use packing_core::geometry::Vec3;
 use packing_core::stability::is_stable;
@@ -421,13 +422,6 @@ fn parry_check(p: &Packing, i: usize, depth: f64) -> Result<(), String> {
         ));
     }
     Ok(())
-}
-
-fn env_or(name: &str, default: u64) -> u64 {
-    std::env::var(name)
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(default)
 }
 
 /// The radius of the k-th sphere of a polydisperse deposit of `kind`.

@@ -8,7 +8,7 @@
 //! equation `A cos + B sin = C` are found and compared as sines and cosines;
 //! angles are used only on the rare arcs longer than [`SINES_ARC`].
 
-use super::path::{Circle, Fall, Meridian, rem_tau};
+use super::path::{Circle, Fall, Line, Meridian, rem_tau};
 use super::scan::{Bands, Scan};
 use crate::geometry::{UNIT_SIGMA, Vec3, contact_range};
 use crate::tolerance::{ANGLE_WINDOW, SINES_ARC};
@@ -19,7 +19,7 @@ use std::f64::consts::{PI, TAU};
 /// (it is being left) and are skipped; for any other sphere a root that
 /// round-off put just before `x0` counts as `x0`.
 #[inline]
-fn first_root(x_root: f64, x0: f64, in_contact: bool) -> f64 {
+pub(super) fn first_root(x_root: f64, x0: f64, in_contact: bool) -> f64 {
     let d = rem_tau(x_root - x0);
     if in_contact {
         if !(ANGLE_WINDOW..=TAU - ANGLE_WINDOW).contains(&d) {
@@ -109,6 +109,46 @@ impl Fall {
     }
 }
 
+impl Line {
+    /// The position at the slide's first event: the first sphere whose ball
+    /// (of the pair's contact distance) the line enters, or its natural end
+    /// (the base or a wall). Along a line a separating contact is never met
+    /// again. The candidates are those near the whole segment, collected once.
+    pub(super) fn first_event<const UNIT: bool>(&self, scan: &mut Scan<UNIT>) -> Vec3 {
+        let p = self.start;
+        let mut s_end = self.natural_end();
+        if !s_end.is_finite() {
+            // A horizontal slide: no descent, nothing to follow.
+            return p;
+        }
+        let end = self.at(s_end);
+        let reach = contact_range(scan.reach());
+        let (lo, hi) = (p.inf(&end), p.sup(&end));
+        let pad = Vec3::repeat(reach);
+        scan.collect((p + end) * 0.5, 0.5 * s_end, false, lo - pad, hi + pad);
+        for &(id, q, rq) in scan.cands.iter() {
+            if scan.is_contact(id, &q) {
+                continue;
+            }
+            let sigma = scan.sigma(rq);
+            let w = p - q;
+            let along = self.dir.dot(&w);
+            if along >= 0.0 {
+                continue;
+            }
+            // |w + s d|^2 = sigma^2, the entering root.
+            let c = w.norm_squared() - sigma * sigma;
+            let disc = along * along - c;
+            if disc < 0.0 {
+                continue;
+            }
+            let s = (-along - disc.sqrt()).max(0.0);
+            s_end = s_end.min(s);
+        }
+        self.at(s_end)
+    }
+}
+
 impl Meridian {
     /// The position at the meridian's first event, starting from `p`: the
     /// first sphere the arc meets, or the equator, where the contact is lost.
@@ -121,6 +161,7 @@ impl Meridian {
             out: h,
             sin0,
             cos0,
+            ..
         } = *self;
         let sa = if UNIT { UNIT_SIGMA } else { sa };
         // The arc's end: the equator, or, rolling on a sphere smaller than
@@ -136,6 +177,11 @@ impl Meridian {
             )
         } else {
             (1.0, 0.0)
+        };
+        // A wall met before that end ends the arc there.
+        let (sin_end, cos_end) = match self.wall {
+            Some(t) if t < sin_end.atan2(cos_end) => t.sin_cos(),
+            _ => (sin_end, cos_end),
         };
         // The arc c + sa (sin(t) h + cos(t) e_z), t from theta0 to pi/2, lies
         // in the box spanned by its ends' coordinates (sin t runs over

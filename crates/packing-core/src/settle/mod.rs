@@ -40,16 +40,17 @@
 //! segment collects from the grid, and `rest` the projection of a resting
 //! centre onto its supports.
 
+use crate::container::{Wall, touches_wall};
 use crate::geometry::{UNIT_RADIUS, UNIT_SIGMA, Vec3, in_contact, on_base};
 use crate::grid::CellGrid;
-use crate::packing::{Packing, SphereId, Support};
+use crate::packing::{Packing, SphereId, Support, WalledSupport};
 use crate::stability::{self, Face};
 use crate::tolerance::{
     CONTACT_TOL, DEGENERATE_PAIR, ESCAPE_TANGENT_TOL, GRAZE_TOL, MAX_SETTLE_EVENTS, MOVE_TOL,
     RESCUE_AFTER,
 };
-use path::{Contact, Path};
-use rest::project_onto;
+use path::{Contact, Path, WallContact};
+use rest::{Constraint, project_onto, project_onto_mixed};
 use scan::{Scan, push_if};
 use std::f64::consts::TAU;
 
@@ -119,6 +120,10 @@ pub struct Settler {
     /// Positions at the end of each segment of the last call, when tracing.
     trace: Option<Vec<Vec3>>,
     contacts: Vec<Contact>,
+    /// The walls touching the moving sphere; their normals follow the
+    /// spheres' in `normals`, so a face index `k >= contacts.len()` is the
+    /// wall `walls[k - contacts.len()]`.
+    walls: Vec<WallContact>,
     normals: Vec<Vec3>,
     /// Sphere images the last segment could meet (id, centre in its frame).
     cands: Vec<scan::Candidate>,
@@ -151,6 +156,7 @@ impl Settler {
             guard_projection: false,
             trace: None,
             contacts: Vec::new(),
+            walls: Vec::new(),
             normals: Vec::new(),
             cands: Vec::new(),
             escapes: Vec::new(),
@@ -224,6 +230,9 @@ impl Settler {
                 position: start.into(),
             });
         }
+        // The container's walls (none in a periodic bed, where every wall
+        // step below does nothing).
+        let all_walls: &[Wall] = packing.container.walls();
         let mut p = start;
         let mut segments = 0;
         // Faces whose path made no progress from the current position.
@@ -243,6 +252,7 @@ impl Settler {
             } else {
                 self.contacts_from_candidates::<UNIT>(radius, &p);
             }
+            self.touch_walls(all_walls, radius, &p);
             if on_base(p.z, radius) {
                 p.z = p.z.max(radius);
                 break Support::Base;
@@ -250,13 +260,13 @@ impl Settler {
             self.normals.clear();
             self.normals
                 .extend(self.contacts.iter().map(|c| (p - c.centre).normalize()));
+            self.normals
+                .extend(self.walls.iter().map(|w| w.wall.normal));
             if stability::clearly_stable_triple(&self.normals) {
                 // What the general test below concludes for these three
                 // normals, without its search (see the function's proof).
-                let mut ids = [0, 1, 2].map(|k| SphereId(self.contacts[k].id));
-                ids.sort();
-                self.project_resting(&mut p, [0, 1, 2]);
-                break Support::Spheres(ids);
+                self.project_resting(&mut p, [0, 1, 2], radius);
+                break self.support_of([0, 1, 2]);
             }
             let descent = if stalled.is_empty() {
                 stability::steepest_descent(&self.normals)
@@ -271,20 +281,18 @@ impl Settler {
                     if escapes.is_empty() {
                         let t = stability::support_triple(&self.normals)
                             .expect("a strictly stable sphere has a support triple");
-                        let mut ids = t.map(|k| SphereId(self.contacts[k].id));
-                        ids.sort();
-                        self.project_resting(&mut p, t);
-                        break Support::Spheres(ids);
+                        self.project_resting(&mut p, t, radius);
+                        break self.support_of(t);
                     }
                     let e = pick_escape(escapes, tie);
-                    (self.escape_face(&p, radius, &e), e)
+                    (self.escape_face(&p, radius, &e, all_walls), e)
                 }
             };
             segments += 1;
             if segments > self.max_events {
                 return Err(self.no_rest(packing, i, &p, segments - 1));
             }
-            let next = self.segment::<UNIT>(grid, i, radius, &p, face, &dir);
+            let next = self.segment::<UNIT>(grid, i, radius, &p, face, &dir, all_walls);
             // A sphere still moving after RESCUE_AFTER events is caught at
             // the boundary between two faces, where the choice of a face and
             // the end of its path disagree by round-off: a path ends where
@@ -350,6 +358,42 @@ impl Settler {
         }
     }
 
+    /// The walls of `all` a sphere of radius `radius` at `p` touches.
+    #[inline]
+    fn touch_walls(&mut self, all: &[Wall], radius: f64, p: &Vec3) {
+        self.walls.clear();
+        for (k, w) in all.iter().enumerate() {
+            if touches_wall(w.gap(p, radius)) {
+                self.walls.push(WallContact {
+                    index: k as u16,
+                    wall: *w,
+                });
+            }
+        }
+    }
+
+    /// The support of a sphere resting on the contacts `triple` (indices
+    /// into the normals: spheres, then walls).
+    fn support_of(&self, triple: [usize; 3]) -> Support {
+        let ns = self.contacts.len();
+        if triple.iter().all(|&k| k < ns) {
+            let mut ids = triple.map(|k| SphereId(self.contacts[k].id));
+            ids.sort();
+            return Support::Spheres(ids);
+        }
+        let spheres: Vec<SphereId> = triple
+            .iter()
+            .filter(|&&k| k < ns)
+            .map(|&k| SphereId(self.contacts[k].id))
+            .collect();
+        let walls: Vec<u16> = triple
+            .iter()
+            .filter(|&&k| k >= ns)
+            .map(|&k| self.walls[k - ns].index)
+            .collect();
+        Support::Walled(WalledSupport::new(&spheres, &walls))
+    }
+
     /// All spheres (images) within contact tolerance of sphere `i`, of
     /// radius `radius`, at `p`.
     fn gather_contacts(&mut self, grid: &CellGrid, i: usize, radius: f64, p: &Vec3) {
@@ -367,7 +411,7 @@ impl Settler {
     /// other contact is taken (the second-order steepest descent). This
     /// decides, for example, that a sphere on three supports in one vertical
     /// plane rolls over the middle one and leaves the outer two.
-    fn escape_face(&self, p: &Vec3, radius: f64, e: &Vec3) -> Face {
+    fn escape_face(&self, p: &Vec3, radius: f64, e: &Vec3, all_walls: &[Wall]) -> Face {
         let tangent: Vec<usize> = (0..self.normals.len())
             .filter(|&k| self.normals[k].dot(e).abs() <= ESCAPE_TANGENT_TOL)
             .collect();
@@ -384,11 +428,12 @@ impl Settler {
         }
         let mut best: Option<(Face, f64)> = None;
         for &face in &faces {
-            let q = Path::new(p, radius, face, &self.contacts, e).at(ESCAPE_PROBE);
+            let q = Path::new(p, radius, face, &self.contacts, &self.walls, e).at(ESCAPE_PROBE);
             let clear = self
                 .contacts
                 .iter()
-                .all(|c| (q - c.centre).norm() >= c.sigma - GRAZE_TOL);
+                .all(|c| (q - c.centre).norm() >= c.sigma - GRAZE_TOL)
+                && all_walls.iter().all(|w| w.gap(&q, radius) >= -GRAZE_TOL);
             let drop = p.z - q.z;
             if clear && best.is_none_or(|(_, d)| drop > d) {
                 best = Some((face, drop));
@@ -410,13 +455,28 @@ impl Settler {
     /// sphere about ten times a cycle) would walk into that neighbour by
     /// the sum of its steps (an overlap of 1.05e-9, past `OVERLAP_TOL`,
     /// cycle 116 of the no-Monte-Carlo scene).
-    fn project_resting(&self, p: &mut Vec3, triple: [usize; 3]) {
+    fn project_resting(&self, p: &mut Vec3, triple: [usize; 3], radius: f64) {
         let mut q = *p;
-        project_onto(
-            &mut q,
-            triple.map(|k| self.contacts[k].centre),
-            triple.map(|k| self.contacts[k].sigma),
-        );
+        let ns = self.contacts.len();
+        if triple.iter().all(|&k| k < ns) {
+            project_onto(
+                &mut q,
+                triple.map(|k| self.contacts[k].centre),
+                triple.map(|k| self.contacts[k].sigma),
+            );
+        } else {
+            project_onto_mixed(
+                &mut q,
+                triple.map(|k| {
+                    if k < ns {
+                        Constraint::Sphere(self.contacts[k].centre, self.contacts[k].sigma)
+                    } else {
+                        let w = self.walls[k - ns].wall;
+                        Constraint::Plane(w.normal, w.offset + radius)
+                    }
+                }),
+            );
+        }
         let deepens = self.guard_projection
             && self.contacts.iter().enumerate().any(|(k, c)| {
                 if triple.contains(&k) {
@@ -430,6 +490,7 @@ impl Settler {
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn segment<const UNIT: bool>(
         &mut self,
         grid: &CellGrid,
@@ -438,13 +499,20 @@ impl Settler {
         p: &Vec3,
         face: Face,
         dir: &Vec3,
+        all_walls: &[Wall],
     ) -> Vec3 {
         self.cands.clear();
         let c = &self.contacts;
+        let ns = c.len();
+        // The kept spheres' centres (a kept wall is no sphere to skip).
         let (kept_centres, count) = match face {
             Face::Free => ([Vec3::zeros(); 2], 0),
-            Face::One(a) => ([c[a].centre, c[a].centre], 1),
-            Face::Two(a, b) => ([c[a].centre, c[b].centre], 2),
+            Face::One(a) if a < ns => ([c[a].centre, c[a].centre], 1),
+            Face::One(_) => ([Vec3::zeros(); 2], 0),
+            Face::Two(a, b) if a < ns && b < ns => ([c[a].centre, c[b].centre], 2),
+            Face::Two(a, _) if a < ns => ([c[a].centre, c[a].centre], 1),
+            Face::Two(_, b) if b < ns => ([c[b].centre, c[b].centre], 1),
+            Face::Two(_, _) => ([Vec3::zeros(); 2], 0),
         };
         let kept = &kept_centres[..count];
         let mut scan = Scan::<UNIT> {
@@ -455,8 +523,11 @@ impl Settler {
             kept,
             cands: &mut self.cands,
         };
-        match Path::new(p, radius, face, &self.contacts, dir) {
+        let mut path = Path::new(p, radius, face, &self.contacts, &self.walls, dir);
+        path.limit_by_walls(all_walls, &self.walls);
+        match path {
             Path::Fall(fall) => fall.first_event(&mut scan),
+            Path::Line(line) => line.first_event(&mut scan),
             Path::Meridian(meridian) => meridian.first_event(&mut scan, p),
             Path::Circle(circle) => circle.first_event(&mut scan, p),
         }

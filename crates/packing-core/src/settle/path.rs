@@ -4,6 +4,7 @@
 //! unless a new contact comes first. Their event solvers are in
 //! [`super::events`].
 
+use crate::container::Wall;
 use crate::geometry::Vec3;
 use crate::stability::Face;
 use crate::tolerance::CONTACT_TOL;
@@ -22,6 +23,16 @@ pub(super) struct Contact {
     pub(super) sigma: f64,
 }
 
+/// A wall the moving sphere touches: its index in the container's walls
+/// and its plane.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct WallContact {
+    /// The wall's index among the container's walls.
+    pub(super) index: u16,
+    /// Its plane.
+    pub(super) wall: Wall,
+}
+
 /// `x.rem_euclid(TAU)`, to the bit, without the library's `fmod` for the
 /// usual `|x| < TAU` (where `x % TAU` is `x` itself).
 #[inline]
@@ -33,11 +44,24 @@ pub(super) fn rem_tau(x: f64) -> f64 {
     }
 }
 
-/// A vertical fall from `start` of a sphere of radius `radius`.
+/// A vertical fall from `start` of a sphere of radius `radius`, ending at
+/// the latest after `limit` (the first wall it meets; infinite without).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Fall {
     pub(super) start: Vec3,
     pub(super) radius: f64,
+    pub(super) limit: f64,
+}
+
+/// A straight slide from `start` along the unit direction `dir` (downward):
+/// down one wall, or along the edge of two. It ends at the base, at the
+/// first wall it meets (`limit`), or at the first sphere.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Line {
+    pub(super) start: Vec3,
+    pub(super) dir: Vec3,
+    pub(super) radius: f64,
+    pub(super) limit: f64,
 }
 
 /// A roll on one sphere: the meridian of the sphere of radius `sigma` (the
@@ -57,6 +81,8 @@ pub(super) struct Meridian {
     pub(super) out: Vec3,
     pub(super) sin0: f64,
     pub(super) cos0: f64,
+    /// The angle of the first wall met, if one comes before the equator.
+    pub(super) wall: Option<f64>,
 }
 
 /// A roll on two spheres: the circle of points at the contact distances
@@ -80,25 +106,145 @@ pub(super) struct Circle {
     pub(super) kappa: f64,
     /// The height of the moving sphere's centre on the base: its radius.
     pub(super) base: f64,
+    /// The path length at which it meets a wall (infinite if none).
+    pub(super) limit: f64,
 }
 
 /// A segment's path.
 #[derive(Debug, Clone, Copy)]
 pub(super) enum Path {
     Fall(Fall),
+    Line(Line),
     Meridian(Meridian),
     Circle(Circle),
 }
 
 impl Path {
     /// The path from `p` of a sphere of radius `radius` that keeps the
-    /// contacts of `face` (indices into `contacts`), starting along `dir`.
-    pub(super) fn new(p: &Vec3, radius: f64, face: Face, contacts: &[Contact], dir: &Vec3) -> Path {
+    /// contacts of `face`, starting along `dir`. Indices below
+    /// `contacts.len()` are spheres, the others the touching `walls` after
+    /// them. Every wall of `all` it does not touch limits the path where it
+    /// is met (see [`Path::limit_by_walls`]).
+    pub(super) fn new(
+        p: &Vec3,
+        radius: f64,
+        face: Face,
+        contacts: &[Contact],
+        walls: &[WallContact],
+        dir: &Vec3,
+    ) -> Path {
+        let ns = contacts.len();
+        let wall = |k: usize| &walls[k - ns];
+        let fall = Path::Fall(Fall {
+            start: *p,
+            radius,
+            limit: f64::INFINITY,
+        });
         match face {
-            Face::Free => Path::Fall(Fall { start: *p, radius }),
-            Face::One(a) => Path::Meridian(Meridian::new(p, radius, &contacts[a], dir)),
-            Face::Two(a, b) => {
+            Face::Free => fall,
+            Face::One(a) if a < ns => Path::Meridian(Meridian::new(p, radius, &contacts[a], dir)),
+            // Down a wall, or along the edge of two: a fall where the walls
+            // are vertical (the direction is then -e_z exactly), else a line.
+            Face::One(_) | Face::Two(_, _)
+                if matches!(face, Face::One(_))
+                    || matches!(face, Face::Two(a, b) if a >= ns && b >= ns) =>
+            {
+                if dir.x == 0.0 && dir.y == 0.0 {
+                    fall
+                } else {
+                    Path::Line(Line {
+                        start: *p,
+                        dir: dir.normalize(),
+                        radius,
+                        limit: f64::INFINITY,
+                    })
+                }
+            }
+            Face::Two(a, b) if a < ns && b < ns => {
                 Path::Circle(Circle::new(p, radius, &contacts[a], &contacts[b], dir))
+            }
+            Face::Two(a, b) => {
+                let (s, w) = if a < ns { (a, b) } else { (b, a) };
+                Path::Circle(Circle::about_wall(
+                    p,
+                    radius,
+                    &contacts[s],
+                    &wall(w).wall,
+                    dir,
+                ))
+            }
+            Face::One(_) => unreachable!("both kinds of one-contact face are matched above"),
+        }
+    }
+
+    /// Limits the path at the first wall of `all` it meets. `touching` are
+    /// the walls in contact at the start: along an arc, a root of one of
+    /// those within [`crate::tolerance::ANGLE_WINDOW`] of the start is its
+    /// own (the wall is being left); along a line such a wall is never met.
+    /// Kept walls are among them.
+    pub(super) fn limit_by_walls(&mut self, all: &[Wall], touching: &[WallContact]) {
+        if all.is_empty() {
+            return;
+        }
+        let touches = |k: usize| touching.iter().any(|w| w.index as usize == k);
+        match self {
+            Path::Fall(fall) => {
+                for (k, w) in all.iter().enumerate() {
+                    if w.normal.z > 0.0 && !touches(k) {
+                        let s = (w.gap(&fall.start, fall.radius) / w.normal.z).max(0.0);
+                        fall.limit = fall.limit.min(s);
+                    }
+                }
+            }
+            Path::Line(line) => {
+                for (k, w) in all.iter().enumerate() {
+                    let rate = w.normal.dot(&line.dir);
+                    if rate < 0.0 && !touches(k) {
+                        let s = (w.gap(&line.start, line.radius) / -rate).max(0.0);
+                        line.limit = line.limit.min(s);
+                    }
+                }
+            }
+            Path::Meridian(m) => {
+                let t0 = m.sin0.atan2(m.cos0);
+                let mut best = f64::INFINITY;
+                for (k, w) in all.iter().enumerate() {
+                    // gap = n.c - offset - r + sigma (A sin t + B cos t), zero
+                    // where R cos(t - alpha) = K, falling through it at
+                    // t = alpha + beta.
+                    let (a, b) = (w.normal.dot(&m.out), w.normal.z);
+                    let big_k = (w.offset + m.base - w.normal.dot(&m.centre)) / m.sigma;
+                    let amp = a.hypot(b);
+                    if amp <= 0.0 || big_k.abs() > amp {
+                        continue;
+                    }
+                    let root = a.atan2(b) + (big_k / amp).acos();
+                    let t = super::events::first_root(root, t0, touches(k));
+                    best = best.min(t);
+                }
+                if best < FRAC_PI_2 {
+                    m.wall = Some(best);
+                }
+            }
+            Path::Circle(c) => {
+                let mut best = f64::INFINITY;
+                for (k, w) in all.iter().enumerate() {
+                    // gap = G + rho R cos(phi - beta), falling through zero
+                    // (in the sense travelled) at phi = beta + sense gamma.
+                    let g = w.normal.dot(&c.centre) - w.offset - c.base;
+                    let (a, b) = (w.normal.dot(&c.to_lowest), w.normal.dot(&c.across));
+                    let amp = a.hypot(b);
+                    if amp <= 0.0 || g.abs() > c.radius * amp {
+                        continue;
+                    }
+                    let gamma = (-g / (c.radius * amp)).clamp(-1.0, 1.0).acos();
+                    let phi_root = b.atan2(a) + c.sense * gamma;
+                    let psi =
+                        super::events::first_root(c.sense * phi_root, c.sense * c.phi0, touches(k))
+                            - c.sense * c.phi0;
+                    best = best.min(psi * c.radius);
+                }
+                c.limit = c.limit.min(best);
             }
         }
     }
@@ -107,16 +253,33 @@ impl Path {
     pub(super) fn at(&self, s: f64) -> Vec3 {
         match self {
             Path::Fall(fall) => fall.at(s),
+            Path::Line(line) => line.at(s),
             Path::Meridian(meridian) => meridian.at(s),
             Path::Circle(circle) => circle.at(s),
         }
     }
 }
 
+impl Line {
+    /// The length at which the slide meets the base or its first wall.
+    pub(super) fn natural_end(&self) -> f64 {
+        let base = if self.dir.z < 0.0 {
+            (self.start.z - self.radius) / -self.dir.z
+        } else {
+            f64::INFINITY
+        };
+        base.min(self.limit).max(0.0)
+    }
+
+    pub(super) fn at(&self, s: f64) -> Vec3 {
+        self.start + self.dir * s
+    }
+}
+
 impl Fall {
     /// The length at which the fall meets the base.
     pub(super) fn natural_end(&self) -> f64 {
-        self.start.z - self.radius
+        (self.start.z - self.radius).min(self.limit)
     }
 
     pub(super) fn at(&self, s: f64) -> Vec3 {
@@ -153,6 +316,7 @@ impl Meridian {
             out,
             sin0,
             cos0,
+            wall: None,
         }
     }
 
@@ -267,6 +431,72 @@ impl Circle {
             sense,
             tilt,
             kappa,
+            limit: f64::INFINITY,
+        }
+    }
+
+    /// A roll on sphere `a` while sliding on `wall`: the circle of points at
+    /// the contact distance from `a`'s centre on the plane parallel to the
+    /// wall at the moving sphere's radius, about the wall's normal. With `u`
+    /// the sphere's contact normal, `n` the wall's and `w` the unit vector
+    /// from the circle's centre to the point, the reactions are (weight 1)
+    /// `lambda_u = sigma w_z / rho` and `lambda_n = n_z - w_z d0 / rho`,
+    /// `d0` the signed distance from `a`'s centre to the plane along `n`
+    /// (docs/model.md section 3.1). `lambda_u` vanishes at `w_z = 0`, i.e.
+    /// `cos(phi) = 0`: `kappa = 0`, or `lambda_n` first where a wall leans
+    /// over the sphere (`n_z < 0`; no container has one).
+    pub(super) fn about_wall(
+        p: &Vec3,
+        sphere_radius: f64,
+        a: &Contact,
+        wall: &Wall,
+        dir: &Vec3,
+    ) -> Circle {
+        let n = wall.normal;
+        let d0 = wall.offset + sphere_radius - n.dot(&a.centre);
+        let mut centre = a.centre + n * d0;
+        let mut radius = ((a.sigma - d0) * (a.sigma + d0)).max(0.0).sqrt();
+        let tilt = (1.0 - n.z * n.z).max(0.0).sqrt();
+        let to_lowest = (Vec3::new(0.0, 0.0, -1.0) + n * n.z) / tilt;
+        let across = n.cross(&to_lowest);
+        let mut w0 = p - centre;
+        let (mut wc, mut ws) = (w0.dot(&to_lowest), w0.dot(&across));
+        // As for two spheres: where the start lies off the circle by more
+        // than the contact tolerance, follow the circle through it.
+        let axial = w0.dot(&n);
+        let wr = (wc * wc + ws * ws).sqrt();
+        if axial.hypot(wr - radius) > CONTACT_TOL {
+            centre += n * axial;
+            radius = wr;
+            w0 = p - centre;
+            (wc, ws) = (w0.dot(&to_lowest), w0.dot(&across));
+        }
+        let phi0 = ws.atan2(wc);
+        let wr = (wc * wc + ws * ws).sqrt();
+        let start = if wr > 0.0 {
+            (wc / wr, ws / wr)
+        } else {
+            (1.0, 0.0)
+        };
+        let tangent = across * wc - to_lowest * ws;
+        let sense = if dir.dot(&tangent) >= 0.0 { 1.0 } else { -1.0 };
+        let kappa = if d0 < 0.0 && n.z < 0.0 {
+            (-n.z * radius / (tilt * -d0)).max(0.0)
+        } else {
+            0.0
+        };
+        Circle {
+            centre,
+            radius,
+            base: sphere_radius,
+            to_lowest,
+            across,
+            phi0,
+            start,
+            sense,
+            tilt,
+            kappa,
+            limit: f64::INFINITY,
         }
     }
 
@@ -299,7 +529,7 @@ impl Circle {
                 best = best.min(hit);
             }
         }
-        best * rho
+        (best * rho).min(self.limit)
     }
 
     pub(super) fn at(&self, s: f64) -> Vec3 {

@@ -72,6 +72,66 @@ pub(super) fn project_onto(p: &mut Vec3, c: [Vec3; 3], sigma: [f64; 3]) {
     }
 }
 
+/// One of a resting sphere's three supports, as [`project_onto_mixed`]
+/// takes them: a sphere (its centre and the pair's contact distance) or a
+/// wall (its unit normal and the offset of the plane the centre must lie
+/// on: the wall's offset plus the sphere's radius).
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Constraint {
+    Sphere(Vec3, f64),
+    Plane(Vec3, f64),
+}
+
+/// [`project_onto`] with walls among the supports: the same Newton steps,
+/// acceptance and bound, on the distance equations of the spheres and the
+/// plane equations of the walls. Kept apart so that beds without walls keep
+/// the arithmetic (and bits) of `project_onto`.
+pub(super) fn project_onto_mixed(p: &mut Vec3, c: [Constraint; 3]) {
+    let start = *p;
+    let residual = |q: Vec3| {
+        let mut rows = [Vec3::zeros(); 3];
+        let mut r = nalgebra::Vector3::zeros();
+        for (k, ck) in c.iter().enumerate() {
+            match *ck {
+                Constraint::Sphere(centre, sigma) => {
+                    let w = q - centre;
+                    let d = w.norm();
+                    rows[k] = w / d;
+                    r[k] = d - sigma;
+                }
+                Constraint::Plane(n, h) => {
+                    rows[k] = n;
+                    r[k] = n.dot(&q) - h;
+                }
+            }
+        }
+        (rows, r)
+    };
+    let mut best = start;
+    let (mut rows, mut r) = residual(start);
+    let mut best_r = r.amax();
+    for _ in 0..4 {
+        if best_r < NEWTON_RESIDUAL {
+            break;
+        }
+        let j = nalgebra::Matrix3::from_rows(&[
+            rows[0].transpose(),
+            rows[1].transpose(),
+            rows[2].transpose(),
+        ]);
+        let Some(inv) = j.try_inverse() else { break };
+        let q = best - inv * r;
+        (rows, r) = residual(q);
+        if r.amax() >= best_r {
+            break;
+        }
+        (best, best_r) = (q, r.amax());
+    }
+    if (best - start).norm() <= CONTACT_TOL {
+        *p = best;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

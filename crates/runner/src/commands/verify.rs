@@ -23,10 +23,10 @@ pub fn run(file: &Path) -> Result<ExitCode> {
             rep.max_depth
         );
         for o in rep.overlaps.iter().take(5) {
-            match o.j {
-                Some(j) => println!("  overlap: spheres {} and {} by {:.3e}", o.i, j, o.depth),
-                None => println!("  overlap: sphere {} with the base by {:.3e}", o.i, o.depth),
-            }
+            println!("  overlap: {o}");
+        }
+        for (i, d) in rep.outside.iter().take(5) {
+            println!("  outside: sphere {i} is {d:.3e} outside the container (parry3d)");
         }
         for (i, k) in rep.unstable.iter().take(5) {
             println!("  unstable: sphere {i} with {k} contacts");

@@ -262,15 +262,13 @@ pub(super) fn refuse_unless_settled(path: &Path, cycle: u64, p: &Packing, why: &
     if rep.is_ok() {
         return Ok(());
     }
-    let mut faults: Vec<String> = rep
-        .overlaps
-        .iter()
-        .take(3)
-        .map(|o| match o.j {
-            Some(j) => format!("spheres {} and {j} overlap by {:.2e}", o.i, o.depth),
-            None => format!("sphere {} overlaps the base by {:.2e}", o.i, o.depth),
-        })
-        .collect();
+    let mut faults: Vec<String> = rep.overlaps.iter().take(3).map(|o| o.to_string()).collect();
+    faults.extend(
+        rep.outside
+            .iter()
+            .take(3)
+            .map(|(i, d)| format!("sphere {i} lies {d:.2e} outside the container")),
+    );
     faults.extend(
         rep.unstable
             .iter()

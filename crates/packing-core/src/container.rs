@@ -1,0 +1,646 @@
+//! Containers: the side walls of a bed (docs/model.md section 1.1).
+//!
+//! A container is a convex region built as a parry3d shape (a `Cuboid` for
+//! the box, a `ConvexPolyhedron` for the tube and the hopper). The kernel
+//! takes its side faces as planes, [`Wall`]s: a sphere of radius `r` may be
+//! where `n . c >= offset + r` for every wall, `n` the wall's unit normal
+//! pointing into the container. Seen from a centre, the container shrunk by
+//! `r` is again a convex polyhedron with faces parallel to the walls, so every
+//! wall contact is a contact with a plane and every kernel path stays a line
+//! or a circle.
+//!
+//! **Embedding.** The bed stays in a box periodic in x and y (the grid, the
+//! neighbour lists and the checkerboard are unchanged). A container sits
+//! inside it with a margin of [`Container::MARGIN`] times the largest
+//! diameter on each side, so no sphere ever touches another's periodic image
+//! across a wall: along a walled axis nothing wraps, image counters stay 0,
+//! and plain differences of stored coordinates are the true separations.
+//!
+//! **Exactness.** The planes are taken from the parry3d shape once; the
+//! kernel solves its events against them analytically. Verification and the
+//! tests ask parry3d itself for distances and containment.
+
+use crate::geometry::Vec3;
+use crate::tolerance::CONTACT_TOL;
+use parry3d_f64::math::Vector;
+use parry3d_f64::query::PointQuery;
+use parry3d_f64::shape::{ConvexPolyhedron, Cuboid, Triangle};
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+/// One side wall: the plane `normal . c = offset` with `normal` the unit
+/// normal pointing into the container.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wall {
+    /// Unit normal, into the container.
+    pub normal: Vec3,
+    /// The plane's offset along the normal.
+    pub offset: f64,
+}
+
+impl Wall {
+    /// How far a sphere of radius `r` centred at `c` is from touching the
+    /// wall: positive inside, zero in contact, negative through it.
+    #[inline]
+    pub fn gap(&self, c: &Vec3, r: f64) -> f64 {
+        self.normal.dot(c) - self.offset - r
+    }
+}
+
+/// Whether a sphere at `gap` from a wall (see [`Wall::gap`]) touches it:
+/// `gap <= CONTACT_TOL`, the rule [`crate::geometry::in_contact`] states for
+/// pairs of spheres.
+#[inline]
+pub fn touches_wall(gap: f64) -> bool {
+    gap <= CONTACT_TOL
+}
+
+/// What a container is, as a scene states it (lengths in the unit diameter).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContainerKind {
+    /// No side walls: periodic in x and y (the paper's bed).
+    Periodic,
+    /// Side walls at x = 0, x = `width` and y = 0, y = `width` of the
+    /// container's own frame.
+    Box {
+        /// The inner side length.
+        width: f64,
+    },
+    /// A regular `sides`-gon prism whose faces touch the circle of diameter
+    /// `diameter` (the inner diameter at the faces' middles).
+    Tube {
+        /// The inner diameter at the faces.
+        diameter: f64,
+        /// The number of faces.
+        sides: u32,
+    },
+    /// A regular `sides`-gon frustum narrowing downwards: inner diameter
+    /// `diameter` at the base, walls at `angle` degrees from the vertical up
+    /// to `height`, and a prism above that (so the region stays convex and
+    /// bounded across).
+    Hopper {
+        /// The inner diameter at the base (at the faces).
+        diameter: f64,
+        /// The number of faces.
+        sides: u32,
+        /// The walls' angle from the vertical, in degrees.
+        angle: f64,
+        /// The height where the walls turn vertical.
+        height: f64,
+    },
+}
+
+/// Why a container cannot be built. Each names the key a scene sets.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ContainerError {
+    /// A length that is not finite and positive.
+    #[error("{key} = {value} must be a finite positive length")]
+    NotPositive {
+        /// The scene key.
+        key: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A tube or hopper narrower than two of the largest spheres.
+    #[error(
+        "diameter = {diameter} is too narrow: a tube or hopper must be at least 2 diameters of its largest sphere wide ({min})"
+    )]
+    TooNarrow {
+        /// The diameter given.
+        diameter: f64,
+        /// The smallest allowed.
+        min: f64,
+    },
+    /// A box narrower than one of the largest spheres.
+    #[error("width = {width} is smaller than the largest sphere (diameter {min})")]
+    BoxTooSmall {
+        /// The width given.
+        width: f64,
+        /// The largest diameter.
+        min: f64,
+    },
+    /// Fewer than 3 faces.
+    #[error("sides = {0} must be at least 3 (a polygon needs three faces)")]
+    TooFewSides(u32),
+    /// More faces than the kernel scans cheaply.
+    #[error("sides = {0} is above the limit of {max} faces", max = Container::MAX_SIDES)]
+    TooManySides(u32),
+    /// A hopper angle outside (0, 90) degrees.
+    #[error(
+        "angle = {0} must lie strictly between 0 and 90 degrees (0 is a tube, 90 a flat floor)"
+    )]
+    Angle(f64),
+}
+
+/// A container: its kind, its walls in the periodic box's frame, and the
+/// parry3d shape they come from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Container {
+    kind: ContainerKind,
+    walls: Arc<[Wall]>,
+    /// The shape in the box's frame: its side faces are the walls; its top
+    /// (at [`Container::TOP`]) and bottom (the base) are not walls.
+    solid: Option<Arc<Solid>>,
+    /// The solid's side faces as parry3d triangles, for distances.
+    sides: Arc<[Triangle]>,
+    /// Where the container's frame starts in the box (x and y).
+    origin: [f64; 2],
+    /// The period of the box the container needs.
+    period: f64,
+}
+
+/// The parry3d shape of a container, placed in the box's frame.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Solid {
+    /// A cuboid centred at `centre`.
+    Cuboid(Cuboid, Vec3),
+    /// A convex polyhedron, in the box's frame.
+    Polyhedron(ConvexPolyhedron),
+}
+
+impl Default for Container {
+    fn default() -> Self {
+        Self::periodic()
+    }
+}
+
+impl Container {
+    /// The margin between a container and the box's period, in largest
+    /// diameters, on each side: two, so a sphere against one wall is more
+    /// than a contact distance from any image of a sphere against the
+    /// opposite wall, with room to spare for the grid's searches.
+    pub const MARGIN: f64 = 2.0;
+
+    /// The most faces a tube or hopper may have: every segment of the kernel
+    /// checks every wall, so their number is kept to what a circle needs.
+    pub const MAX_SIDES: u32 = 256;
+
+    /// The height of the solid's top face. The bed is open upward: the top
+    /// is not a wall, only where parry3d's shape ends; far above any bed.
+    pub const TOP: f64 = 1.0e4;
+
+    /// The periodic bed: no walls.
+    pub fn periodic() -> Self {
+        Self {
+            kind: ContainerKind::Periodic,
+            walls: Arc::from(Vec::new()),
+            solid: None,
+            sides: Arc::from(Vec::new()),
+            origin: [0.0, 0.0],
+            period: 0.0,
+        }
+    }
+
+    /// The container of `kind` for spheres of largest diameter
+    /// `largest_diameter`, placed in a box of the period
+    /// [`Container::period`] with the margin [`Container::MARGIN`].
+    pub fn new(kind: ContainerKind, largest_diameter: f64) -> Result<Self, ContainerError> {
+        let positive = |key: &'static str, value: f64| {
+            if value.is_finite() && value > 0.0 {
+                Ok(())
+            } else {
+                Err(ContainerError::NotPositive { key, value })
+            }
+        };
+        let margin = Self::MARGIN * largest_diameter;
+        match kind {
+            ContainerKind::Periodic => Ok(Self::periodic()),
+            ContainerKind::Box { width } => {
+                positive("width", width)?;
+                if width < largest_diameter {
+                    return Err(ContainerError::BoxTooSmall {
+                        width,
+                        min: largest_diameter,
+                    });
+                }
+                let period = width + 2.0 * margin;
+                let half = 0.5 * width;
+                let centre = Vec3::new(margin + half, margin + half, 0.5 * Self::TOP);
+                let cuboid = Cuboid::new(Vector::new(half, half, 0.5 * Self::TOP));
+                let solid = Solid::Cuboid(cuboid, centre);
+                Ok(Self::from_solid(kind, solid, [margin, margin], period))
+            }
+            ContainerKind::Tube { diameter, sides } => {
+                positive("diameter", diameter)?;
+                check_sides(sides)?;
+                check_width(diameter, largest_diameter)?;
+                let corner = polygon_corner(diameter, sides);
+                let period = 2.0 * corner + 2.0 * margin;
+                let c = 0.5 * period;
+                let solid = stacked_rings(c, sides, &[(0.0, corner), (Self::TOP, corner)]);
+                Ok(Self::from_solid(kind, solid, [c, c], period))
+            }
+            ContainerKind::Hopper {
+                diameter,
+                sides,
+                angle,
+                height,
+            } => {
+                positive("diameter", diameter)?;
+                positive("height", height)?;
+                check_sides(sides)?;
+                check_width(diameter, largest_diameter)?;
+                if !(angle > 0.0 && angle < 90.0) {
+                    return Err(ContainerError::Angle(angle));
+                }
+                let top_diameter = diameter + 2.0 * height * (angle * PI / 180.0).tan();
+                let (low, high) = (
+                    polygon_corner(diameter, sides),
+                    polygon_corner(top_diameter, sides),
+                );
+                let period = 2.0 * high + 2.0 * margin;
+                let c = 0.5 * period;
+                let solid =
+                    stacked_rings(c, sides, &[(0.0, low), (height, high), (Self::TOP, high)]);
+                Ok(Self::from_solid(kind, solid, [c, c], period))
+            }
+        }
+    }
+
+    fn from_solid(kind: ContainerKind, solid: Solid, origin: [f64; 2], period: f64) -> Self {
+        let walls = side_planes(&solid);
+        let sides = side_triangles(&solid);
+        Self {
+            kind,
+            walls: Arc::from(walls),
+            sides: Arc::from(sides),
+            solid: Some(Arc::new(solid)),
+            origin,
+            period,
+        }
+    }
+
+    /// What the scene asked for.
+    pub fn kind(&self) -> ContainerKind {
+        self.kind
+    }
+
+    /// Whether the bed has side walls.
+    #[inline]
+    pub fn is_walled(&self) -> bool {
+        !self.walls.is_empty()
+    }
+
+    /// The side walls (empty for the periodic bed).
+    #[inline]
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// The parry3d shape, in the box's frame (none for the periodic bed).
+    pub fn solid(&self) -> Option<&Solid> {
+        self.solid.as_deref()
+    }
+
+    /// The period of the box the container sits in (0 for the periodic bed,
+    /// whose box the scene gives).
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
+    /// Where the container's own frame starts in the box: the corner of a
+    /// box container, the axis of a tube or hopper.
+    pub fn origin(&self) -> [f64; 2] {
+        self.origin
+    }
+
+    /// The smallest gap of a sphere of radius `r` at `c` to any wall
+    /// (infinite without walls).
+    #[inline]
+    pub fn min_gap(&self, c: &Vec3, r: f64) -> f64 {
+        self.walls
+            .iter()
+            .map(|w| w.gap(c, r))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Whether a sphere of radius `r` may be at `c`: through no wall,
+    /// exactly (touching is allowed). The walls' rule of a trial move, as
+    /// [`crate::geometry::overlapping`] is the pairs'.
+    #[inline]
+    pub fn admits(&self, c: &Vec3, r: f64) -> bool {
+        self.walls.iter().all(|w| w.gap(c, r) >= 0.0)
+    }
+
+    /// The area of the container's cross-section at height `z` (the box's
+    /// `L^2` for the periodic bed, `l` its period).
+    pub fn area_at(&self, z: f64, l: f64) -> f64 {
+        match self.kind {
+            ContainerKind::Periodic => l * l,
+            ContainerKind::Box { width } => width * width,
+            ContainerKind::Tube { diameter, sides } => polygon_area(diameter, sides),
+            ContainerKind::Hopper {
+                diameter,
+                sides,
+                angle,
+                height,
+            } => {
+                let zc = z.clamp(0.0, height);
+                polygon_area(diameter + 2.0 * zc * (angle * PI / 180.0).tan(), sides)
+            }
+        }
+    }
+
+    /// The signed distance from `c` to the container's boundary, by
+    /// parry3d: positive inside, negative outside, infinite without walls.
+    /// The boundary includes the base (a sphere is inside the container
+    /// exactly when this is at least its radius); the top, at
+    /// [`Container::TOP`], is far above any bed. Whether `c` is inside comes
+    /// from the solid; the distance from its side faces as triangles (an
+    /// exact projection: parry3d's projection of an interior point onto a
+    /// polyhedron's boundary is not, it found 0.898 for a true 1.000).
+    pub fn boundary_distance(&self, c: &Vec3) -> f64 {
+        let Some(solid) = self.solid() else {
+            return f64::INFINITY;
+        };
+        let p = Vector::new(c.x, c.y, c.z);
+        let inside = match solid {
+            Solid::Cuboid(cuboid, centre) => {
+                cuboid.contains_local_point(p - Vector::new(centre.x, centre.y, centre.z))
+            }
+            Solid::Polyhedron(poly) => poly.contains_local_point(p),
+        };
+        let d = self
+            .sides
+            .iter()
+            .map(|t| t.distance_to_local_point(p, false))
+            .fold(c.z.abs(), f64::min);
+        if inside { d } else { -d }
+    }
+}
+
+fn check_sides(sides: u32) -> Result<(), ContainerError> {
+    if sides < 3 {
+        Err(ContainerError::TooFewSides(sides))
+    } else if sides > Container::MAX_SIDES {
+        Err(ContainerError::TooManySides(sides))
+    } else {
+        Ok(())
+    }
+}
+
+fn check_width(diameter: f64, largest: f64) -> Result<(), ContainerError> {
+    if diameter < 2.0 * largest {
+        Err(ContainerError::TooNarrow {
+            diameter,
+            min: 2.0 * largest,
+        })
+    } else {
+        Ok(())
+    }
+}
+
+/// The distance from a regular `sides`-gon's centre to its corners when its
+/// faces touch the circle of diameter `diameter`.
+fn polygon_corner(diameter: f64, sides: u32) -> f64 {
+    0.5 * diameter / (PI / sides as f64).cos()
+}
+
+/// The area of that polygon.
+fn polygon_area(diameter: f64, sides: u32) -> f64 {
+    let apothem = 0.5 * diameter;
+    sides as f64 * apothem * apothem * (PI / sides as f64).tan()
+}
+
+/// The convex polyhedron of regular `sides`-gons about the axis `(c, c)`,
+/// one per `(height, corner distance)` of `rings`, bottom to top, joined
+/// face to face: a prism (two rings) or a frustum under a prism (three).
+/// Built from its faces (parry3d's `from_convex_mesh`), which it merges into
+/// polygons, rather than from a hull search over coplanar rings.
+fn stacked_rings(c: f64, sides: u32, rings: &[(f64, f64)]) -> Solid {
+    let n = sides as usize;
+    let points: Vec<Vector> = rings
+        .iter()
+        .flat_map(|&(z, corner)| {
+            (0..n).map(move |k| {
+                let a = 2.0 * PI * k as f64 / n as f64;
+                Vector::new(c + corner * a.cos(), c + corner * a.sin(), z)
+            })
+        })
+        .collect();
+    let id = |ring: usize, k: usize| (ring * n + k % n) as u32;
+    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    // Faces wound counter-clockwise seen from outside.
+    for k in 1..n - 1 {
+        triangles.push([id(0, 0), id(0, k + 1), id(0, k)]);
+    }
+    let last = rings.len() - 1;
+    for k in 1..n - 1 {
+        triangles.push([id(last, 0), id(last, k), id(last, k + 1)]);
+    }
+    for ring in 0..last {
+        for k in 0..n {
+            let (a0, a1) = (id(ring, k), id(ring, k + 1));
+            let (b0, b1) = (id(ring + 1, k), id(ring + 1, k + 1));
+            triangles.push([a0, a1, b1]);
+            triangles.push([a0, b1, b0]);
+        }
+    }
+    Solid::Polyhedron(
+        ConvexPolyhedron::from_convex_mesh(points, &triangles)
+            .expect("stacked regular polygons make a convex polyhedron"),
+    )
+}
+
+/// The side faces of a solid (not its base or top) as triangles, fanned
+/// from each face's first corner.
+fn side_triangles(solid: &Solid) -> Vec<Triangle> {
+    match solid {
+        Solid::Cuboid(cuboid, centre) => {
+            let h = cuboid.half_extents;
+            let corner =
+                |sx: f64, sy: f64, z: f64| Vector::new(centre.x + sx * h.x, centre.y + sy * h.y, z);
+            let (lo, hi) = (0.0, Container::TOP);
+            let quads = [
+                [(-1.0, -1.0), (1.0, -1.0)],
+                [(1.0, -1.0), (1.0, 1.0)],
+                [(1.0, 1.0), (-1.0, 1.0)],
+                [(-1.0, 1.0), (-1.0, -1.0)],
+            ];
+            quads
+                .iter()
+                .flat_map(|[(ax, ay), (bx, by)]| {
+                    let (a0, b0) = (corner(*ax, *ay, lo), corner(*bx, *by, lo));
+                    let (a1, b1) = (corner(*ax, *ay, hi), corner(*bx, *by, hi));
+                    [Triangle::new(a0, b0, b1), Triangle::new(a0, b1, a1)]
+                })
+                .collect()
+        }
+        Solid::Polyhedron(poly) => poly
+            .faces()
+            .iter()
+            .filter(|f| f.normal.z.abs() < 1.0 - 1e-9)
+            .flat_map(|f| {
+                let first = f.first_vertex_or_edge as usize;
+                let ids =
+                    &poly.vertices_adj_to_face()[first..first + f.num_vertices_or_edges as usize];
+                let pt = |k: usize| poly.points()[ids[k] as usize];
+                (1..ids.len() - 1).map(move |k| Triangle::new(pt(0), pt(k), pt(k + 1)))
+            })
+            .collect(),
+    }
+}
+
+/// The side faces of a solid as inward planes. The base (normal -z) and the
+/// top (+z) are not walls. A normal component below round-off of the
+/// hull's cross products (1e-12) is set to 0, so that a vertical wall is
+/// exactly vertical and a fall never meets it.
+fn side_planes(solid: &Solid) -> Vec<Wall> {
+    let faces: Vec<(Vec3, Vec3)> = match solid {
+        Solid::Cuboid(cuboid, centre) => {
+            let h = cuboid.half_extents;
+            [Vec3::x(), -Vec3::x(), Vec3::y(), -Vec3::y()]
+                .into_iter()
+                .map(|n| {
+                    let point = centre + n.component_mul(&Vec3::new(h.x, h.y, h.z));
+                    (n, point)
+                })
+                .collect()
+        }
+        Solid::Polyhedron(poly) => poly
+            .faces()
+            .iter()
+            .map(|f| {
+                let v = poly.vertices_adj_to_face()[f.first_vertex_or_edge as usize];
+                let p = poly.points()[v as usize];
+                (
+                    Vec3::new(f.normal.x, f.normal.y, f.normal.z),
+                    Vec3::new(p.x, p.y, p.z),
+                )
+            })
+            .collect(),
+    };
+    faces
+        .into_iter()
+        .filter(|(n, _)| n.z.abs() < 1.0 - 1e-9)
+        .map(|(outward, point)| {
+            let mut n = -outward;
+            for k in 0..3 {
+                if n[k].abs() < 1e-12 {
+                    n[k] = 0.0;
+                }
+            }
+            let n = n.normalize();
+            Wall {
+                normal: n,
+                offset: n.dot(&point),
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_box_has_four_walls_at_its_sides() {
+        let c = Container::new(ContainerKind::Box { width: 6.0 }, 1.0).unwrap();
+        assert_eq!(c.walls().len(), 4);
+        assert_eq!(c.period(), 10.0);
+        let mid = Vec3::new(5.0, 5.0, 3.0);
+        assert!((c.min_gap(&mid, 0.5) - 2.5).abs() < 1e-12);
+        assert!(c.admits(&Vec3::new(2.5, 5.0, 1.0), 0.5));
+        assert!(!c.admits(&Vec3::new(2.4, 5.0, 1.0), 0.5));
+        assert!((c.boundary_distance(&Vec3::new(2.7, 5.0, 1.0)) - 0.7).abs() < 1e-12);
+        assert!((c.boundary_distance(&Vec3::new(5.0, 5.0, 0.4)) - 0.4).abs() < 1e-12);
+        assert!(c.boundary_distance(&Vec3::new(1.0, 5.0, 1.0)) < 0.0);
+        assert_eq!(c.area_at(3.0, 10.0), 36.0);
+    }
+
+    #[test]
+    fn a_tube_has_its_sides_as_vertical_walls_at_half_its_diameter() {
+        let c = Container::new(
+            ContainerKind::Tube {
+                diameter: 9.0,
+                sides: 48,
+            },
+            1.0,
+        )
+        .unwrap();
+        assert_eq!(c.walls().len(), 48);
+        let [x0, y0] = c.origin();
+        let axis = Vec3::new(x0, y0, 2.0);
+        for w in c.walls() {
+            assert_eq!(w.normal.z, 0.0);
+            assert!((w.normal.norm() - 1.0).abs() < 1e-15);
+            assert!((w.gap(&axis, 0.0) - 4.5).abs() < 1e-9, "{w:?}");
+        }
+        // parry3d's distance from the axis is the apothem.
+        assert!((c.boundary_distance(&axis) - 2.0).abs() < 1e-9);
+        let high = Vec3::new(x0, y0, 20.0);
+        assert!((c.boundary_distance(&high) - 4.5).abs() < 1e-9);
+        let area = c.area_at(1.0, c.period());
+        assert!(area > PI * 4.5 * 4.5 && area < PI * 4.5 * 4.5 * 1.01);
+    }
+
+    #[test]
+    fn a_hopper_narrows_downwards_and_turns_vertical_at_its_height() {
+        let c = Container::new(
+            ContainerKind::Hopper {
+                diameter: 6.0,
+                sides: 12,
+                angle: 30.0,
+                height: 5.0,
+            },
+            1.0,
+        )
+        .unwrap();
+        assert_eq!(c.walls().len(), 24);
+        let [x0, y0] = c.origin();
+        let slanted = c.walls().iter().filter(|w| w.normal.z > 0.0).count();
+        assert_eq!(slanted, 12);
+        let grow = (30.0 * PI / 180.0).tan();
+        for z in [0.0, 2.0, 5.0, 9.0] {
+            let axis = Vec3::new(x0, y0, z);
+            let want = 3.0 + z.min(5.0) * grow;
+            // Horizontal distance to the nearest wall at that height.
+            let horizontal = c
+                .walls()
+                .iter()
+                .map(|w| w.gap(&axis, 0.0) / w.normal.xy().norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!((horizontal - want).abs() < 1e-9, "z = {z}: {horizontal}");
+        }
+    }
+
+    #[test]
+    fn hostile_containers_are_refused_naming_the_key() {
+        let narrow = Container::new(
+            ContainerKind::Tube {
+                diameter: 1.5,
+                sides: 48,
+            },
+            1.0,
+        );
+        assert!(matches!(narrow, Err(ContainerError::TooNarrow { .. })));
+        let sides = Container::new(
+            ContainerKind::Tube {
+                diameter: 9.0,
+                sides: 2,
+            },
+            1.0,
+        );
+        assert_eq!(sides, Err(ContainerError::TooFewSides(2)));
+        for angle in [0.0, 90.0, -5.0, f64::NAN] {
+            let h = Container::new(
+                ContainerKind::Hopper {
+                    diameter: 6.0,
+                    sides: 12,
+                    angle,
+                    height: 4.0,
+                },
+                1.0,
+            );
+            assert!(matches!(h, Err(ContainerError::Angle(_))), "{angle}");
+        }
+        let small = Container::new(ContainerKind::Box { width: 0.8 }, 1.0);
+        assert!(matches!(small, Err(ContainerError::BoxTooSmall { .. })));
+        assert!(
+            Container::new(ContainerKind::Box { width: f64::NAN }, 1.0)
+                .unwrap_err()
+                .to_string()
+                .starts_with("width = NaN")
+        );
+    }
+}

@@ -1,0 +1,210 @@
+//! The kernel inside containers: random deposits into a box, a tube and a
+//! hopper keep every invariant after every sphere (no overlap with a sphere
+//! or a wall, every sphere stable with walls among its contacts, and no
+//! sphere outside the container by parry3d's distance); hand-made cases of
+//! each wall path (a roll on a sphere and a wall, a slide down a slanted
+//! wall, a rest in a corner).
+
+mod common;
+use common::env_or;
+use packing_core::check::check_packing;
+use packing_core::geometry::Vec3;
+use packing_core::{CellGrid, Container, ContainerKind, Packing, Settler, Support};
+use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+
+fn tube(diameter: f64) -> ContainerKind {
+    ContainerKind::Tube {
+        diameter,
+        sides: 48,
+    }
+}
+
+fn hopper() -> ContainerKind {
+    ContainerKind::Hopper {
+        diameter: 4.0,
+        sides: 12,
+        angle: 30.0,
+        height: 3.0,
+    }
+}
+
+fn empty(kind: ContainerKind, largest_diameter: f64) -> (Packing, CellGrid) {
+    let c = Container::new(kind, largest_diameter).unwrap();
+    let p = Packing::in_container(c).unwrap();
+    let g = CellGrid::for_radii(p.bbox, [0.5 * largest_diameter].into_iter());
+    (p, g)
+}
+
+/// A drop point inside the container's top cross-section for a sphere of
+/// radius `r`, from fractions `(fx, fy)` of the bounding square (rejected
+/// and retried along a fixed sequence until inside).
+fn drop_point(p: &Packing, fx: f64, fy: f64, r: f64, z: f64) -> Vec3 {
+    let l = p.bbox.length();
+    let (mut a, mut b) = (fx, fy);
+    for _ in 0..1000 {
+        let q = Vec3::new(a * l, b * l, z);
+        if p.container.admits(&q, r) {
+            return q;
+        }
+        a = (a + 0.618_033_988_75).fract();
+        b = (b + 0.414_213_562_37).fract();
+    }
+    panic!("no drop point inside the container");
+}
+
+fn deposit(
+    kind: ContainerKind,
+    drops: &[(f64, f64, f64)],
+    ties: &[f64],
+    sizes: bool,
+) -> Result<Packing, String> {
+    let largest = if sizes { 1.5 } else { 1.0 };
+    let (mut p, mut g) = empty(kind, largest);
+    if sizes {
+        g = CellGrid::for_radii(p.bbox, [0.375, 0.75].into_iter());
+    }
+    let mut s = Settler::new();
+    let mut t = 0usize;
+    let mut tie = || {
+        t += 1;
+        ties[t % ties.len()]
+    };
+    for (n, &(fx, fy, u)) in drops.iter().enumerate() {
+        let r = if !sizes {
+            0.5
+        } else if u < 0.3 {
+            0.75
+        } else {
+            0.375
+        };
+        let z = p.max_height() + 2.0 + r;
+        let q = drop_point(&p, fx, fy, r, z);
+        let id = p.push_sized(q, r, Support::None);
+        let out = s
+            .settle(&mut p, &mut g, id.index(), &mut tie)
+            .map_err(|e| format!("sphere {n}: {e}"))?;
+        if out.drop < 0.0 {
+            return Err(format!("sphere {n} rose"));
+        }
+        let rep = check_packing(&p);
+        if !(rep.is_ok() && rep.max_depth < 1e-9) {
+            return Err(format!(
+                "after sphere {n} (r = {r}) in {kind:?}: overlaps {:?}, unstable {:?}, outside {:?}, deepest {}",
+                rep.overlaps, rep.unstable, rep.outside, rep.max_depth
+            ));
+        }
+    }
+    Ok(p)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: env_or("POWDER_CONTAINER_CASES", 16) as u32,
+        rng_seed: RngSeed::Fixed(env_or("POWDER_PROPTEST_SEED", 31)),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    /// Random deposits into each kind of container, of unit spheres or of
+    /// two sizes: after every sphere, the invariants hold by the packing's
+    /// check, whose last test is parry3d's distance to the container.
+    #[test]
+    fn deposits_into_containers_keep_the_invariants(
+        kind in 0u8..4,
+        sizes in any::<bool>(),
+        drops in prop::collection::vec((0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0), 1..80),
+        ties in prop::collection::vec(0.0f64..1.0, 1..8),
+    ) {
+        let kind = match kind {
+            0 => ContainerKind::Box { width: 5.0 },
+            1 => tube(4.0),
+            2 => tube(6.5),
+            _ => hopper(),
+        };
+        deposit(kind, &drops, &ties, sizes).map_err(TestCaseError::fail)?;
+    }
+}
+
+/// A tube fills: its walls carry spheres (some rest on a wall), the
+/// spheres touching a wall sit at the wall's plane, and the supports name
+/// walls by index.
+#[test]
+fn a_tube_fills_and_its_walls_carry_spheres() {
+    let drops: Vec<(f64, f64, f64)> = (0..300)
+        .map(|k| {
+            let a = (k as f64 * 0.754_877_666).fract();
+            let b = (k as f64 * 0.569_840_291).fract();
+            (a, b, 0.5)
+        })
+        .collect();
+    let p = deposit(tube(5.0), &drops, &[0.3, 0.7, 0.1], false).unwrap();
+    let on_walls = p.support.iter().filter(|s| !s.walls().is_empty()).count();
+    assert!(on_walls > 20, "only {on_walls} of 300 rest on a wall");
+    let rep = check_packing(&p);
+    assert!(
+        rep.wall_contacts > 50,
+        "{} wall contacts",
+        rep.wall_contacts
+    );
+    for (i, s) in p.support.iter().enumerate() {
+        for &w in s.walls() {
+            let gap = p.container.walls()[w as usize].gap(&p.pos[i], p.radius[i]);
+            assert!(gap.abs() < 1e-12, "sphere {i} on wall {w} at gap {gap:e}");
+        }
+    }
+    // Nothing wraps across the periodic box in a container.
+    assert!(p.image.iter().all(|im| *im == [0, 0]));
+}
+
+/// A sphere dropped onto a sphere that touches a vertical wall rolls off
+/// it into the wall, then down the circle about the wall's normal, and
+/// comes to rest on the base against the wall: the roll on a sphere and a
+/// wall ends where the sphere's reaction vanishes (level with its centre),
+/// the fall then reaches the base.
+#[test]
+fn a_sphere_rolls_between_a_sphere_and_a_wall_to_the_base() {
+    let (mut p, mut g) = empty(ContainerKind::Box { width: 6.0 }, 1.0);
+    // The wall x = 2 (the box starts at the margin 2); the sphere below is
+    // half a diameter from it, the drop between the two.
+    let below = p.push(Vec3::new(3.0, 5.0, 0.5), Support::Base);
+    g.insert(below.0, &p.pos[0], 0.5);
+    let id = p.push(Vec3::new(2.6, 5.1, 3.0), Support::None);
+    let mut tie = || 0.5;
+    let out = Settler::new()
+        .settle(&mut p, &mut g, id.index(), &mut tie)
+        .unwrap();
+    assert_eq!(out.support, Support::Base, "{out:?} at {:?}", p.pos[1]);
+    let q = p.pos[1];
+    assert!((q.z - 0.5).abs() < 1e-12);
+    assert!((q.x - 2.5).abs() < 1e-9, "against the wall: {q:?}");
+    assert!(
+        ((q - p.pos[0]).norm() - 1.0).abs() < 1e-9,
+        "touching: {q:?}"
+    );
+}
+
+/// A sphere dropped into a hopper slides down a slanted wall to the base
+/// and rests on the base, against the wall.
+#[test]
+fn a_sphere_slides_down_a_hopper_wall() {
+    let (mut p, mut g) = empty(hopper(), 1.0);
+    let l = p.bbox.length();
+    // Off the axis towards a face, high enough to meet the slanted wall.
+    let start = drop_point(&p, 0.5, 0.5, 0.5, 2.5) + Vec3::new(2.4, 0.0, 0.0);
+    assert!(p.container.admits(&start, 0.5), "{start:?} in L = {l}");
+    let id = p.push(start, Support::None);
+    let mut tie = || 0.5;
+    let out = Settler::new()
+        .settle(&mut p, &mut g, id.index(), &mut tie)
+        .unwrap();
+    let q = p.pos[0];
+    assert_eq!(out.support, Support::Base, "{q:?}");
+    assert!((q.z - 0.5).abs() < 1e-12);
+    let gap = p.container.min_gap(&q, 0.5);
+    assert!(
+        gap.abs() < 1e-9,
+        "against the wall at the base: gap {gap:e}"
+    );
+    assert!(out.segments >= 2, "fell, then slid: {out:?}");
+}
