@@ -132,7 +132,10 @@ pub enum HoleError {
     Sizes,
 }
 
-/// Why the holes pass takes beds of unit spheres only.
+/// Why a bed in a container has no holes table.
+pub const PERIODIC_ONLY: &str = "holes are computed in the periodic box: the Delaunay triangulation of a container's centres would hold cells against the walls, whose empty space is no hole of the packing";
+
+/// Why a bed with sizes has no holes table.
 pub const UNIT_ONLY: &str = "holes are computed between spheres of the unit diameter only: between four spheres of unequal sizes the hole is the sphere tangent to all four, which needs the additively weighted Delaunay triangulation (the Delaunay triangulation of the centres this pass builds is exact only for equal spheres)";
 
 impl From<DelaunayError> for HoleError {

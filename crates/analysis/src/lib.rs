@@ -32,6 +32,7 @@ pub mod surface;
 pub mod table;
 mod union_find;
 pub mod volume;
+pub mod walls;
 
 pub use bridges::{BridgeFrame, bridges_of};
 pub use contacts::{Autocorrelation, ContactAutocorrelation, ContactFrame, ContactParams};

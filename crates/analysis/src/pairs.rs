@@ -355,7 +355,9 @@ impl Pairs {
             self.h_ideal.resize(nr, 0.0);
         }
         let nz = self.g_count.len();
-        let area = l * l;
+        // The box's area, or a container's cross-section at the slab's
+        // middle (no correction for the shell the walls exclude).
+        let area = p.cross_section(0.5 * (slab.lo + slab.hi));
         let cyl = PI * 0.25 / area; // cross-section of the cylinder over the box area
         let bins = PairBins { bin, nr, nz };
         // The expectations, as exact integer totals over the bulk spheres

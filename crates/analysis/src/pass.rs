@@ -87,14 +87,30 @@ pub enum Beds {
     UnitOnly(&'static str),
     /// Beds with sizes only, for the reason given.
     WithSizes(&'static str),
+    /// Periodic beds only (no container), for the reason given.
+    Periodic(&'static str),
+    /// Beds of unit spheres in the periodic box only, for each reason.
+    UnitPeriodic {
+        /// Why a bed with sizes is skipped.
+        unit: &'static str,
+        /// Why a bed in a container is skipped.
+        walls: &'static str,
+    },
+    /// Beds in a container only, for the reason given.
+    Walled(&'static str),
 }
 
 impl Beds {
-    /// Why a bed (of unit spheres if `unit`) is skipped, if it is.
-    pub fn skips(self, unit: bool) -> Option<&'static str> {
+    /// Why a bed (of unit spheres if `unit`, in a container if `walled`)
+    /// is skipped, if it is.
+    pub fn skips(self, unit: bool, walled: bool) -> Option<&'static str> {
         match self {
             Beds::UnitOnly(why) if !unit => Some(why),
             Beds::WithSizes(why) if unit => Some(why),
+            Beds::Periodic(why) if walled => Some(why),
+            Beds::UnitPeriodic { unit: why, .. } if !unit => Some(why),
+            Beds::UnitPeriodic { walls: why, .. } if walled => Some(why),
+            Beds::Walled(why) if !walled => Some(why),
             _ => None,
         }
     }

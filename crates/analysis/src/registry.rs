@@ -5,7 +5,7 @@ use crate::pass::{Pass, Source};
 
 /// Every pass, in the order they run (the steady-state summary last, since
 /// it reads the others' tables).
-pub static PASSES: [&Pass; 13] = [
+pub static PASSES: [&Pass; 14] = [
     &crate::compute::VOLUME,
     &crate::compute::COORDINATION,
     &crate::compute::CONTACTS,
@@ -18,6 +18,7 @@ pub static PASSES: [&Pass; 13] = [
     &crate::compute::SEGREGATION,
     &crate::compute::CLASS_MOTION,
     &crate::compute::CLASS_PAIRS,
+    &crate::compute::WALLS,
     &crate::steady::PASS,
 ];
 

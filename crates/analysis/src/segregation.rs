@@ -147,7 +147,6 @@ pub fn class_bulk(
     layer: f64,
 ) -> Result<Vec<ClassBulk>, SlabError> {
     let slab = Slab::bulk(packing, margin)?;
-    let l = packing.bbox.length();
     let contacts = contact_numbers(packing);
     let top = packing
         .pos
@@ -185,10 +184,10 @@ pub fn class_bulk(
         }
     }
     for c in &mut out {
-        c.phi /= l * l * slab.thickness();
+        c.phi /= packing.layer_volume(slab.lo, slab.thickness());
         c.coordination /= c.spheres.max(1) as f64;
-        for v in &mut c.profile {
-            *v /= l * l * layer;
+        for (k, v) in c.profile.iter_mut().enumerate() {
+            *v /= packing.layer_volume(k as f64 * layer, layer);
         }
     }
     Ok(out)

@@ -72,8 +72,11 @@ pub fn homogeneity(packing: &Packing, slab: Slab, width: f64) -> Homogeneity {
             *slot += sphere_volume_between(p.z, r, lo, lo + width);
         }
     }
-    let l = packing.bbox.length();
-    let phi: Vec<f64> = v.iter().map(|x| x / (l * l * width)).collect();
+    let phi: Vec<f64> = v
+        .iter()
+        .enumerate()
+        .map(|(k, x)| x / packing.layer_volume(slab.lo + k as f64 * width, width))
+        .collect();
     let zs: Vec<f64> = (0..layers)
         .map(|k| slab.lo + (k as f64 + 0.5) * width)
         .collect();
@@ -103,14 +106,13 @@ pub struct VolumeFraction {
 
 /// Volume fraction of `packing` in `slab`.
 pub fn volume_fraction_in(packing: &Packing, slab: Slab) -> f64 {
-    let l = packing.bbox.length();
     let v: f64 = packing
         .pos
         .iter()
         .zip(&packing.radius)
         .map(|(p, &r)| sphere_volume_between(p.z, r, slab.lo, slab.hi))
         .sum();
-    v / (l * l * slab.thickness())
+    v / packing.layer_volume(slab.lo, slab.thickness())
 }
 
 impl VolumeFraction {
@@ -152,7 +154,6 @@ impl VolumeFraction {
 /// `[k w, (k + 1) w)` from the base to the top of the highest sphere, each
 /// with exact partial volumes. Returns (lower bound, phi) per slab.
 pub fn volume_profile(packing: &Packing, width: f64) -> Vec<(f64, f64)> {
-    let l = packing.bbox.length();
     let spheres = || packing.pos.iter().zip(&packing.radius);
     let top = spheres().map(|(p, r)| p.z + r).fold(0.0, f64::max);
     let n = (top / width).ceil() as usize;
@@ -167,7 +168,10 @@ pub fn volume_profile(packing: &Packing, width: f64) -> Vec<(f64, f64)> {
     }
     v.into_iter()
         .enumerate()
-        .map(|(k, vol)| (k as f64 * width, vol / (l * l * width)))
+        .map(|(k, vol)| {
+            let lo = k as f64 * width;
+            (lo, vol / packing.layer_volume(lo, width))
+        })
         .collect()
 }
 

@@ -9,12 +9,13 @@
 //! wall contact is a contact with a plane and every kernel path stays a line
 //! or a circle.
 //!
-//! **Embedding.** The bed stays in a box periodic in x and y (the grid, the
-//! neighbour lists and the checkerboard are unchanged). A container sits
-//! inside it with a margin of [`Container::MARGIN`] times the largest
-//! diameter on each side, so no sphere ever touches another's periodic image
-//! across a wall: along a walled axis nothing wraps, image counters stay 0,
-//! and plain differences of stored coordinates are the true separations.
+//! **Embedding.** The bed stays in a box periodic in x and y (the grid and
+//! the neighbour lists are unchanged). A container sits in its middle, in a
+//! box of period twice its width plus [`Container::MARGIN`] largest
+//! diameters a side: no sphere ever touches another's periodic image across
+//! a wall, nothing wraps (image counters stay 0), and the minimum image of
+//! two centres inside is their plain difference, so every distance an
+//! analysis takes is the container's own.
 //!
 //! **Exactness.** The planes are taken from the parry3d shape once; the
 //! kernel solves its events against them analytically. Verification and the
@@ -125,6 +126,16 @@ pub enum ContainerError {
     /// More faces than the kernel scans cheaply.
     #[error("sides = {0} is above the limit of {max} faces", max = Container::MAX_SIDES)]
     TooManySides(u32),
+    /// A box too small for the container and its margins.
+    #[error(
+        "the box's period {period} is below the {least} the container and its margins need"
+    )]
+    Period {
+        /// The period given.
+        period: f64,
+        /// The least it may be.
+        least: f64,
+    },
     /// A hopper angle outside (0, 90) degrees.
     #[error(
         "angle = {0} must lie strictly between 0 and 90 degrees (0 is a tube, 90 a flat floor)"
@@ -195,6 +206,74 @@ impl Container {
     /// `largest_diameter`, placed in a box of the period
     /// [`Container::period`] with the margin [`Container::MARGIN`].
     pub fn new(kind: ContainerKind, largest_diameter: f64) -> Result<Self, ContainerError> {
+        let extent = Self::extent(kind, largest_diameter)?;
+        Self::in_period(kind, Self::period_for(extent, largest_diameter), largest_diameter)
+    }
+
+    /// The container of `kind` centred in a box of period `period` (at
+    /// least its extent plus [`Container::MARGIN`] largest diameters a
+    /// side): how a stored frame's container is rebuilt from its kind and
+    /// its box.
+    pub fn in_period(
+        kind: ContainerKind,
+        period: f64,
+        largest_diameter: f64,
+    ) -> Result<Self, ContainerError> {
+        let extent = Self::extent(kind, largest_diameter)?;
+        let least = Self::period_for(extent, largest_diameter);
+        if kind == ContainerKind::Periodic {
+            return Ok(Self::periodic());
+        }
+        if !(period >= least) {
+            return Err(ContainerError::Period { period, least });
+        }
+        let c = 0.5 * period;
+        let solid = match kind {
+            ContainerKind::Periodic => unreachable!("handled above"),
+            ContainerKind::Box { width } => {
+                let half = 0.5 * width;
+                let centre = Vec3::new(c, c, 0.5 * Self::TOP);
+                Solid::Cuboid(
+                    Cuboid::new(Vector::new(half, half, 0.5 * Self::TOP)),
+                    centre,
+                )
+            }
+            ContainerKind::Tube { diameter, sides } => {
+                let corner = polygon_corner(diameter, sides);
+                stacked_rings(c, sides, &[(0.0, corner), (Self::TOP, corner)])
+            }
+            ContainerKind::Hopper {
+                diameter,
+                sides,
+                angle,
+                height,
+            } => {
+                let top_diameter = diameter + 2.0 * height * (angle * PI / 180.0).tan();
+                let (low, high) = (
+                    polygon_corner(diameter, sides),
+                    polygon_corner(top_diameter, sides),
+                );
+                stacked_rings(c, sides, &[(0.0, low), (height, high), (Self::TOP, high)])
+            }
+        };
+        let origin = match kind {
+            ContainerKind::Box { width } => [c - 0.5 * width, c - 0.5 * width],
+            _ => [c, c],
+        };
+        Ok(Self::from_solid(kind, solid, origin, period))
+    }
+
+    /// The period of the box a container of width `extent` sits in: twice
+    /// its width and the margins, so that the minimum image of any two
+    /// centres inside is their plain difference (every analysis's distances
+    /// are then the container's own) and no sphere touches an image.
+    fn period_for(extent: f64, largest_diameter: f64) -> f64 {
+        2.0 * (extent + Self::MARGIN * largest_diameter)
+    }
+
+    /// The container's width across (its largest, at the corners), after
+    /// checking its keys.
+    fn extent(kind: ContainerKind, largest_diameter: f64) -> Result<f64, ContainerError> {
         let positive = |key: &'static str, value: f64| {
             if value.is_finite() && value > 0.0 {
                 Ok(())
@@ -202,9 +281,8 @@ impl Container {
                 Err(ContainerError::NotPositive { key, value })
             }
         };
-        let margin = Self::MARGIN * largest_diameter;
         match kind {
-            ContainerKind::Periodic => Ok(Self::periodic()),
+            ContainerKind::Periodic => Ok(0.0),
             ContainerKind::Box { width } => {
                 positive("width", width)?;
                 if width < largest_diameter {
@@ -213,22 +291,13 @@ impl Container {
                         min: largest_diameter,
                     });
                 }
-                let period = width + 2.0 * margin;
-                let half = 0.5 * width;
-                let centre = Vec3::new(margin + half, margin + half, 0.5 * Self::TOP);
-                let cuboid = Cuboid::new(Vector::new(half, half, 0.5 * Self::TOP));
-                let solid = Solid::Cuboid(cuboid, centre);
-                Ok(Self::from_solid(kind, solid, [margin, margin], period))
+                Ok(width)
             }
             ContainerKind::Tube { diameter, sides } => {
                 positive("diameter", diameter)?;
                 check_sides(sides)?;
                 check_width(diameter, largest_diameter)?;
-                let corner = polygon_corner(diameter, sides);
-                let period = 2.0 * corner + 2.0 * margin;
-                let c = 0.5 * period;
-                let solid = stacked_rings(c, sides, &[(0.0, corner), (Self::TOP, corner)]);
-                Ok(Self::from_solid(kind, solid, [c, c], period))
+                Ok(2.0 * polygon_corner(diameter, sides))
             }
             ContainerKind::Hopper {
                 diameter,
@@ -244,15 +313,7 @@ impl Container {
                     return Err(ContainerError::Angle(angle));
                 }
                 let top_diameter = diameter + 2.0 * height * (angle * PI / 180.0).tan();
-                let (low, high) = (
-                    polygon_corner(diameter, sides),
-                    polygon_corner(top_diameter, sides),
-                );
-                let period = 2.0 * high + 2.0 * margin;
-                let c = 0.5 * period;
-                let solid =
-                    stacked_rings(c, sides, &[(0.0, low), (height, high), (Self::TOP, high)]);
-                Ok(Self::from_solid(kind, solid, [c, c], period))
+                Ok(2.0 * polygon_corner(top_diameter, sides))
             }
         }
     }
@@ -320,6 +381,34 @@ impl Container {
     #[inline]
     pub fn admits(&self, c: &Vec3, r: f64) -> bool {
         self.walls.iter().all(|w| w.gap(c, r) >= 0.0)
+    }
+
+    /// The volume inside the container between heights `lo` and `lo +
+    /// width` (`l * l * width` for the periodic bed, `l` its period): what
+    /// a slab's volume fraction divides by. Exact for every kind (a
+    /// hopper's cross-section grows as the square of the height).
+    pub fn layer_volume(&self, lo: f64, width: f64, l: f64) -> f64 {
+        match self.kind {
+            ContainerKind::Periodic => l * l * width,
+            ContainerKind::Hopper {
+                diameter,
+                sides,
+                angle,
+                height,
+            } => {
+                // A(z) = k (a + t z)^2 up to `height`, then constant.
+                let t = (angle * PI / 180.0).tan();
+                let k = sides as f64 * (PI / sides as f64).tan();
+                let a = 0.5 * diameter;
+                let cube = |z: f64| (a + t * z).powi(3) / (3.0 * t);
+                let hi = lo + width;
+                let (l0, l1) = (lo.clamp(0.0, height), hi.clamp(0.0, height));
+                let slanted = k * (cube(l1) - cube(l0));
+                let above = (hi.max(height) - lo.max(height)).max(0.0);
+                slanted + self.area_at(height, l) * above
+            }
+            _ => self.area_at(lo, l) * width,
+        }
     }
 
     /// The area of the container's cross-section at height `z` (the box's
@@ -537,15 +626,18 @@ mod tests {
     fn a_box_has_four_walls_at_its_sides() {
         let c = Container::new(ContainerKind::Box { width: 6.0 }, 1.0).unwrap();
         assert_eq!(c.walls().len(), 4);
-        assert_eq!(c.period(), 10.0);
+        assert_eq!(c.period(), 16.0);
         let mid = Vec3::new(5.0, 5.0, 3.0);
+        let mid = Vec3::new(8.0, 8.0, 3.0);
         assert!((c.min_gap(&mid, 0.5) - 2.5).abs() < 1e-12);
-        assert!(c.admits(&Vec3::new(2.5, 5.0, 1.0), 0.5));
-        assert!(!c.admits(&Vec3::new(2.4, 5.0, 1.0), 0.5));
-        assert!((c.boundary_distance(&Vec3::new(2.7, 5.0, 1.0)) - 0.7).abs() < 1e-12);
-        assert!((c.boundary_distance(&Vec3::new(5.0, 5.0, 0.4)) - 0.4).abs() < 1e-12);
-        assert!(c.boundary_distance(&Vec3::new(1.0, 5.0, 1.0)) < 0.0);
-        assert_eq!(c.area_at(3.0, 10.0), 36.0);
+        // The walls at x = 5 and 11 (the box centred in the period 16).
+        assert!(c.admits(&Vec3::new(5.5, 8.0, 1.0), 0.5));
+        assert!(!c.admits(&Vec3::new(5.4, 8.0, 1.0), 0.5));
+        assert!((c.boundary_distance(&Vec3::new(5.7, 8.0, 1.0)) - 0.7).abs() < 1e-12);
+        assert!((c.boundary_distance(&Vec3::new(8.0, 8.0, 0.4)) - 0.4).abs() < 1e-12);
+        assert!(c.boundary_distance(&Vec3::new(4.0, 8.0, 1.0)) < 0.0);
+        assert_eq!(c.area_at(3.0, 16.0), 36.0);
+        assert_eq!(c.layer_volume(1.0, 0.5, 16.0), 18.0);
     }
 
     #[test]
@@ -572,6 +664,10 @@ mod tests {
         assert!((c.boundary_distance(&high) - 4.5).abs() < 1e-9);
         let area = c.area_at(1.0, c.period());
         assert!(area > PI * 4.5 * 4.5 && area < PI * 4.5 * 4.5 * 1.01);
+        // The minimum image of two centres inside is their difference.
+        let b = crate::PeriodicBox::new(c.period()).unwrap();
+        let (p, q) = (Vec3::new(x0 - 4.0, y0, 1.0), Vec3::new(x0 + 4.0, y0, 1.0));
+        assert_eq!(b.separation(&p, &q), q - p);
     }
 
     #[test]
@@ -602,6 +698,16 @@ mod tests {
                 .fold(f64::INFINITY, f64::min);
             assert!((horizontal - want).abs() < 1e-9, "z = {z}: {horizontal}");
         }
+        // The layer volumes add up to the integral of the area, by layers
+        // thin enough for the midpoint rule.
+        let l = c.period();
+        let whole = c.layer_volume(0.0, 7.0, l);
+        let sum: f64 = (0..7000)
+            .map(|k| c.area_at((k as f64 + 0.5) * 1e-3, l) * 1e-3)
+            .sum();
+        assert!((whole - sum).abs() < 1e-5 * whole, "{whole} against {sum}");
+        let parts = c.layer_volume(0.0, 2.0, l) + c.layer_volume(2.0, 5.0, l);
+        assert!((whole - parts).abs() < 1e-9 * whole);
     }
 
     #[test]

@@ -222,6 +222,21 @@ impl Packing {
             .unwrap_or(UNIT_RADIUS)
     }
 
+    /// The volume inside the bed between heights `lo` and `lo + width`:
+    /// `L^2 width` in the periodic box, the container's own inside walls
+    /// ([`Container::layer_volume`]). What every volume fraction divides by.
+    #[inline]
+    pub fn layer_volume(&self, lo: f64, width: f64) -> f64 {
+        self.container.layer_volume(lo, width, self.bbox.length())
+    }
+
+    /// The area of the bed's cross-section at height `z`: `L^2` in the
+    /// periodic box, the container's inside its walls.
+    #[inline]
+    pub fn cross_section(&self, z: f64) -> f64 {
+        self.container.area_at(z, self.bbox.length())
+    }
+
     /// The highest centre, or 0 for an empty packing.
     pub fn max_height(&self) -> f64 {
         self.pos.iter().map(|p| p.z).fold(0.0, f64::max)

@@ -165,11 +165,11 @@ fn a_tube_fills_and_its_walls_carry_spheres() {
 #[test]
 fn a_sphere_rolls_between_a_sphere_and_a_wall_to_the_base() {
     let (mut p, mut g) = empty(ContainerKind::Box { width: 6.0 }, 1.0);
-    // The wall x = 2 (the box starts at the margin 2); the sphere below is
-    // half a diameter from it, the drop between the two.
-    let below = p.push(Vec3::new(3.0, 5.0, 0.5), Support::Base);
+    // The wall x = 5 (the box of width 6 centred in the period 16); the
+    // sphere below is half a diameter from it, the drop between the two.
+    let below = p.push(Vec3::new(6.0, 8.0, 0.5), Support::Base);
     g.insert(below.0, &p.pos[0], 0.5);
-    let id = p.push(Vec3::new(2.6, 5.1, 3.0), Support::None);
+    let id = p.push(Vec3::new(5.6, 8.1, 3.0), Support::None);
     let mut tie = || 0.5;
     let out = Settler::new()
         .settle(&mut p, &mut g, id.index(), &mut tie)
@@ -177,7 +177,7 @@ fn a_sphere_rolls_between_a_sphere_and_a_wall_to_the_base() {
     assert_eq!(out.support, Support::Base, "{out:?} at {:?}", p.pos[1]);
     let q = p.pos[1];
     assert!((q.z - 0.5).abs() < 1e-12);
-    assert!((q.x - 2.5).abs() < 1e-9, "against the wall: {q:?}");
+    assert!((q.x - 5.5).abs() < 1e-9, "against the wall: {q:?}");
     assert!(
         ((q - p.pos[0]).norm() - 1.0).abs() < 1e-9,
         "touching: {q:?}"

@@ -30,11 +30,22 @@ impl Bed {
         self.grid = CellGrid::from_packing(&self.packing);
     }
 
-    /// Whole-bed volume fraction: sphere volume over the box up to the top of
-    /// the highest sphere, `N (pi/6) / (L^2 (z_max + 1/2))` for unit spheres.
+    /// Whole-bed volume fraction: sphere volume over the box (or the inside
+    /// of the container) up to the top of the highest sphere, `N (pi/6) /
+    /// (L^2 (z_max + 1/2))` for unit spheres in the periodic box.
     pub fn bed_volume_fraction(&self) -> f64 {
         let l = self.packing.bbox.length();
         let p = &self.packing;
+        if p.container.is_walled() {
+            let volume: f64 = p.radius.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).sum();
+            let top = p
+                .pos
+                .iter()
+                .zip(&p.radius)
+                .map(|(c, r)| c.z + r)
+                .fold(0.0, f64::max);
+            return volume / p.layer_volume(0.0, top);
+        }
         if p.all_unit() {
             return p.len() as f64 * PI / 6.0 / (l * l * (p.max_height() + 0.5));
         }

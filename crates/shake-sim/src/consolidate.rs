@@ -235,6 +235,10 @@ struct Walk<const UNIT: bool> {
     radius: Vec<f64>,
     nb: Neighbours,
     floors: Floors,
+    /// The container's walls (empty in a periodic bed): a trial through one
+    /// is rejected. In a container nothing wraps, so unwrapped centres are
+    /// the walls' coordinates.
+    container: packing_core::Container,
     /// The sphere that rejected each sphere's last rejected trial (a list
     /// test), or [`NO_BLOCKER`]: tested first.
     blocker: Vec<u32>,
@@ -266,6 +270,7 @@ impl<const UNIT: bool> Walk<UNIT> {
             // of trials (see `floor_due`).
             floors: Floors::new(n, d, short_steps),
             blocker: vec![NO_BLOCKER; n],
+            container: bed.packing.container.clone(),
             d,
             half_skin2,
             short_steps,
@@ -284,7 +289,9 @@ impl<const UNIT: bool> Walk<UNIT> {
         // The base first: a trial below it needs no neighbour work.
         let mut within_skin = true;
         let on_base = if UNIT { 0.5 } else { self.radius[i] };
-        let ok = r.z >= on_base && {
+        let ok = r.z >= on_base
+            && (!self.container.is_walled() || self.container.admits(&r, on_base))
+            && {
             within_skin = (r - nb.reference(i)).norm_squared() <= self.half_skin2;
             if !within_skin && self.short_steps {
                 // The list cannot vouch for this trial, but a list made

@@ -5,7 +5,11 @@
 use crate::rng;
 use crate::sizes::{Place, SizeError, Sizes, radius_of};
 use packing_core::geometry::Vec3;
-use packing_core::{BoxError, CellGrid, Packing, PeriodicBox, SettleError, Settler, Support};
+use packing_core::container::ContainerError;
+use packing_core::{
+    BoxError, CellGrid, Container, ContainerKind, Packing, PeriodicBox, SettleError, Settler,
+    Support,
+};
 
 /// Parameters of a sequential deposit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,6 +48,19 @@ pub enum DepositError {
     /// Sizes the engine does not support.
     #[error(transparent)]
     Sizes(#[from] SizeError),
+    /// A container that cannot be built.
+    #[error(transparent)]
+    Container(#[from] ContainerError),
+    /// An intruder placed outside the container.
+    #[error("an intruder at x = {x}, y = {y} (diameter {diameter}) lies outside the container")]
+    IntruderOutside {
+        /// Its x.
+        x: f64,
+        /// Its y.
+        y: f64,
+        /// Its diameter.
+        diameter: f64,
+    },
 }
 
 /// Height above the local top at which a new sphere starts: enough to clear
@@ -148,11 +165,109 @@ fn drop_sized(
     r: f64,
     z: Option<f64>,
 ) -> Result<(), SettleError> {
-    let z = z.unwrap_or_else(|| grid.clear_height(x, y, r).max(r) + DROP_CLEARANCE - 1.0);
+    let z = z.unwrap_or_else(|| drop_height(grid, x, y, r));
     let id = packing.push_sized(Vec3::new(x, y, z), r, Support::None);
     let mut tie = || rng::uniform(rng);
     settler.settle(packing, grid, id.index(), &mut tie)?;
     Ok(())
+}
+
+/// Deposits `params.n` spheres, as [`deposit_sized`] does, into the
+/// container `kind` (whose period replaces `params.box_length`). Each drawn
+/// sphere is dropped at a uniformly random point of the container's
+/// cross-section at its drop height (drawn in the bounding square and drawn
+/// again until inside); intruders without x and y go on the container's
+/// axis. The periodic kind is [`deposit_sized`] itself.
+pub fn deposit_in(
+    params: &DepositParams,
+    sizes: &Sizes,
+    kind: &ContainerKind,
+    mut progress: impl FnMut(usize),
+) -> Result<Packing, DepositError> {
+    if *kind == ContainerKind::Periodic {
+        return deposit_sized(params, sizes, progress);
+    }
+    if params.n == 0 {
+        return Err(DepositError::NoSpheres);
+    }
+    let largest = sizes.range().1;
+    let container = Container::new(*kind, largest)?;
+    let mut packing = Packing::in_container(container)?;
+    let bbox = packing.bbox;
+    sizes.check(bbox.length())?;
+    if sizes.intruders.len() >= params.n {
+        return Err(DepositError::Sizes(SizeError::Intruders {
+            intruders: sizes.intruders.len(),
+            n: params.n,
+        }));
+    }
+    let l = bbox.length();
+    let drawn = sizes.drawn_radii(params.n - sizes.intruders.len(), params.seed);
+    let mut intruders: Vec<(f64, f64, f64, Place)> = Vec::new();
+    for i in &sizes.intruders {
+        let (x, y) = (i.x.unwrap_or(0.5 * l), i.y.unwrap_or(0.5 * l));
+        let r = radius_of(i.diameter);
+        let z = match i.place {
+            Place::Base => r,
+            Place::Height(h) => h.max(r),
+        };
+        if !packing.container.admits(&Vec3::new(x, y, z), r) {
+            return Err(DepositError::IntruderOutside {
+                x,
+                y,
+                diameter: i.diameter,
+            });
+        }
+        intruders.push((x, y, r, i.place));
+    }
+    let radii = drawn.iter().copied().chain(intruders.iter().map(|i| i.2));
+    let grid = CellGrid::for_radii(bbox, radii);
+    packing.pos.reserve(params.n);
+    let mut bed = (packing, grid, Settler::new(), rng::stream(params.seed, 0));
+    for &(x, y, r, place) in &intruders {
+        if place == Place::Base {
+            drop_sized(&mut bed, x, y, r, Some(r))?;
+        }
+    }
+    let mut waiting: Vec<(f64, f64, f64, f64)> = intruders
+        .iter()
+        .filter_map(|&(x, y, r, place)| match place {
+            Place::Height(h) => Some((x, y, r, h)),
+            Place::Base => None,
+        })
+        .collect();
+    for (k, &r) in drawn.iter().enumerate() {
+        while let Some(&(x, y, ri, h)) = waiting.first() {
+            if bed.0.max_height() < h {
+                break;
+            }
+            drop_sized(&mut bed, x, y, ri, None)?;
+            waiting.remove(0);
+        }
+        let (x, y) = loop {
+            let x = l * rng::uniform(&mut bed.3);
+            let y = l * rng::uniform(&mut bed.3);
+            let z = drop_height(&bed.1, x, y, r);
+            if bed.0.container.admits(&Vec3::new(x, y, z), r) {
+                break (x, y);
+            }
+        };
+        drop_sized(&mut bed, x, y, r, None)?;
+        if (k + 1) % 1024 == 0 {
+            progress(k + 1);
+        }
+    }
+    for (x, y, ri, _) in waiting {
+        drop_sized(&mut bed, x, y, ri, None)?;
+    }
+    progress(params.n);
+    Ok(bed.0)
+}
+
+/// The height a sphere of radius `r` is dropped from at `(x, y)`: above
+/// everything it could touch, with half a diameter to spare.
+fn drop_height(grid: &CellGrid, x: f64, y: f64, r: f64) -> f64 {
+    grid.clear_height(x, y, r).max(r) + DROP_CLEARANCE - 1.0
 }
 
 /// The paper's deposit of unit spheres.

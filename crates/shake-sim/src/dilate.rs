@@ -1,7 +1,9 @@
 //! Phase 1, dilation: every height scaled by (1 + eps), then each sphere in
 //! turn (in id order) given a lateral Gaussian shift of standard deviation
-//! eps in x and in y, kept only if it overlaps nothing as the packing is at
-//! that moment.
+//! eps in x and in y, kept only if it overlaps nothing (no sphere, no wall
+//! of a container) as the packing is at that moment. Heights only are
+//! scaled, so in a container the dilation moves no sphere through a wall
+//! (side walls are vertical, or lean outward going up).
 
 use crate::bed::Bed;
 use crate::phase::{CycleError, DilationReport, Phase, PhaseKind, PhaseReport};
@@ -44,7 +46,11 @@ impl Phase for Dilation {
                 let dx: f64 = rng.sample::<f64, _>(StandardNormal) * self.eps;
                 let dy: f64 = rng.sample::<f64, _>(StandardNormal) * self.eps;
                 let r = bed.packing.pos[i] + Vec3::new(dx, dy, 0.0);
-                if !bed.grid.overlaps_any(r, bed.packing.radius[i], i as u32) {
+                let radius = bed.packing.radius[i];
+                // A shift through a wall is rejected, as one into a sphere.
+                if bed.packing.container.admits(&r, radius)
+                    && !bed.grid.overlaps_any(r, radius, i as u32)
+                {
                     bed.packing.set_position(i, r);
                     bed.grid.update(i as u32, &bed.packing.pos[i]);
                     lateral_kept += 1;

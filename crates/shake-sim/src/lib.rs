@@ -27,7 +27,7 @@ mod trial;
 
 pub use bed::Bed;
 pub use cycle::{CycleReport, ShakeCycle, StageParams};
-pub use deposit::{DepositError, DepositParams, deposit, deposit_sized};
+pub use deposit::{DepositError, DepositParams, deposit, deposit_in, deposit_sized};
 pub use footprint::Footprint;
 pub use phase::{
     ConsolidationReport, CycleError, DilationReport, Phase, PhaseKind, PhaseReport,

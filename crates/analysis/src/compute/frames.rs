@@ -42,6 +42,8 @@ pub const SURFACE: Pass = Pass {
     params: |_| key(&BulkParams::default(), nothing()),
     frames: FrameNeed::Any,
     source: Source::Frames(surface),
+    // In a container the squares outside the walls hold no sphere and are
+    // left out, as empty squares are in the periodic box.
     beds: Beds::Any,
 };
 

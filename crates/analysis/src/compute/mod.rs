@@ -12,6 +12,7 @@ mod common;
 mod frames;
 mod sized;
 mod tracks;
+mod walled;
 mod windowed;
 
 pub use common::{PassError, Progress, Silent};
@@ -19,6 +20,7 @@ pub use common::{PassError, Progress, Silent};
 pub use frames::{BRIDGES, COORDINATION, SURFACE, VOLUME};
 pub use sized::{CLASS_MOTION, CLASS_PAIRS, SEGREGATION};
 pub use tracks::{BRIDGE_TRACKS, BridgeMeans, OLD_AFTER, frame_bridges};
+pub use walled::WALLS;
 pub use windowed::{CONTACTS, DISPLACEMENT, HOLES, PAIRS};
 
 #[cfg(test)]

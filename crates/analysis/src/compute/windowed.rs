@@ -63,7 +63,10 @@ pub const HOLES: Pass = Pass {
     },
     frames: FrameNeed::Any,
     source: Source::Frames(|f, from, progress| holes(f, HoleParams::default(), from, progress)),
-    beds: Beds::UnitOnly(crate::holes::UNIT_ONLY),
+    beds: Beds::UnitPeriodic {
+        unit: crate::holes::UNIT_ONLY,
+        walls: crate::holes::PERIODIC_ONLY,
+    },
 };
 use rayon::prelude::*;
 

@@ -82,7 +82,9 @@ impl ClassPairs {
             }
         }
         let nz = self.g_count[0].len();
-        let area = l * l;
+        // The box's area, or a container's cross-section at the slab's
+        // middle (no correction for the shell the walls exclude).
+        let area = p.cross_section(0.5 * (slab.lo + slab.hi));
         let cyl = PI * 0.25 / area;
         let k = self.classes;
         // Each class's heights, sorted, and its bulk spheres' heights.

@@ -37,12 +37,14 @@
 //! ```
 
 mod choices;
+mod container;
 mod raw;
 mod rules;
 mod sizes;
 
 pub use raw::accepted_keys;
 pub use rules::{MAX_BATCH_SWEEPS, MIN_STEP};
+pub use container::ContainerSpec;
 pub use sizes::{DistributionSpec, IntruderSpec, SizeSpec};
 
 use anyhow::{Result, anyhow, bail};
@@ -124,6 +126,11 @@ pub struct Scene {
     /// that runs of scenes without sizes keep their manifests and ids).
     #[serde(default, skip_serializing_if = "SizeSpec::is_unit")]
     pub sizes: SizeSpec,
+    /// The side walls (left out of the manifest for the periodic bed, so
+    /// that its runs keep their manifests and ids). With walls, `box_length`
+    /// is the period of the box the container sits in.
+    #[serde(default, skip_serializing_if = "ContainerSpec::is_periodic")]
+    pub container: ContainerSpec,
     /// The first configuration.
     pub initial: Initial,
     /// The shaking stages, in order.
@@ -163,6 +170,16 @@ impl Scene {
         rules::box_length(self.box_length)
             .map_err(|w| refused("box_length", &self.box_length, w))?;
         self.sizes.check(self.n, self.box_length)?;
+        if !self.container.is_periodic() {
+            let built = self.container.build(self.sizes.sizes().range().1)?;
+            if built.period() != self.box_length {
+                return Err(format!(
+                    "box_length = {}: the container's box is {}",
+                    self.box_length,
+                    built.period()
+                ));
+            }
+        }
         if self.stages.is_empty() {
             return Err("stages: a scene needs at least one stage".into());
         }
@@ -176,6 +193,7 @@ impl Scene {
                 .map_err(|w| refused(&key("batch"), &st.batch, w))?;
             rules::scheme(st.mc, self.box_length)
                 .and_then(|mc| rules::scheme_for_sizes(mc, &self.sizes))
+                .and_then(|mc| rules::scheme_for_container(mc, &self.container))
                 .map_err(|w| refused(&key("mc"), &format!("{:?}", st.mc.name()), w))?;
         }
         rules::total_cycles(self.stages.iter().map(|s| s.cycles))
@@ -232,11 +250,24 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
         .unwrap_or_else(|| "scene".into());
     let s = &raw.system;
     let n = rules::n(s.n.into()).map_err(|w| refused("system.n", &s.n, w))?;
-    let box_length =
-        rules::box_length(s.box_length).map_err(|w| refused("system.box", &s.box_length, w))?;
     let seed = s.seed.unwrap_or(1);
     let seed = rules::seed(seed.into()).map_err(|w| refused("system.seed", &seed, w))?;
     let sizes = sizes::spec_of(s).map_err(|e| anyhow!("{f}: {e}"))?;
+    let container = container::spec_of(&s.container).map_err(|e| anyhow!("{f}: {e}"))?;
+    // A container sets its own box: its width with a margin on each side.
+    let box_length = match (container.is_periodic(), s.box_length) {
+        (true, Some(l)) => {
+            rules::box_length(l).map_err(|w| refused("system.box", &l, w))?
+        }
+        (true, None) => bail!("{f}: system.box is required: the repeat length L of the periodic bed"),
+        (false, Some(l)) => bail!(
+            "{f}: system.box = {l}: a container sets its own periodic box (its width and a margin); leave system.box out"
+        ),
+        (false, None) => container
+            .build(sizes.sizes().range().1)
+            .map_err(|e| anyhow!("{f}: {e}"))?
+            .period(),
+    };
     sizes
         .check(n, box_length)
         .map_err(|e| anyhow!("{f}: {e}"))?;
@@ -265,6 +296,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
         .map_err(|w| refused("output.store_every", &store_every, w))?;
     for (k, st) in stages.iter().enumerate() {
         rules::scheme_for_sizes(st.mc, &sizes)
+            .and_then(|mc| rules::scheme_for_container(mc, &container))
             .map_err(|w| refused(&format!("stage[{k}].mc"), &format!("{:?}", st.mc.name()), w))?;
     }
     Ok(Scene {
@@ -273,6 +305,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
         box_length,
         seed,
         sizes,
+        container,
         initial,
         stages,
         store_every,

@@ -20,11 +20,23 @@ pub(super) struct RawScene {
 pub(super) struct RawSystem {
     pub(super) n: i64,
     #[serde(rename = "box")]
-    pub(super) box_length: f64,
+    pub(super) box_length: Option<f64>,
     pub(super) seed: Option<i64>,
     pub(super) diameter: Option<f64>,
     pub(super) sizes: Option<RawSizes>,
     pub(super) intruder: Option<Vec<RawIntruder>>,
+    pub(super) container: Option<RawContainer>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawContainer {
+    pub(super) kind: String,
+    pub(super) width: Option<f64>,
+    pub(super) diameter: Option<f64>,
+    pub(super) sides: Option<i64>,
+    pub(super) angle: Option<f64>,
+    pub(super) height: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -89,6 +101,7 @@ pub fn accepted_keys() -> Vec<(&'static str, &'static [&'static str])> {
         ("system", fields_of::<RawSystem>()),
         ("system.sizes", fields_of::<RawSizes>()),
         ("system.intruder", fields_of::<RawIntruder>()),
+        ("system.container", fields_of::<RawContainer>()),
         ("initial", fields_of::<RawInitial>()),
         ("stage", fields_of::<RawStage>()),
         ("output", fields_of::<RawOutput>()),

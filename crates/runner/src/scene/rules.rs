@@ -114,6 +114,22 @@ pub(super) fn scheme_for_sizes(mc: Scheme, sizes: &super::SizeSpec) -> Result<Sc
     }
 }
 
+/// The consolidation scheme in a container: the checkerboard's domains
+/// tile a periodic box and know no walls.
+pub(super) fn scheme_for_container(
+    mc: Scheme,
+    container: &super::ContainerSpec,
+) -> Result<Scheme, Refusal> {
+    if mc == Scheme::Checkerboard && !container.is_periodic() {
+        Err(
+            "tiles a periodic box and knows no walls: a container needs mc = \"serial\" or \"floored\""
+                .into(),
+        )
+    } else {
+        Ok(mc)
+    }
+}
+
 /// The stages' cycles together.
 pub(super) fn total_cycles(cycles: impl IntoIterator<Item = u64>) -> Result<u64, Refusal> {
     cycles

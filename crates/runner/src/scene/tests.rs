@@ -311,3 +311,65 @@ fn docs_scenes_md_defaults_are_the_parsers() {
     // seed, diameter, d, e, lateral, monte_carlo, stabilization, mc, kind.
     assert_eq!(checked.len(), 9, "{checked:?}");
 }
+
+const TUBE: &str = "[system]\nn = 100\n[system.container]\nkind = \"tube\"\ndiameter = 6\n[[stage]]\neps = 0.5\ncycles = 3\n";
+
+/// A container sets the box and is kept in the manifest; a periodic scene's
+/// manifest has no container key (its ids stay as they were).
+#[test]
+fn a_container_sets_the_box_and_is_kept_in_the_manifest() {
+    let s = parse(TUBE, Path::new("t.toml")).unwrap();
+    assert_eq!(
+        s.container,
+        ContainerSpec::Tube {
+            diameter: 6.0,
+            sides: 48
+        }
+    );
+    let built = s.container.build(1.0).unwrap();
+    assert_eq!(s.box_length, built.period());
+    let json = serde_json::to_string(&s).unwrap();
+    assert!(json.contains("\"container\":{\"kind\":\"tube\""), "{json}");
+    let back: Scene = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, s);
+    back.check().unwrap();
+    let periodic = serde_json::to_string(&parse(OK, Path::new("p.toml")).unwrap()).unwrap();
+    assert!(!periodic.contains("container"), "{periodic}");
+}
+
+/// Hostile containers get one line naming the key.
+#[test]
+fn hostile_containers_are_refused_naming_the_key() {
+    let with = |table: &str| {
+        err(&format!(
+            "[system]\nn = 100\n[system.container]\n{table}[[stage]]\neps = 0.5\ncycles = 3\n"
+        ))
+    };
+    let narrow = with("kind = \"tube\"\ndiameter = 1.5\n");
+    assert!(narrow.contains("system.container.diameter = 1.5 is too narrow"), "{narrow}");
+    let sides = with("kind = \"tube\"\ndiameter = 9\nsides = 2\n");
+    assert!(sides.contains("system.container.sides = 2 must be at least 3"), "{sides}");
+    for angle in ["0", "90", "-3"] {
+        let a = with(&format!(
+            "kind = \"hopper\"\ndiameter = 6\nangle = {angle}\nheight = 4\n"
+        ));
+        assert!(a.contains("system.container.angle ="), "{a}");
+    }
+    let small = with("kind = \"box\"\nwidth = 0.5\n");
+    assert!(small.contains("system.container.width = 0.5 is smaller than the largest sphere"), "{small}");
+    let unknown = with("kind = \"cone\"\n");
+    assert!(unknown.contains("system.container.kind = \"cone\""), "{unknown}");
+    let misplaced = with("kind = \"box\"\nwidth = 6\nangle = 30\n");
+    assert!(misplaced.contains("system.container.angle does not apply"), "{misplaced}");
+    let missing = with("kind = \"hopper\"\ndiameter = 6\nangle = 30\n");
+    assert!(missing.contains("system.container.height is required"), "{missing}");
+    let boxed = err(&TUBE.replace("n = 100\n", "n = 100\nbox = 8\n"));
+    assert!(boxed.contains("system.box = 8: a container sets its own"), "{boxed}");
+    let mc = err(&format!("{TUBE}mc = \"checkerboard\"\n"));
+    assert!(mc.contains("stage[0].mc") && mc.contains("knows no walls"), "{mc}");
+    let no_box = err("[system]\nn = 100\n[[stage]]\neps = 0.5\ncycles = 3\n");
+    assert!(no_box.contains("system.box is required"), "{no_box}");
+    for e in [narrow, sides, small, unknown, misplaced, missing, boxed, mc, no_box] {
+        assert!(!e.contains('\n'), "{e}");
+    }
+}

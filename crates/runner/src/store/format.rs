@@ -12,6 +12,12 @@ pub const SCHEMA_VERSION: u32 = 1;
 /// frame without `radius` as spheres of diameter 1.
 pub const SIZED_SCHEMA_VERSION: u32 = 2;
 
+/// How a support column names a wall: wall `k` of the container is the id
+/// `WALL_SUPPORT + k`, above every sphere id a frame can hold (a frame
+/// holds at most `WALL_SUPPORT` spheres), so a sphere's supports stay in
+/// increasing order: its spheres, then its walls.
+pub const WALL_SUPPORT: u32 = u32::MAX - u16::MAX as u32;
+
 /// The largest box a stored file may claim: the largest a run accepts on
 /// this machine (see [`crate::limits`]), whose two cell grids cover the box's
 /// L x L columns even when they are empty (1.1 kB a column). A footer that
@@ -57,6 +63,8 @@ pub mod keys {
     pub const PARAMS: &str = "powder.params";
     /// The run id.
     pub const RUN_ID: &str = "powder.run_id";
+    /// The container, JSON (only in the frames of a bed with walls).
+    pub const CONTAINER: &str = "powder.container";
     /// Analysis tables: the pass that wrote the table.
     pub const PASS: &str = "powder.pass";
     /// Analysis tables: the version of that pass.

@@ -78,10 +78,20 @@ pub fn frame_schema(sized: bool) -> SchemaRef {
 /// columns, and the bytes, they had before sizes).
 pub fn frame_batch(run_id: &str, cycle: u64, p: &Packing) -> RecordBatch {
     let n = p.len();
+    // Spheres first, then walls (see WALL_SUPPORT).
     let sup = |k: usize| -> UInt32Array {
         p.support
             .iter()
-            .map(|s| s.spheres().get(k).map(|id| id.0))
+            .map(|s| {
+                let spheres = s.spheres();
+                match spheres.get(k) {
+                    Some(id) => Some(id.0),
+                    None => s
+                        .walls()
+                        .get(k - spheres.len())
+                        .map(|&w| WALL_SUPPORT + w as u32),
+                }
+            })
             .collect()
     };
     let mut cols: Vec<ArrayRef> = vec![

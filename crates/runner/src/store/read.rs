@@ -214,6 +214,7 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
     let f = path.display();
     let (builder, metadata) = open(path)?;
     let bbox = frame_box(path, &metadata)?;
+    let container = frame_container(path, &metadata, bbox, None)?;
     let mut reader =
         decode(path, || builder.build())?.map_err(|e| anyhow!("{f}: {}", one_line(e)))?;
     let mut frames: Vec<(String, u64, Packing)> = Vec::new();
@@ -221,11 +222,41 @@ pub fn read_frames(path: &Path) -> Result<StoredFrames> {
         let b = batch.map_err(|e| anyhow!("{f}: corrupt data ({})", one_line(e)))?;
         let cols = FrameColumns::of(path, &b)?;
         for r in 0..b.num_rows() {
-            cols.append_row(path, r, bbox, &mut frames)?;
+            cols.append_row(path, r, bbox, &container, &mut frames)?;
         }
     }
     check_frames(path, &frames)?;
+    if container.is_walled() {
+        // The container again, now checked against the largest sphere.
+        let largest = frames
+            .iter()
+            .map(|(_, _, p)| 2.0 * p.largest_radius())
+            .fold(0.0, f64::max);
+        frame_container(path, &metadata, bbox, Some(largest))?;
+    }
     Ok(StoredFrames { metadata, frames })
+}
+
+/// The container of a frame file, from its metadata (periodic when the
+/// file names none), in the file's box; checked against the largest
+/// sphere's diameter when it is known.
+fn frame_container(
+    path: &Path,
+    metadata: &BTreeMap<String, String>,
+    bbox: PeriodicBox,
+    largest: Option<f64>,
+) -> Result<packing_core::Container> {
+    let f = path.display();
+    let Some(raw) = metadata.get(keys::CONTAINER) else {
+        return Ok(packing_core::Container::periodic());
+    };
+    let spec: crate::scene::ContainerSpec = serde_json::from_str(raw).map_err(|e| {
+        anyhow!("{f}: metadata field {} = {raw:?}: {}", keys::CONTAINER, one_line(e))
+    })?;
+    // Before the frames are read, the smallest sphere the keys admit.
+    let largest = largest.unwrap_or(f64::MIN_POSITIVE);
+    packing_core::Container::in_period(spec.kind(), bbox.length(), largest)
+        .map_err(|e| anyhow!("{f}: metadata field {}: {e}", keys::CONTAINER))
 }
 
 /// The box of a frame file, from its metadata (after checking it is a frame

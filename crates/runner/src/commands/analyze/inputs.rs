@@ -28,6 +28,8 @@ pub(super) struct RunInputs {
     pub(super) box_length: f64,
     /// Whether the bed is of unit spheres (some passes take one kind only).
     pub(super) unit_spheres: bool,
+    /// Whether the bed has side walls.
+    pub(super) walled: bool,
     pub(super) frames: Option<Vec<(u64, Packing)>>,
 }
 

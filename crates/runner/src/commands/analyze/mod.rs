@@ -122,6 +122,7 @@ fn open(dir: &Path, o: &Options) -> Result<Opened> {
         from_cycle,
         box_length: manifest.scene.box_length,
         unit_spheres: manifest.scene.sizes.is_unit(),
+        walled: !manifest.scene.container.is_periodic(),
         frames: None,
     };
     let mut chosen: Vec<&'static Pass> = if o.passes.is_empty() {
@@ -181,9 +182,9 @@ fn plan_of(op: &Opened, pass: &Pass, force: bool) -> Result<(Key, PassPlan)> {
         FrameNeed::Any | FrameNeed::EveryCycle => None,
     };
     let plan = match stale_reason(&op.ctx.dir, pass, &key) {
-        _ if pass.beds.skips(op.ctx.unit_spheres).is_some() => PassPlan::Skipped(
+        _ if pass.beds.skips(op.ctx.unit_spheres, op.ctx.walled).is_some() => PassPlan::Skipped(
             pass.beds
-                .skips(op.ctx.unit_spheres)
+                .skips(op.ctx.unit_spheres, op.ctx.walled)
                 .unwrap_or_default()
                 .into(),
         ),
@@ -316,7 +317,7 @@ fn input_of(pass: &Pass, ctx: &RunInputs) -> Result<String> {
     for p in of
         .iter()
         .filter_map(|name| analysis::registry::by_name(name))
-        .filter(|p| p.beds.skips(ctx.unit_spheres).is_none())
+        .filter(|p| p.beds.skips(ctx.unit_spheres, ctx.walled).is_none())
     {
         let md = store::read_metadata(&table_path(&ctx.dir, p.tables[0])).ok();
         let get = |k: &str| {

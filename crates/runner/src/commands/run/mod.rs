@@ -98,6 +98,10 @@ pub fn execute(
                 kv.1 = kind.to_string();
             }
         }
+        if !scene.container.is_periodic() {
+            let spec = serde_json::to_string(&scene.container).expect("a container spec is JSON");
+            m.push((store::keys::CONTAINER.into(), spec));
+        }
         m
     };
     let mut manifest = Manifest::running(run_id, scene, total);

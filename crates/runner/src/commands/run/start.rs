@@ -10,7 +10,7 @@ use crate::store;
 use anyhow::{Context, Result, anyhow, bail};
 use packing_core::Packing;
 use packing_core::check::check_packing;
-use shake_sim::{CycleReport, DepositParams, deposit_sized};
+use shake_sim::{CycleReport, DepositParams, deposit_in};
 use std::path::Path;
 
 /// The rows of the run in `dir` if it is complete already (after checking
@@ -204,7 +204,7 @@ pub(super) fn initial_packing(scene: &Scene, show_progress: bool) -> Result<Pack
                 seed: scene.seed,
             };
             let mut bar = show_progress.then(|| Progress::new("deposit", scene.n as u64));
-            let p = deposit_sized(&params, &scene.sizes.sizes(), |k| {
+            let p = deposit_in(&params, &scene.sizes.sizes(), &scene.container.kind(), |k| {
                 if let Some(b) = &mut bar {
                     b.update(k as u64, None)
                 }
@@ -246,6 +246,24 @@ pub(super) fn initial_packing(scene: &Scene, show_progress: bool) -> Result<Pack
                     p.bbox.length(),
                     scene.box_length
                 );
+            }
+            // The scene's container holds the file's spheres: one outside
+            // it is refused below, as an overlap is.
+            let mut p = p;
+            if p.container.kind() != scene.container.kind() {
+                if p.container.is_walled() {
+                    bail!(
+                        "{}: its container {:?} differs from the scene's system.container",
+                        path.display(),
+                        p.container.kind()
+                    );
+                }
+                p.container = packing_core::Container::in_period(
+                    scene.container.kind(),
+                    scene.box_length,
+                    2.0 * p.largest_radius(),
+                )
+                .map_err(|e| anyhow!("{}: system.container: {e}", path.display()))?;
             }
             refuse_unless_settled(path, c, &p, "it cannot start a run")?;
             Ok(p)

@@ -2,14 +2,14 @@
 //! and nulls, each row for its place in the frames and its values.
 
 use super::column;
-use crate::store::MAX_IMAGE;
+use crate::store::{MAX_IMAGE, WALL_SUPPORT};
 use anyhow::{Result, bail};
 use arrow::array::{
     Array, BooleanArray, Float64Array, Int32Array, RecordBatch, StringArray, UInt32Array,
     UInt64Array,
 };
 use packing_core::geometry::Vec3;
-use packing_core::{Packing, PeriodicBox, SphereId, Support};
+use packing_core::{Container, Packing, PeriodicBox, SphereId, Support, WalledSupport};
 use std::path::Path;
 
 /// The columns of one batch of a frame file.
@@ -101,6 +101,7 @@ impl<'a> FrameColumns<'a> {
         path: &Path,
         r: usize,
         bbox: PeriodicBox,
+        container: &Container,
         frames: &mut Vec<(String, u64, Packing)>,
     ) -> Result<()> {
         let f = path.display();
@@ -121,7 +122,9 @@ impl<'a> FrameColumns<'a> {
                     );
                 }
             }
-            frames.push((rid.to_string(), cyc, Packing::new(bbox)));
+            let mut p = Packing::new(bbox);
+            p.container = container.clone();
+            frames.push((rid.to_string(), cyc, p));
         }
         let p = &mut frames.last_mut().expect("a frame was just pushed").2;
         let i = self.id.value(r);
@@ -133,7 +136,7 @@ impl<'a> FrameColumns<'a> {
         }
         let pos = self.position(path, r, i, bbox.length())?;
         let image = self.image_of(path, r, i)?;
-        let support = self.support(path, r, i)?;
+        let support = self.support(path, r, i, container.walls().len())?;
         p.pos.push(pos);
         p.image.push(image);
         p.support.push(support);
@@ -191,8 +194,9 @@ impl<'a> FrameColumns<'a> {
     }
 
     /// The support of sphere `i` in row `r`: the base, three other spheres
-    /// in increasing id, or none.
-    fn support(&self, path: &Path, r: usize, i: u32) -> Result<Support> {
+    /// in increasing id, spheres and walls of the container's `walls` (see
+    /// [`WALL_SUPPORT`]), or none.
+    fn support(&self, path: &Path, r: usize, i: u32, walls: usize) -> Result<Support> {
         let f = path.display();
         let sups = self.sups;
         Ok(if self.on_base.value(r) {
@@ -201,8 +205,24 @@ impl<'a> FrameColumns<'a> {
             let t = [0, 1, 2].map(|k| sups[k].value(r));
             if !(t[0] < t[1] && t[1] < t[2]) || t.contains(&i) {
                 bail!(
-                    "{f}: row {r}: sphere {i}: supports {t:?} must be three other spheres in increasing id"
+                    "{f}: row {r}: sphere {i}: supports {t:?} must be three other spheres (or walls) in increasing id"
                 );
+            }
+            if t[2] >= WALL_SUPPORT {
+                let spheres: Vec<SphereId> =
+                    t.iter().filter(|&&k| k < WALL_SUPPORT).map(|&k| SphereId(k)).collect();
+                let ws: Vec<u16> = t
+                    .iter()
+                    .filter(|&&k| k >= WALL_SUPPORT)
+                    .map(|&k| (k - WALL_SUPPORT) as u16)
+                    .collect();
+                if let Some(w) = ws.iter().find(|&&w| w as usize >= walls) {
+                    bail!(
+                        "{f}: row {r}: sphere {i}: support {} names wall {w}, but the container has {walls} walls",
+                        WALL_SUPPORT + *w as u32
+                    );
+                }
+                return Ok(Support::Walled(WalledSupport::new(&spheres, &ws)));
             }
             Support::Spheres(t.map(SphereId))
         } else {
