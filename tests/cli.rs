@@ -613,7 +613,7 @@ fn unit_passes() -> impl Iterator<Item = &'static analysis::Pass> {
     analysis::PASSES
         .iter()
         .copied()
-        .filter(|p| p.beds.skips(true).is_none())
+        .filter(|p| p.beds.skips(true, false).is_none())
 }
 
 /// The names of [`unit_passes`].
@@ -751,7 +751,7 @@ fn analyze_uses_the_pairs_that_sparse_frames_store() {
     let of_sizes: Vec<&str> = analysis::PASSES
         .iter()
         .filter(|p| {
-            p.beds.skips(true).is_some() || matches!(p.frames, analysis::FrameNeed::EveryCycle)
+            p.beds.skips(true, false).is_some() || matches!(p.frames, analysis::FrameNeed::EveryCycle)
         })
         .map(|p| p.name)
         .collect();

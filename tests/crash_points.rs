@@ -312,7 +312,7 @@ impl Reference {
         // The passes that measure its bed of unit spheres.
         let tables: usize = analysis::PASSES
             .iter()
-            .filter(|p| p.beds.skips(true).is_none())
+            .filter(|p| p.beds.skips(true, false).is_none())
             .map(|p| p.tables.len())
             .sum();
         assert_eq!(analysis.len(), tables, "every table of every pass");

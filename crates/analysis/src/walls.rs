@@ -15,7 +15,7 @@
 //! A hopper's walls are not vertical: its shells are not prisms, and it
 //! has no profile.
 
-use crate::slab::{Slab, SlabError};
+use crate::slab::Slab;
 use crate::volume::sphere_volume_between;
 use packing_core::container::touches_wall;
 use packing_core::{CellGrid, ContainerKind, Packing};
@@ -116,10 +116,9 @@ pub fn wall_profile(p: &Packing, slab: Slab) -> Vec<Shell> {
         .collect()
 }
 
-/// The contacts of the spheres whose centres lie in the bulk slab of
-/// `margin`, sphere contacts and wall contacts apart.
-pub fn wall_contacts(p: &Packing, margin: f64) -> Result<WallContacts, SlabError> {
-    let slab = Slab::bulk(p, margin)?;
+/// The contacts of the spheres whose centres lie in `slab`, sphere
+/// contacts and wall contacts apart.
+pub fn wall_contacts(p: &Packing, slab: Slab) -> WallContacts {
     let grid = CellGrid::from_packing(p);
     let (mut spheres, mut sphere_sum, mut wall_sum, mut at_wall) = (0usize, 0usize, 0usize, 0usize);
     let (mut at_wall_sum, mut inside_sum) = (0usize, 0usize);
@@ -148,14 +147,14 @@ pub fn wall_contacts(p: &Packing, margin: f64) -> Result<WallContacts, SlabError
         }
     }
     let per = |sum: usize, count: usize| if count > 0 { sum as f64 / count as f64 } else { f64::NAN };
-    Ok(WallContacts {
+    WallContacts {
         spheres,
         sphere_contacts: per(sphere_sum, spheres),
         wall_contacts: per(wall_sum, spheres),
         at_wall: per(at_wall, spheres),
         sphere_contacts_at_wall: per(at_wall_sum, at_wall),
         sphere_contacts_inside: per(inside_sum, spheres - at_wall),
-    })
+    }
 }
 
 #[cfg(test)]
@@ -188,7 +187,7 @@ mod tests {
         assert!(prof[25].phi == 0.0 && prof[5].phi > 0.0);
         // All four centres in the shell [0.5, 0.55).
         assert!(prof[10].centres > 0.0 && prof.iter().filter(|s| s.centres > 0.0).count() == 1);
-        let wc = wall_contacts(&p, 0.0).unwrap();
+        let wc = wall_contacts(&p, slab);
         assert_eq!(wc.spheres, 4);
         assert!((wc.wall_contacts - 1.0).abs() < 1e-12, "{wc:?}");
         assert!((wc.sphere_contacts - 6.0 / 4.0).abs() < 1e-12, "{wc:?}");

@@ -29,9 +29,8 @@ pub const WALLS: Pass = Pass {
 /// against the distance from the wall).
 fn walls(frames: Frames, from_cycle: u64, progress: &dyn Progress) -> Result<PassOutput, PassError> {
     let rows: Vec<(u64, WallContacts, Vec<Shell>)> = per_frame("walls", frames, progress, |c, p| {
-        let contacts = wall_contacts(p, crate::BULK_MARGIN)?;
         let slab = crate::slab::Slab::bulk(p, crate::BULK_MARGIN)?;
-        Ok::<_, crate::SlabError>((c, contacts, wall_profile(p, slab)))
+        Ok::<_, crate::SlabError>((c, wall_contacts(p, slab), wall_profile(p, slab)))
     })?;
     let col = |f: fn(&WallContacts) -> f64| Column::F64(rows.iter().map(|r| f(&r.1)).collect());
     let main = Table::new(

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod bridge_figures;
+mod wall_figures;
 pub mod figure;
 pub mod run_figures;
 mod size_figures;

@@ -70,6 +70,8 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
         .extend(super::size_figures::run_figures(run, name, from)?);
     out.figures
         .extend(super::bridge_figures::run_figures(run, name, from)?);
+    out.figures
+        .extend(super::wall_figures::run_figures(run, name, from)?);
     Ok(out)
 }
 
