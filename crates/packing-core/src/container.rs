@@ -267,8 +267,11 @@ impl Container {
     /// its width and the margins, so that the minimum image of any two
     /// centres inside is their plain difference (every analysis's distances
     /// are then the container's own) and no sphere touches an image.
+    /// Rounded up to a multiple of 1/64, whose short decimal every reader
+    /// (a manifest's JSON, a file's metadata) turns back into the same
+    /// number.
     fn period_for(extent: f64, largest_diameter: f64) -> f64 {
-        2.0 * (extent + Self::MARGIN * largest_diameter)
+        (2.0 * (extent + Self::MARGIN * largest_diameter) * 64.0).ceil() / 64.0
     }
 
     /// The container's width across (its largest, at the corners), after
@@ -627,6 +630,7 @@ mod tests {
         let c = Container::new(ContainerKind::Box { width: 6.0 }, 1.0).unwrap();
         assert_eq!(c.walls().len(), 4);
         assert_eq!(c.period(), 16.0);
+        assert_eq!((c.period() * 64.0).fract(), 0.0);
         let mid = Vec3::new(5.0, 5.0, 3.0);
         let mid = Vec3::new(8.0, 8.0, 3.0);
         assert!((c.min_gap(&mid, 0.5) - 2.5).abs() < 1e-12);
