@@ -242,3 +242,75 @@ fn every_phase_keeps_the_invariants_with_sizes() {
         }
     }
 }
+
+/// Beds in containers (a box, a tube, a hopper; unit spheres and a
+/// bidisperse mixture in the tube) keep every invariant through whole
+/// cycles, phase by phase, under both readings of the stabilization: no
+/// overlap with a sphere or a wall, no sphere outside by parry3d, every
+/// sphere stable after the stabilization; nothing wraps.
+#[test]
+fn every_phase_keeps_the_invariants_in_containers() {
+    use packing_core::ContainerKind;
+    use shake_sim::sizes::{By, Distribution, Sizes};
+    use shake_sim::{StabilizationRule, deposit_in};
+    let unit = Sizes::default();
+    let mixture = Sizes {
+        distribution: Distribution::Discrete {
+            diameters: vec![1.0, 1.5],
+            fractions: vec![0.5, 0.5],
+            by: By::Number,
+        },
+        intruders: vec![],
+    };
+    let cases = [
+        (ContainerKind::Box { width: 5.0 }, &unit),
+        (
+            ContainerKind::Tube {
+                diameter: 6.0,
+                sides: 48,
+            },
+            &unit,
+        ),
+        (
+            ContainerKind::Tube {
+                diameter: 6.0,
+                sides: 12,
+            },
+            &mixture,
+        ),
+        (
+            ContainerKind::Hopper {
+                diameter: 4.0,
+                sides: 16,
+                angle: 25.0,
+                height: 4.0,
+            },
+            &unit,
+        ),
+    ];
+    for (k, (kind, sizes)) in cases.iter().enumerate() {
+        let params = DepositParams {
+            n: 300,
+            box_length: 8.0,
+            seed: 21 + k as u64,
+        };
+        let p0 = deposit_in(&params, sizes, kind, |_| {}).unwrap();
+        let rep = check_packing(&p0);
+        assert!(rep.is_ok() && rep.wall_contacts > 0, "{kind:?}: {rep:?}");
+        for rule in [StabilizationRule::Passes, StabilizationRule::Queue] {
+            let mut bed = Bed::new(p0.clone());
+            let p = StageParams {
+                eps: 0.5,
+                stabilization: rule,
+                ..StageParams::default()
+            };
+            let mut cycle = checked_cycle(&p);
+            for c in 1..=3 {
+                cycle
+                    .run(&mut bed, &mut cycle_stream(7, c))
+                    .unwrap_or_else(|e| panic!("{kind:?} {rule:?} cycle {c}: {e}"));
+            }
+            assert!(bed.packing.image.iter().all(|i| *i == [0, 0]), "{kind:?}");
+        }
+    }
+}

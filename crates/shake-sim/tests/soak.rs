@@ -172,3 +172,95 @@ fn both_readings_keep_every_invariant_with_sizes() {
         failures.join("\n")
     );
 }
+
+/// The soak with walls: both readings, three intensities, with and without
+/// lateral shifts and Monte Carlo, in a box, a tube and a hopper, and a
+/// 1 : 1.5 mixture in a tube: 3,072 cycles of 400 spheres, every one
+/// checked (no overlap with a sphere or a wall, nothing outside by parry3d,
+/// every sphere stable).
+#[test]
+#[ignore = "slow: just soak"]
+fn both_readings_keep_every_invariant_in_containers() {
+    use packing_core::ContainerKind;
+    use shake_sim::deposit_in;
+    let mixture = Sizes {
+        distribution: Distribution::Discrete {
+            diameters: vec![1.0, 1.5],
+            fractions: vec![0.5, 0.5],
+            by: By::Volume,
+        },
+        intruders: vec![],
+    };
+    let tube = ContainerKind::Tube {
+        diameter: 7.0,
+        sides: 48,
+    };
+    let beds = [
+        ("box", ContainerKind::Box { width: 6.0 }, Sizes::default()),
+        ("tube", tube, Sizes::default()),
+        (
+            "hopper",
+            ContainerKind::Hopper {
+                diameter: 5.0,
+                sides: 24,
+                angle: 30.0,
+                height: 4.0,
+            },
+            Sizes::default(),
+        ),
+        ("tube 1:1.5", tube, mixture),
+    ];
+    let mut failures = Vec::new();
+    let mut cycles_run = 0;
+    for (name, kind, sizes) in &beds {
+        for rule in [StabilizationRule::Passes, StabilizationRule::Queue] {
+            for eps in [0.05, 0.5, 2.0] {
+                for (lateral, monte_carlo) in
+                    [(true, true), (false, true), (true, false), (false, false)]
+                {
+                    for seed in [31, 32] {
+                        let params = DepositParams {
+                            n: 400,
+                            box_length: 8.0,
+                            seed,
+                        };
+                        let mut bed = Bed::new(deposit_in(&params, sizes, kind, |_| {}).unwrap());
+                        let mut cycle = ShakeCycle::new(&StageParams {
+                            eps,
+                            lateral,
+                            monte_carlo,
+                            stabilization: rule,
+                            ..StageParams::default()
+                        });
+                        for c in 1..=16 {
+                            cycles_run += 1;
+                            let at = format!(
+                                "{name} {rule:?} eps {eps} lateral {lateral} mc {monte_carlo} seed {seed} cycle {c}"
+                            );
+                            if let Err(e) = cycle.run(&mut bed, &mut cycle_stream(seed, c)) {
+                                failures.push(format!("{at}: {e}"));
+                                break;
+                            }
+                            let check = check_packing(&bed.packing);
+                            if !check.is_ok() {
+                                failures.push(format!(
+                                    "{at}: overlaps {:?}, unstable {:?}, outside {:?}",
+                                    &check.overlaps[..check.overlaps.len().min(3)],
+                                    &check.unstable[..check.unstable.len().min(3)],
+                                    &check.outside[..check.outside.len().min(3)]
+                                ));
+                                break;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    println!("{cycles_run} cycles, {} failures", failures.len());
+    assert!(
+        failures.is_empty(),
+        "{cycles_run} cycles:\n{}",
+        failures.join("\n")
+    );
+}
