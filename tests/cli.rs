@@ -751,7 +751,8 @@ fn analyze_uses_the_pairs_that_sparse_frames_store() {
     let of_sizes: Vec<&str> = analysis::PASSES
         .iter()
         .filter(|p| {
-            p.beds.skips(true, false).is_some() || matches!(p.frames, analysis::FrameNeed::EveryCycle)
+            p.beds.skips(true, false).is_some()
+                || matches!(p.frames, analysis::FrameNeed::EveryCycle)
         })
         .map(|p| p.name)
         .collect();

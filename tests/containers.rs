@@ -47,7 +47,10 @@ fn a_tube_run_is_verified_analyzed_and_plotted() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(d.join("tube.toml"), TUBE).unwrap();
-    ok(&powder(&["run", "tube.toml", "--out", "t", "--threads", "1"], d));
+    ok(&powder(
+        &["run", "tube.toml", "--out", "t", "--threads", "1"],
+        d,
+    ));
     let v = ok(&powder(&["verify", "t/frames.parquet"], d));
     assert!(v.contains("ok: 7 frames"), "{v}");
     let stored = store::read_frames(&d.join("t/frames.parquet")).unwrap();
@@ -67,7 +70,10 @@ fn a_tube_run_is_verified_analyzed_and_plotted() {
     }
     assert!(on_walls > 0, "no sphere rests on a wall");
     // The same bits on two threads.
-    ok(&powder(&["run", "tube.toml", "--out", "t2", "--threads", "2"], d));
+    ok(&powder(
+        &["run", "tube.toml", "--out", "t2", "--threads", "2"],
+        d,
+    ));
     for f in ["frames.parquet", "cycles.parquet"] {
         let (a, b) = (
             std::fs::read(d.join("t").join(f)).unwrap(),
@@ -76,9 +82,15 @@ fn a_tube_run_is_verified_analyzed_and_plotted() {
         assert!(a == b, "{f} differs between 1 and 2 threads");
     }
     let a = ok(&powder(&["analyze", "t"], d));
-    assert!(a.contains("holes         skipped: holes are computed in the periodic box"), "{a}");
+    assert!(
+        a.contains("holes         skipped: holes are computed in the periodic box"),
+        "{a}"
+    );
     for t in ["wall_contacts", "wall_profile", "volume", "coordination"] {
-        assert!(d.join(format!("t/analysis/{t}.parquet")).exists(), "{t}: {a}");
+        assert!(
+            d.join(format!("t/analysis/{t}.parquet")).exists(),
+            "{t}: {a}"
+        );
     }
     assert!(!d.join("t/analysis/holes.parquet").exists());
     // The first shells hold the layer against the wall: denser than the
@@ -96,7 +108,12 @@ fn a_tube_run_is_verified_analyzed_and_plotted() {
             .collect();
         v.iter().sum::<f64>() / v.len() as f64
     };
-    assert!(at(0.5) > 3.0 * at(0.8), "no layer at the wall: {} vs {}", at(0.5), at(0.8));
+    assert!(
+        at(0.5) > 3.0 * at(0.8),
+        "no layer at the wall: {} vs {}",
+        at(0.5),
+        at(0.8)
+    );
     let p = ok(&powder(&["plot", "t"], d));
     assert!(d.join("t/figures/wall_profile.svg").exists(), "{p}");
 }
@@ -107,7 +124,11 @@ fn a_tube_run_is_verified_analyzed_and_plotted() {
 fn an_initial_file_with_a_sphere_outside_the_container_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    std::fs::write(d.join("tube.toml"), TUBE.replace("cycles = 6", "cycles = 1")).unwrap();
+    std::fs::write(
+        d.join("tube.toml"),
+        TUBE.replace("cycles = 6", "cycles = 1"),
+    )
+    .unwrap();
     ok(&powder(&["run", "tube.toml", "--out", "t"], d));
     let st = store::read_frames(&d.join("t/frames.parquet")).unwrap();
     let (run, cycle, mut p) = st.frames.into_iter().next().unwrap();

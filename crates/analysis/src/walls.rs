@@ -105,7 +105,8 @@ pub fn wall_profile(p: &Packing, slab: Slab) -> Vec<Shell> {
     (0..shells)
         .map(|k| {
             let lo = k as f64 * SHELL;
-            let area = inner_area(kind, lo).unwrap_or(0.0) - inner_area(kind, lo + SHELL).unwrap_or(0.0);
+            let area =
+                inner_area(kind, lo).unwrap_or(0.0) - inner_area(kind, lo + SHELL).unwrap_or(0.0);
             let shell = area * height;
             Shell {
                 lo,
@@ -146,7 +147,13 @@ pub fn wall_contacts(p: &Packing, slab: Slab) -> WallContacts {
             inside_sum += with_spheres;
         }
     }
-    let per = |sum: usize, count: usize| if count > 0 { sum as f64 / count as f64 } else { f64::NAN };
+    let per = |sum: usize, count: usize| {
+        if count > 0 {
+            sum as f64 / count as f64
+        } else {
+            f64::NAN
+        }
+    };
     WallContacts {
         spheres,
         sphere_contacts: per(sphere_sum, spheres),
@@ -181,7 +188,11 @@ mod tests {
         // The spheres' whole volume, summed over the shells' volumes.
         let total: f64 = prof
             .iter()
-            .map(|s| s.phi * (inner_area(p.container.kind(), s.lo).unwrap() - inner_area(p.container.kind(), s.lo + SHELL).unwrap()))
+            .map(|s| {
+                s.phi
+                    * (inner_area(p.container.kind(), s.lo).unwrap()
+                        - inner_area(p.container.kind(), s.lo + SHELL).unwrap())
+            })
             .sum();
         assert!((total - 4.0 * PI / 6.0).abs() < 1e-9, "{total}");
         assert!(prof[25].phi == 0.0 && prof[5].phi > 0.0);

@@ -127,9 +127,7 @@ pub enum ContainerError {
     #[error("sides = {0} is above the limit of {max} faces", max = Container::MAX_SIDES)]
     TooManySides(u32),
     /// A box too small for the container and its margins.
-    #[error(
-        "the box's period {period} is below the {least} the container and its margins need"
-    )]
+    #[error("the box's period {period} is below the {least} the container and its margins need")]
     Period {
         /// The period given.
         period: f64,
@@ -207,7 +205,11 @@ impl Container {
     /// [`Container::period`] with the margin [`Container::MARGIN`].
     pub fn new(kind: ContainerKind, largest_diameter: f64) -> Result<Self, ContainerError> {
         let extent = Self::extent(kind, largest_diameter)?;
-        Self::in_period(kind, Self::period_for(extent, largest_diameter), largest_diameter)
+        Self::in_period(
+            kind,
+            Self::period_for(extent, largest_diameter),
+            largest_diameter,
+        )
     }
 
     /// The container of `kind` centred in a box of period `period` (at

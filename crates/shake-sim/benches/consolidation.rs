@@ -247,6 +247,80 @@ fn bench_sizes(c: &mut Criterion) {
     g.finish();
 }
 
+/// The tube of pipelines/tube.toml (2000 unit spheres, D = 9, 48 faces)
+/// against the periodic bed of its cross-section (issue #31): Monte Carlo
+/// trials per second after a dilation, and a whole shake cycle at the
+/// shipped setting.
+fn bench_tube(c: &mut Criterion) {
+    let tube = packing_core::ContainerKind::Tube {
+        diameter: 9.0,
+        sides: 48,
+    };
+    let beds = [
+        ("tube_D9", tube),
+        ("periodic_L7.98", packing_core::ContainerKind::Periodic),
+    ];
+    let deposited = |kind: &packing_core::ContainerKind| {
+        let params = DepositParams {
+            n: 2000,
+            box_length: 7.9817,
+            seed: 1,
+        };
+        Bed::new(shake_sim::deposit_in(&params, &Sizes::default(), kind, |_| {}).unwrap())
+    };
+    let trials = 1_000_000u64;
+    let mut g = c.benchmark_group("shake_sim::tube_trials");
+    g.throughput(Throughput::Elements(trials));
+    g.sample_size(10);
+    for (name, kind) in &beds {
+        let mut bed = deposited(kind);
+        Dilation {
+            eps: 0.5,
+            lateral: true,
+        }
+        .apply(&mut bed, &mut cycle_stream(1, 1))
+        .unwrap();
+        g.bench_function(format!("n2000_{name}"), |b| {
+            consolidate_each_time(
+                b,
+                &bed,
+                Consolidation {
+                    d: 0.01,
+                    e: 1.1,
+                    batch: Some(trials),
+                    scheme: Scheme::Serial,
+                },
+            )
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("shake_sim::tube_cycle");
+    g.throughput(Throughput::Elements(2000));
+    g.sample_size(10);
+    let stage = StageParams {
+        eps: 0.5,
+        e: 1e-4,
+        batch: Some(20_000),
+        ..StageParams::default()
+    };
+    for (name, kind) in &beds {
+        let bed = deposited(kind);
+        g.bench_function(format!("n2000_{name}"), |b| {
+            b.iter_batched(
+                || bed.clone(),
+                |mut bed| {
+                    ShakeCycle::new(&stage)
+                        .run(&mut bed, &mut cycle_stream(1, 1))
+                        .unwrap();
+                    bed
+                },
+                BatchSize::LargeInput,
+            )
+        });
+    }
+    g.finish();
+}
+
 /// Times consolidation `c` of a fresh copy of `bed` each iteration.
 fn consolidate_each_time(b: &mut criterion::Bencher, bed: &Bed, mut c: Consolidation) {
     b.iter_batched(
@@ -259,5 +333,12 @@ fn consolidate_each_time(b: &mut criterion::Bencher, bed: &Bed, mut c: Consolida
     )
 }
 
-criterion_group!(benches, bench, bench_scale, bench_to_end, bench_sizes);
+criterion_group!(
+    benches,
+    bench,
+    bench_scale,
+    bench_to_end,
+    bench_sizes,
+    bench_tube
+);
 criterion_main!(benches);

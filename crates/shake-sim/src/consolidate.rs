@@ -20,6 +20,7 @@ pub use crate::neighbours::{SKIN, skin_for};
 use crate::phase::{ConsolidationReport, CycleError, Phase, PhaseKind, PhaseReport};
 use crate::rng::Stream;
 use crate::trial::{Trials, draw_trial};
+use crate::wall_lists::WallLists;
 use packing_core::geometry::Vec3;
 use rand::{Rng, RngExt};
 
@@ -235,10 +236,10 @@ struct Walk<const UNIT: bool> {
     radius: Vec<f64>,
     nb: Neighbours,
     floors: Floors,
-    /// The container's walls (empty in a periodic bed): a trial through one
-    /// is rejected. In a container nothing wraps, so unwrapped centres are
-    /// the walls' coordinates.
-    container: packing_core::Container,
+    /// The walls near each sphere, in a container (none in a periodic
+    /// bed): a trial through a wall is rejected. In a container nothing
+    /// wraps, so unwrapped centres are the walls' coordinates.
+    walls: Option<WallLists>,
     /// The sphere that rejected each sphere's last rejected trial (a list
     /// test), or [`NO_BLOCKER`]: tested first.
     blocker: Vec<u32>,
@@ -262,6 +263,11 @@ impl<const UNIT: bool> Walk<UNIT> {
         let nb = Neighbours::build(bed.packing.bbox, &upos, &radius, skin);
         let half_skin2 = 0.25 * skin * skin;
         let short_steps = 3.0 * d * d <= half_skin2;
+        let walls = WallLists::new(
+            &bed.packing.container,
+            &upos,
+            if UNIT { &[0.5] } else { &bed.packing.radius },
+        );
         Self {
             upos,
             radius,
@@ -270,7 +276,7 @@ impl<const UNIT: bool> Walk<UNIT> {
             // of trials (see `floor_due`).
             floors: Floors::new(n, d, short_steps),
             blocker: vec![NO_BLOCKER; n],
-            container: bed.packing.container.clone(),
+            walls,
             d,
             half_skin2,
             short_steps,
@@ -289,53 +295,57 @@ impl<const UNIT: bool> Walk<UNIT> {
         // The base first: a trial below it needs no neighbour work.
         let mut within_skin = true;
         let on_base = if UNIT { 0.5 } else { self.radius[i] };
+        let from = self.upos[i];
         let ok = r.z >= on_base
-            && (!self.container.is_walled() || self.container.admits(&r, on_base))
+            && self
+                .walls
+                .as_mut()
+                .is_none_or(|w| w.admits(i, &from, &r, on_base))
             && {
-            within_skin = (r - nb.reference(i)).norm_squared() <= self.half_skin2;
-            if !within_skin && self.short_steps {
-                // The list cannot vouch for this trial, but a list made
-                // where the sphere is can (moving a reference changes no
-                // decision). Cheaper than asking the grid: a sphere jammed
-                // at the edge of its skin would send every outward trial
-                // there (15 % of the phase at d = 0.01).
-                nb.refresh(i, self.upos[i]);
                 within_skin = (r - nb.reference(i)).norm_squared() <= self.half_skin2;
-            }
-            !if within_skin {
-                // The sphere that rejected this sphere's last trial first:
-                // near the end of a consolidation it is nearly always the
-                // one in the way again. An overlap with it is an overlap, so
-                // this orders the tests and decides nothing (where entries
-                // carry shifts, its image would have to be looked up: no hint).
-                // Only in the tail: before it the sphere in the way changes
-                // from trial to trial and the extra test costs more than it
-                // saves.
-                if !self.floors.tail() {
-                    nb.overlapped_listed::<UNIT>(i, &r, &self.upos).is_some()
-                } else {
-                    let hint = self.blocker[i];
-                    if hint != NO_BLOCKER
-                        && !nb.wide
-                        && nb.overlaps_nearest(
-                            &r,
-                            &self.upos[hint as usize],
-                            nb.sigma::<UNIT>(i, hint as usize),
-                        )
-                    {
-                        true
-                    } else {
-                        let found = nb.overlapped_listed::<UNIT>(i, &r, &self.upos);
-                        if let Some(j) = found {
-                            self.blocker[i] = j;
-                        }
-                        found.is_some()
-                    }
+                if !within_skin && self.short_steps {
+                    // The list cannot vouch for this trial, but a list made
+                    // where the sphere is can (moving a reference changes no
+                    // decision). Cheaper than asking the grid: a sphere jammed
+                    // at the edge of its skin would send every outward trial
+                    // there (15 % of the phase at d = 0.01).
+                    nb.refresh(i, self.upos[i]);
+                    within_skin = (r - nb.reference(i)).norm_squared() <= self.half_skin2;
                 }
-            } else {
-                nb.overlaps_any::<UNIT>(i, &r, &self.upos)
-            }
-        };
+                !if within_skin {
+                    // The sphere that rejected this sphere's last trial first:
+                    // near the end of a consolidation it is nearly always the
+                    // one in the way again. An overlap with it is an overlap, so
+                    // this orders the tests and decides nothing (where entries
+                    // carry shifts, its image would have to be looked up: no hint).
+                    // Only in the tail: before it the sphere in the way changes
+                    // from trial to trial and the extra test costs more than it
+                    // saves.
+                    if !self.floors.tail() {
+                        nb.overlapped_listed::<UNIT>(i, &r, &self.upos).is_some()
+                    } else {
+                        let hint = self.blocker[i];
+                        if hint != NO_BLOCKER
+                            && !nb.wide
+                            && nb.overlaps_nearest(
+                                &r,
+                                &self.upos[hint as usize],
+                                nb.sigma::<UNIT>(i, hint as usize),
+                            )
+                        {
+                            true
+                        } else {
+                            let found = nb.overlapped_listed::<UNIT>(i, &r, &self.upos);
+                            if let Some(j) = found {
+                                self.blocker[i] = j;
+                            }
+                            found.is_some()
+                        }
+                    }
+                } else {
+                    nb.overlaps_any::<UNIT>(i, &r, &self.upos)
+                }
+            };
         observe(Trial {
             index: t,
             sphere: i as u32,
@@ -348,6 +358,9 @@ impl<const UNIT: bool> Walk<UNIT> {
                 self.floor_due(i);
             }
             return false;
+        }
+        if let Some(w) = &mut self.walls {
+            w.moved(i, (r - from).norm());
         }
         self.upos[i] = r;
         // The move can open room for the sphere, and for the spheres whose

@@ -4,8 +4,8 @@
 
 use crate::rng;
 use crate::sizes::{Place, SizeError, Sizes, radius_of};
-use packing_core::geometry::Vec3;
 use packing_core::container::ContainerError;
+use packing_core::geometry::Vec3;
 use packing_core::{
     BoxError, CellGrid, Container, ContainerKind, Packing, PeriodicBox, SettleError, Settler,
     Support,

@@ -24,6 +24,7 @@ pub mod schedule;
 pub mod sizes;
 pub mod stabilize;
 mod trial;
+mod wall_lists;
 
 pub use bed::Bed;
 pub use cycle::{CycleReport, ShakeCycle, StageParams};

@@ -27,11 +27,16 @@ pub const WALLS: Pass = Pass {
 /// `wall_contacts` (per frame: the bulk spheres' sphere and wall contacts)
 /// and `wall_profile` (per frame and shell: phi and the centres' density
 /// against the distance from the wall).
-fn walls(frames: Frames, from_cycle: u64, progress: &dyn Progress) -> Result<PassOutput, PassError> {
-    let rows: Vec<(u64, WallContacts, Vec<Shell>)> = per_frame("walls", frames, progress, |c, p| {
-        let slab = crate::slab::Slab::bulk(p, crate::BULK_MARGIN)?;
-        Ok::<_, crate::SlabError>((c, wall_contacts(p, slab), wall_profile(p, slab)))
-    })?;
+fn walls(
+    frames: Frames,
+    from_cycle: u64,
+    progress: &dyn Progress,
+) -> Result<PassOutput, PassError> {
+    let rows: Vec<(u64, WallContacts, Vec<Shell>)> =
+        per_frame("walls", frames, progress, |c, p| {
+            let slab = crate::slab::Slab::bulk(p, crate::BULK_MARGIN)?;
+            Ok::<_, crate::SlabError>((c, wall_contacts(p, slab), wall_profile(p, slab)))
+        })?;
     let col = |f: fn(&WallContacts) -> f64| Column::F64(rows.iter().map(|r| f(&r.1)).collect());
     let main = Table::new(
         "wall_contacts",
@@ -44,7 +49,10 @@ fn walls(frames: Frames, from_cycle: u64, progress: &dyn Progress) -> Result<Pas
             ("sphere_contacts", col(|w| w.sphere_contacts)),
             ("wall_contacts", col(|w| w.wall_contacts)),
             ("at_wall", col(|w| w.at_wall)),
-            ("sphere_contacts_at_wall", col(|w| w.sphere_contacts_at_wall)),
+            (
+                "sphere_contacts_at_wall",
+                col(|w| w.sphere_contacts_at_wall),
+            ),
             ("sphere_contacts_inside", col(|w| w.sphere_contacts_inside)),
         ],
     );

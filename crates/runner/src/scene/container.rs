@@ -98,7 +98,12 @@ pub(super) fn spec_of(raw: &Option<RawContainer>) -> Result<ContainerSpec, Strin
     let sides = match c.sides {
         None => DEFAULT_SIDES,
         Some(s) if (0..=u32::MAX as i64).contains(&s) => s as u32,
-        Some(s) => return Err(format!("{} = {s}: must be a whole number >= 3", key("sides"))),
+        Some(s) => {
+            return Err(format!(
+                "{} = {s}: must be a whole number >= 3",
+                key("sides")
+            ));
+        }
     };
     match c.kind.as_str() {
         "periodic" => {

@@ -42,9 +42,9 @@ mod raw;
 mod rules;
 mod sizes;
 
+pub use container::ContainerSpec;
 pub use raw::accepted_keys;
 pub use rules::{MAX_BATCH_SWEEPS, MIN_STEP};
-pub use container::ContainerSpec;
 pub use sizes::{DistributionSpec, IntruderSpec, SizeSpec};
 
 use anyhow::{Result, anyhow, bail};
@@ -256,10 +256,10 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
     let container = container::spec_of(&s.container).map_err(|e| anyhow!("{f}: {e}"))?;
     // A container sets its own box: its width with a margin on each side.
     let box_length = match (container.is_periodic(), s.box_length) {
-        (true, Some(l)) => {
-            rules::box_length(l).map_err(|w| refused("system.box", &l, w))?
+        (true, Some(l)) => rules::box_length(l).map_err(|w| refused("system.box", &l, w))?,
+        (true, None) => {
+            bail!("{f}: system.box is required: the repeat length L of the periodic bed")
         }
-        (true, None) => bail!("{f}: system.box is required: the repeat length L of the periodic bed"),
         (false, Some(l)) => bail!(
             "{f}: system.box = {l}: a container sets its own periodic box (its width and a margin); leave system.box out"
         ),

@@ -346,9 +346,15 @@ fn hostile_containers_are_refused_naming_the_key() {
         ))
     };
     let narrow = with("kind = \"tube\"\ndiameter = 1.5\n");
-    assert!(narrow.contains("system.container.diameter = 1.5 is too narrow"), "{narrow}");
+    assert!(
+        narrow.contains("system.container.diameter = 1.5 is too narrow"),
+        "{narrow}"
+    );
     let sides = with("kind = \"tube\"\ndiameter = 9\nsides = 2\n");
-    assert!(sides.contains("system.container.sides = 2 must be at least 3"), "{sides}");
+    assert!(
+        sides.contains("system.container.sides = 2 must be at least 3"),
+        "{sides}"
+    );
     for angle in ["0", "90", "-3"] {
         let a = with(&format!(
             "kind = \"hopper\"\ndiameter = 6\nangle = {angle}\nheight = 4\n"
@@ -356,20 +362,40 @@ fn hostile_containers_are_refused_naming_the_key() {
         assert!(a.contains("system.container.angle ="), "{a}");
     }
     let small = with("kind = \"box\"\nwidth = 0.5\n");
-    assert!(small.contains("system.container.width = 0.5 is smaller than the largest sphere"), "{small}");
+    assert!(
+        small.contains("system.container.width = 0.5 is smaller than the largest sphere"),
+        "{small}"
+    );
     let unknown = with("kind = \"cone\"\n");
-    assert!(unknown.contains("system.container.kind = \"cone\""), "{unknown}");
+    assert!(
+        unknown.contains("system.container.kind = \"cone\""),
+        "{unknown}"
+    );
     let misplaced = with("kind = \"box\"\nwidth = 6\nangle = 30\n");
-    assert!(misplaced.contains("system.container.angle does not apply"), "{misplaced}");
+    assert!(
+        misplaced.contains("system.container.angle does not apply"),
+        "{misplaced}"
+    );
     let missing = with("kind = \"hopper\"\ndiameter = 6\nangle = 30\n");
-    assert!(missing.contains("system.container.height is required"), "{missing}");
+    assert!(
+        missing.contains("system.container.height is required"),
+        "{missing}"
+    );
     let boxed = err(&TUBE.replace("n = 100\n", "n = 100\nbox = 8\n"));
-    assert!(boxed.contains("system.box = 8: a container sets its own"), "{boxed}");
+    assert!(
+        boxed.contains("system.box = 8: a container sets its own"),
+        "{boxed}"
+    );
     let mc = err(&format!("{TUBE}mc = \"checkerboard\"\n"));
-    assert!(mc.contains("stage[0].mc") && mc.contains("knows no walls"), "{mc}");
+    assert!(
+        mc.contains("stage[0].mc") && mc.contains("knows no walls"),
+        "{mc}"
+    );
     let no_box = err("[system]\nn = 100\n[[stage]]\neps = 0.5\ncycles = 3\n");
     assert!(no_box.contains("system.box is required"), "{no_box}");
-    for e in [narrow, sides, small, unknown, misplaced, missing, boxed, mc, no_box] {
+    for e in [
+        narrow, sides, small, unknown, misplaced, missing, boxed, mc, no_box,
+    ] {
         assert!(!e.contains('\n'), "{e}");
     }
 }

@@ -251,7 +251,11 @@ fn frame_container(
         return Ok(packing_core::Container::periodic());
     };
     let spec: crate::scene::ContainerSpec = serde_json::from_str(raw).map_err(|e| {
-        anyhow!("{f}: metadata field {} = {raw:?}: {}", keys::CONTAINER, one_line(e))
+        anyhow!(
+            "{f}: metadata field {} = {raw:?}: {}",
+            keys::CONTAINER,
+            one_line(e)
+        )
     })?;
     // Before the frames are read, the smallest sphere the keys admit.
     let largest = largest.unwrap_or(f64::MIN_POSITIVE);

@@ -182,12 +182,18 @@ fn plan_of(op: &Opened, pass: &Pass, force: bool) -> Result<(Key, PassPlan)> {
         FrameNeed::Any | FrameNeed::EveryCycle => None,
     };
     let plan = match stale_reason(&op.ctx.dir, pass, &key) {
-        _ if pass.beds.skips(op.ctx.unit_spheres, op.ctx.walled).is_some() => PassPlan::Skipped(
-            pass.beds
-                .skips(op.ctx.unit_spheres, op.ctx.walled)
-                .unwrap_or_default()
-                .into(),
-        ),
+        _ if pass
+            .beds
+            .skips(op.ctx.unit_spheres, op.ctx.walled)
+            .is_some() =>
+        {
+            PassPlan::Skipped(
+                pass.beds
+                    .skips(op.ctx.unit_spheres, op.ctx.walled)
+                    .unwrap_or_default()
+                    .into(),
+            )
+        }
         None if !force => PassPlan::UpToDate,
         _ if sparse && matches!(pass.frames, FrameNeed::EveryCycle) => PassPlan::Skipped(format!(
             "it follows bridges from each cycle to the next, which needs every cycle stored ({})",

@@ -12,12 +12,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod bridge_figures;
-mod wall_figures;
 pub mod figure;
 pub mod run_figures;
 mod size_figures;
 pub mod sweep_figures;
 mod ticks;
+mod wall_figures;
 
 pub use figure::{Figure, Format};
 

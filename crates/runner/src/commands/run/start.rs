@@ -204,11 +204,16 @@ pub(super) fn initial_packing(scene: &Scene, show_progress: bool) -> Result<Pack
                 seed: scene.seed,
             };
             let mut bar = show_progress.then(|| Progress::new("deposit", scene.n as u64));
-            let p = deposit_in(&params, &scene.sizes.sizes(), &scene.container.kind(), |k| {
-                if let Some(b) = &mut bar {
-                    b.update(k as u64, None)
-                }
-            })
+            let p = deposit_in(
+                &params,
+                &scene.sizes.sizes(),
+                &scene.container.kind(),
+                |k| {
+                    if let Some(b) = &mut bar {
+                        b.update(k as u64, None)
+                    }
+                },
+            )
             .context("initial deposit failed")?;
             if let Some(b) = bar {
                 b.finish();

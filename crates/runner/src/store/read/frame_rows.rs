@@ -209,8 +209,11 @@ impl<'a> FrameColumns<'a> {
                 );
             }
             if t[2] >= WALL_SUPPORT {
-                let spheres: Vec<SphereId> =
-                    t.iter().filter(|&&k| k < WALL_SUPPORT).map(|&k| SphereId(k)).collect();
+                let spheres: Vec<SphereId> = t
+                    .iter()
+                    .filter(|&&k| k < WALL_SUPPORT)
+                    .map(|&k| SphereId(k))
+                    .collect();
                 let ws: Vec<u16> = t
                     .iter()
                     .filter(|&&k| k >= WALL_SUPPORT)
