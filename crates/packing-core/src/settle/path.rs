@@ -209,6 +209,12 @@ impl Path {
                 let t0 = m.sin0.atan2(m.cos0);
                 let mut best = f64::INFINITY;
                 for (k, w) in all.iter().enumerate() {
+                    // Every point of the arc is within sigma of the centre:
+                    // a wall further than that from it is never met (the
+                    // one test most walls of a container take).
+                    if w.gap(&m.centre, m.base) > m.sigma {
+                        continue;
+                    }
                     // gap = n.c - offset - r + sigma (A sin t + B cos t), zero
                     // where R cos(t - alpha) = K, falling through it at
                     // t = alpha + beta.
@@ -230,8 +236,12 @@ impl Path {
                 let mut best = f64::INFINITY;
                 for (k, w) in all.iter().enumerate() {
                     // gap = G + rho R cos(phi - beta), falling through zero
-                    // (in the sense travelled) at phi = beta + sense gamma.
+                    // (in the sense travelled) at phi = beta + sense gamma;
+                    // never zero where G > rho (R <= 1), as for most walls.
                     let g = w.normal.dot(&c.centre) - w.offset - c.base;
+                    if g > c.radius {
+                        continue;
+                    }
                     let (a, b) = (w.normal.dot(&c.to_lowest), w.normal.dot(&c.across));
                     let amp = a.hypot(b);
                     if amp <= 0.0 || g.abs() > c.radius * amp {
