@@ -226,7 +226,7 @@ impl Container {
         if kind == ContainerKind::Periodic {
             return Ok(Self::periodic());
         }
-        if !(period >= least) {
+        if period.is_nan() || period < least {
             return Err(ContainerError::Period { period, least });
         }
         let c = 0.5 * period;
@@ -633,7 +633,6 @@ mod tests {
         assert_eq!(c.walls().len(), 4);
         assert_eq!(c.period(), 16.0);
         assert_eq!((c.period() * 64.0).fract(), 0.0);
-        let mid = Vec3::new(5.0, 5.0, 3.0);
         let mid = Vec3::new(8.0, 8.0, 3.0);
         assert!((c.min_gap(&mid, 0.5) - 2.5).abs() < 1e-12);
         // The walls at x = 5 and 11 (the box centred in the period 16).

@@ -44,8 +44,8 @@ impl WallLists {
             count: vec![0; n],
             travel: vec![0.0; n],
         };
-        for i in 0..n {
-            lists.make(i, &pos[i], radius_of(radius, i));
+        for (i, at) in pos.iter().enumerate() {
+            lists.make(i, at, radius_of(radius, i));
         }
         Some(lists)
     }

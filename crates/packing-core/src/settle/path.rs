@@ -140,30 +140,28 @@ impl Path {
             radius,
             limit: f64::INFINITY,
         });
+        // Down a wall, or along the edge of two: a fall where the walls are
+        // vertical (the direction is then -e_z exactly), else a line.
+        let slide = || {
+            if dir.x == 0.0 && dir.y == 0.0 {
+                fall
+            } else {
+                Path::Line(Line {
+                    start: *p,
+                    dir: dir.normalize(),
+                    radius,
+                    limit: f64::INFINITY,
+                })
+            }
+        };
         match face {
             Face::Free => fall,
             Face::One(a) if a < ns => Path::Meridian(Meridian::new(p, radius, &contacts[a], dir)),
-            // Down a wall, or along the edge of two: a fall where the walls
-            // are vertical (the direction is then -e_z exactly), else a line.
-            Face::One(_) | Face::Two(_, _)
-                if matches!(face, Face::One(_))
-                    || matches!(face, Face::Two(a, b) if a >= ns && b >= ns) =>
-            {
-                if dir.x == 0.0 && dir.y == 0.0 {
-                    fall
-                } else {
-                    Path::Line(Line {
-                        start: *p,
-                        dir: dir.normalize(),
-                        radius,
-                        limit: f64::INFINITY,
-                    })
-                }
-            }
+            Face::One(_) => slide(),
             Face::Two(a, b) if a < ns && b < ns => {
                 Path::Circle(Circle::new(p, radius, &contacts[a], &contacts[b], dir))
             }
-            Face::Two(a, b) => {
+            Face::Two(a, b) if a < ns || b < ns => {
                 let (s, w) = if a < ns { (a, b) } else { (b, a) };
                 Path::Circle(Circle::about_wall(
                     p,
@@ -173,7 +171,7 @@ impl Path {
                     dir,
                 ))
             }
-            Face::One(_) => unreachable!("both kinds of one-contact face are matched above"),
+            Face::Two(_, _) => slide(),
         }
     }
 
