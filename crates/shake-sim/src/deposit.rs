@@ -120,9 +120,32 @@ pub fn deposit_sized(
     packing.pos.reserve(params.n + intruders.len());
     let l = bbox.length();
     let mut bed = (packing, grid, Settler::new(), rng::stream(params.seed, 0));
-    for &(x, y, r, place) in &intruders {
+    let pick = |bed: &mut Dropping, _: f64| {
+        let x = l * rng::uniform(&mut bed.3);
+        let y = l * rng::uniform(&mut bed.3);
+        (x, y)
+    };
+    drop_all(&mut bed, &drawn, &intruders, pick, &mut progress)?;
+    progress(params.n);
+    Ok(bed.0)
+}
+
+/// A deposit under way: the packing, its grid, the kernel and the stream.
+type Dropping = (Packing, CellGrid, Settler, rng::Stream);
+
+/// Drops the intruders on the base, then the drawn spheres in their order,
+/// each at the (x, y) `pick` draws for its radius, and the intruders at a
+/// height once the highest centre has reached it (or on top at the end).
+fn drop_all(
+    bed: &mut Dropping,
+    drawn: &[f64],
+    intruders: &[(f64, f64, f64, Place)],
+    mut pick: impl FnMut(&mut Dropping, f64) -> (f64, f64),
+    progress: &mut impl FnMut(usize),
+) -> Result<(), SettleError> {
+    for &(x, y, r, place) in intruders {
         if place == Place::Base {
-            drop_sized(&mut bed, x, y, r, Some(r))?;
+            drop_sized(bed, x, y, r, Some(r))?;
         }
     }
     let mut waiting: Vec<(f64, f64, f64, f64)> = intruders
@@ -137,29 +160,27 @@ pub fn deposit_sized(
             if bed.0.max_height() < h {
                 break;
             }
-            drop_sized(&mut bed, x, y, ri, None)?;
+            drop_sized(bed, x, y, ri, None)?;
             waiting.remove(0);
         }
-        let x = l * rng::uniform(&mut bed.3);
-        let y = l * rng::uniform(&mut bed.3);
-        drop_sized(&mut bed, x, y, r, None)?;
+        let (x, y) = pick(bed, r);
+        drop_sized(bed, x, y, r, None)?;
         if (k + 1) % 1024 == 0 {
             progress(k + 1);
         }
     }
     // An intruder higher than the bed grew: dropped on top.
     for (x, y, ri, _) in waiting {
-        drop_sized(&mut bed, x, y, ri, None)?;
+        drop_sized(bed, x, y, ri, None)?;
     }
-    progress(params.n);
-    Ok(bed.0)
+    Ok(())
 }
 
 /// Drops a sphere of radius `r` at `(x, y)`, from height `z` or (None) from
 /// above everything it could touch with half a diameter to spare, and
 /// settles it with the deposit's stream as the tie-break source.
 fn drop_sized(
-    (packing, grid, settler, rng): &mut (Packing, CellGrid, Settler, rng::Stream),
+    (packing, grid, settler, rng): &mut Dropping,
     x: f64,
     y: f64,
     r: f64,
@@ -224,42 +245,15 @@ pub fn deposit_in(
     let grid = CellGrid::for_radii(bbox, radii);
     packing.pos.reserve(params.n);
     let mut bed = (packing, grid, Settler::new(), rng::stream(params.seed, 0));
-    for &(x, y, r, place) in &intruders {
-        if place == Place::Base {
-            drop_sized(&mut bed, x, y, r, Some(r))?;
+    let pick = |bed: &mut Dropping, r: f64| loop {
+        let x = l * rng::uniform(&mut bed.3);
+        let y = l * rng::uniform(&mut bed.3);
+        let z = drop_height(&bed.1, x, y, r);
+        if bed.0.container.admits(&Vec3::new(x, y, z), r) {
+            break (x, y);
         }
-    }
-    let mut waiting: Vec<(f64, f64, f64, f64)> = intruders
-        .iter()
-        .filter_map(|&(x, y, r, place)| match place {
-            Place::Height(h) => Some((x, y, r, h)),
-            Place::Base => None,
-        })
-        .collect();
-    for (k, &r) in drawn.iter().enumerate() {
-        while let Some(&(x, y, ri, h)) = waiting.first() {
-            if bed.0.max_height() < h {
-                break;
-            }
-            drop_sized(&mut bed, x, y, ri, None)?;
-            waiting.remove(0);
-        }
-        let (x, y) = loop {
-            let x = l * rng::uniform(&mut bed.3);
-            let y = l * rng::uniform(&mut bed.3);
-            let z = drop_height(&bed.1, x, y, r);
-            if bed.0.container.admits(&Vec3::new(x, y, z), r) {
-                break (x, y);
-            }
-        };
-        drop_sized(&mut bed, x, y, r, None)?;
-        if (k + 1) % 1024 == 0 {
-            progress(k + 1);
-        }
-    }
-    for (x, y, ri, _) in waiting {
-        drop_sized(&mut bed, x, y, ri, None)?;
-    }
+    };
+    drop_all(&mut bed, &drawn, &intruders, pick, &mut progress)?;
     progress(params.n);
     Ok(bed.0)
 }

@@ -366,7 +366,7 @@ impl Circle {
         // The circle's centre lies on the axis at `along` from a: halfway
         // for equal contact distances (for unit spheres the arithmetic of the
         // unit circle), else where the two spheres of radii sa and sb meet.
-        let (mut centre, mut radius, along) = if sa == sb {
+        let (centre, radius, along) = if sa == sb {
             (
                 (centre_a + centre_b) * 0.5,
                 (sa * sa - 0.25 * dist * dist).max(0.0).sqrt(),
@@ -380,6 +380,38 @@ impl Circle {
                 along,
             )
         };
+        let mut circle = Circle::through(p, sphere_radius, centre, radius, axis, dir);
+        let (radius, tilt) = (circle.radius, circle.tilt);
+        // One reaction vanishes where cos(phi) = -kappa (see `natural_end`):
+        // kappa = rho |a_z| / (x tilt), x the distance along the axis from
+        // the lower contact to the circle's centre. Where x <= 0 (a large
+        // sphere rolling on a small and a large one) the higher reaction
+        // grows towards the lowest point and never vanishes on the way.
+        circle.kappa = if sa == sb {
+            2.0 * axis.z.abs() * radius / (dist * tilt)
+        } else {
+            let from_lower = if axis.z > 0.0 { along } else { dist - along };
+            if from_lower > 0.0 {
+                axis.z.abs() * radius / (from_lower * tilt)
+            } else {
+                f64::INFINITY
+            }
+        };
+        circle
+    }
+
+    /// The circle about the unit `axis` through `centre` of radius
+    /// `radius`, from `p` in the sense of `dir`, or, where `p` lies off it
+    /// by more than the contact tolerance, the circle through `p` about the
+    /// same axis (see [`Circle::new`]); `kappa` 0 for the caller to set.
+    fn through(
+        p: &Vec3,
+        sphere_radius: f64,
+        mut centre: Vec3,
+        mut radius: f64,
+        axis: Vec3,
+        dir: &Vec3,
+    ) -> Circle {
         let tilt = (1.0 - axis.z * axis.z).max(0.0).sqrt();
         let to_lowest = (Vec3::new(0.0, 0.0, -1.0) + axis * axis.z) / tilt;
         let across = axis.cross(&to_lowest);
@@ -392,8 +424,9 @@ impl Circle {
         // CONTACT_TOL / radius (1.6e-8 at radius 0.005: cycle 12 of a deep
         // bed, tests/issue_rest_inside_a_support.rs). The segment would then
         // start with a jump onto the circle, past a sphere it should have
-        // met. When that jump exceeds the contact tolerance, the roll follows the circle through p about the same
-        // axis instead: it keeps both contacts at the distances they have.
+        // met. When that jump exceeds the contact tolerance, the roll
+        // follows the circle through p about the same axis instead: it
+        // keeps both contacts at the distances they have.
         let axial = w0.dot(&axis);
         let wr = (wc * wc + ws * ws).sqrt();
         if axial.hypot(wr - radius) > CONTACT_TOL {
@@ -413,21 +446,6 @@ impl Circle {
         // the sign below does not need.
         let tangent = across * wc - to_lowest * ws;
         let sense = if dir.dot(&tangent) >= 0.0 { 1.0 } else { -1.0 };
-        // One reaction vanishes where cos(phi) = -kappa (see `natural_end`):
-        // kappa = rho |a_z| / (x tilt), x the distance along the axis from
-        // the lower contact to the circle's centre. Where x <= 0 (a large
-        // sphere rolling on a small and a large one) the higher reaction
-        // grows towards the lowest point and never vanishes on the way.
-        let kappa = if sa == sb {
-            2.0 * axis.z.abs() * radius / (dist * tilt)
-        } else {
-            let from_lower = if axis.z > 0.0 { along } else { dist - along };
-            if from_lower > 0.0 {
-                axis.z.abs() * radius / (from_lower * tilt)
-            } else {
-                f64::INFINITY
-            }
-        };
         Circle {
             centre,
             radius,
@@ -438,7 +456,7 @@ impl Circle {
             start,
             sense,
             tilt,
-            kappa,
+            kappa: 0.0,
             limit: f64::INFINITY,
         }
     }
@@ -462,50 +480,13 @@ impl Circle {
     ) -> Circle {
         let n = wall.normal;
         let d0 = wall.offset + sphere_radius - n.dot(&a.centre);
-        let mut centre = a.centre + n * d0;
-        let mut radius = ((a.sigma - d0) * (a.sigma + d0)).max(0.0).sqrt();
-        let tilt = (1.0 - n.z * n.z).max(0.0).sqrt();
-        let to_lowest = (Vec3::new(0.0, 0.0, -1.0) + n * n.z) / tilt;
-        let across = n.cross(&to_lowest);
-        let mut w0 = p - centre;
-        let (mut wc, mut ws) = (w0.dot(&to_lowest), w0.dot(&across));
-        // As for two spheres: where the start lies off the circle by more
-        // than the contact tolerance, follow the circle through it.
-        let axial = w0.dot(&n);
-        let wr = (wc * wc + ws * ws).sqrt();
-        if axial.hypot(wr - radius) > CONTACT_TOL {
-            centre += n * axial;
-            radius = wr;
-            w0 = p - centre;
-            (wc, ws) = (w0.dot(&to_lowest), w0.dot(&across));
+        let centre = a.centre + n * d0;
+        let radius = ((a.sigma - d0) * (a.sigma + d0)).max(0.0).sqrt();
+        let mut circle = Circle::through(p, sphere_radius, centre, radius, n, dir);
+        if d0 < 0.0 && n.z < 0.0 {
+            circle.kappa = (-n.z * circle.radius / (circle.tilt * -d0)).max(0.0);
         }
-        let phi0 = ws.atan2(wc);
-        let wr = (wc * wc + ws * ws).sqrt();
-        let start = if wr > 0.0 {
-            (wc / wr, ws / wr)
-        } else {
-            (1.0, 0.0)
-        };
-        let tangent = across * wc - to_lowest * ws;
-        let sense = if dir.dot(&tangent) >= 0.0 { 1.0 } else { -1.0 };
-        let kappa = if d0 < 0.0 && n.z < 0.0 {
-            (-n.z * radius / (tilt * -d0)).max(0.0)
-        } else {
-            0.0
-        };
-        Circle {
-            centre,
-            radius,
-            base: sphere_radius,
-            to_lowest,
-            across,
-            phi0,
-            start,
-            sense,
-            tilt,
-            kappa,
-            limit: f64::INFINITY,
-        }
+        circle
     }
 
     /// The length at which the roll ends without meeting a new sphere: its
