@@ -10,7 +10,9 @@
 //! area is exact. A sphere's volume in a shell is its slab-cut volume
 //! along the nearest wall's normal (exact against one flat wall; near a
 //! box's corners or a polygon's edges, where two walls are nearly as
-//! close, an approximation). Spheres are taken whole where their centres
+//! close, an approximation, which is why the profile stops a diameter short
+//! of the middle, where the shells curve as tightly as a sphere). Spheres
+//! are taken whole where their centres
 //! lie in the bulk slab, as the layering is horizontal and the slab tall.
 //! A hopper's walls are not vertical: its shells are not prisms, and it
 //! has no profile.
@@ -73,7 +75,8 @@ fn wall_distance(p: &Packing, i: usize) -> f64 {
 }
 
 /// The volume fraction against the distance from the nearest wall, in
-/// shells of [`SHELL`] from the wall to the container's middle, over the
+/// shells of [`SHELL`] from the wall to a diameter short of the container's
+/// middle, over the
 /// spheres whose centres lie in `slab`. Empty for a periodic bed or a
 /// hopper.
 pub fn wall_profile(p: &Packing, slab: Slab) -> Vec<Shell> {
@@ -83,7 +86,9 @@ pub fn wall_profile(p: &Packing, slab: Slab) -> Vec<Shell> {
         ContainerKind::Tube { diameter, .. } => diameter,
         ContainerKind::Periodic | ContainerKind::Hopper { .. } => return Vec::new(),
     };
-    let shells = (0.5 * across / SHELL).floor() as usize;
+    // Up to a diameter short of the middle: nearer the axis the shells curve
+    // as tightly as a sphere, and the slab cut stops being a fair share.
+    let shells = ((0.5 * across - 1.0) / SHELL).floor().max(0.0) as usize;
     let (mut volume, mut centres) = (vec![0.0; shells], vec![0usize; shells]);
     for i in 0..p.len() {
         if !slab.contains(p.pos[i].z) {
@@ -184,7 +189,7 @@ mod tests {
         }
         let slab = Slab { lo: 0.0, hi: 1.0 };
         let prof = wall_profile(&p, slab);
-        assert_eq!(prof.len(), 60);
+        assert_eq!(prof.len(), 40);
         // The spheres' whole volume, summed over the shells' volumes.
         let total: f64 = prof
             .iter()
