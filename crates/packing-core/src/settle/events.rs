@@ -8,31 +8,11 @@
 //! equation `A cos + B sin = C` are found and compared as sines and cosines;
 //! angles are used only on the rare arcs longer than [`SINES_ARC`].
 
-use super::path::{Circle, Fall, Line, Meridian, rem_tau};
+use super::path::{Circle, Fall, Line, Meridian, first_root};
 use super::scan::{Bands, Scan};
 use crate::geometry::{UNIT_SIGMA, Vec3, contact_range};
 use crate::tolerance::{ANGLE_WINDOW, SINES_ARC};
-use std::f64::consts::{PI, TAU};
-
-/// The first angle `x >= x0` congruent to `x_root` modulo 2 pi. For a contact
-/// touching at the start, roots within [`ANGLE_WINDOW`] of `x0` are its own
-/// (it is being left) and are skipped; for any other sphere a root that
-/// round-off put just before `x0` counts as `x0`.
-#[inline]
-pub(super) fn first_root(x_root: f64, x0: f64, in_contact: bool) -> f64 {
-    let d = rem_tau(x_root - x0);
-    if in_contact {
-        if !(ANGLE_WINDOW..=TAU - ANGLE_WINDOW).contains(&d) {
-            f64::INFINITY
-        } else {
-            x0 + d
-        }
-    } else if d > TAU - ANGLE_WINDOW {
-        x0
-    } else {
-        x0 + d
-    }
-}
+use std::f64::consts::PI;
 
 impl Fall {
     /// The position at the fall's first event: the first sphere below whose
@@ -452,41 +432,6 @@ impl Circle {
                 Vec3::new(m.x + reach_of_circle, m.y + reach_of_circle, p.z + reach),
             );
             scan.collect(m, rho, false, lo, hi);
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The shortcut gives the library's answer to the bit, on the edges
-    /// (signed zeros, +-TAU and their neighbours, tiny negatives) and on a
-    /// sweep over several turns.
-    #[test]
-    fn rem_tau_is_rem_euclid() {
-        let mut xs = vec![
-            0.0,
-            -0.0,
-            TAU,
-            -TAU,
-            f64::MIN_POSITIVE,
-            -f64::MIN_POSITIVE,
-            -1e-300,
-            1e300,
-            -1e300,
-        ];
-        for k in [-2.0, -1.0, 1.0, 2.0] {
-            let x: f64 = k * TAU;
-            xs.extend([x.next_up(), x.next_down()]);
-        }
-        xs.extend((-40_000..40_000).map(|i| i as f64 * 7.3e-4 + 1e-9));
-        for x in xs {
-            assert_eq!(
-                rem_tau(x).to_bits(),
-                x.rem_euclid(TAU).to_bits(),
-                "x = {x:e}"
-            );
         }
     }
 }

@@ -34,11 +34,17 @@
 //! **Supports.** A sphere at rest on more than three spheres keeps the triple
 //! chosen by [`stability::support_triple`] (largest smallest reaction).
 //!
+//! **Walls.** In a container a wall is a contact with a plane: a slide
+//! down a wall or along the edge of two (`Line`, or a `Fall` where they are
+//! vertical), a roll on a sphere and a wall (`Circle::about_wall`), and a
+//! rest on any three contacts among spheres, walls and the base.
+//!
 //! **Layout.** This module holds the settle loop (contacts, descent,
-//! escapes, rest); `path` the three kinds of segment (`Fall`, `Meridian`,
-//! `Circle`), `events` the event solver of each, `scan` the candidates a
-//! segment collects from the grid, and `rest` the projection of a resting
-//! centre onto its supports.
+//! escapes, rest); `path` the kinds of segment (`Fall`, `Line`, `Meridian`,
+//! `Circle`), `events` the event solver of each against spheres, `walls`
+//! where each meets a wall, `scan` the candidates a segment collects from
+//! the grid, and `rest` the projection of a resting centre onto its
+//! supports.
 
 use crate::container::{Wall, touches_wall};
 use crate::geometry::{UNIT_RADIUS, UNIT_SIGMA, Vec3, in_contact, on_base};
@@ -58,6 +64,7 @@ mod events;
 mod path;
 mod rest;
 mod scan;
+mod walls;
 
 /// The source of tie-breaking numbers: uniform in `[0, 1)`. The kernel asks
 /// only at degenerate equilibria, so it costs nothing in ordinary segments.

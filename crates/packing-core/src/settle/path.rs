@@ -7,7 +7,7 @@
 use crate::container::Wall;
 use crate::geometry::Vec3;
 use crate::stability::Face;
-use crate::tolerance::CONTACT_TOL;
+use crate::tolerance::{ANGLE_WINDOW, CONTACT_TOL};
 use std::f64::consts::{FRAC_PI_2, TAU};
 
 /// A sphere the moving one touches: its id, the centre of the touching
@@ -41,6 +41,26 @@ pub(super) fn rem_tau(x: f64) -> f64 {
         if x < 0.0 { x + TAU } else { x }
     } else {
         x.rem_euclid(TAU)
+    }
+}
+
+/// The first angle `x >= x0` congruent to `x_root` modulo 2 pi. For a contact
+/// touching at the start, roots within [`ANGLE_WINDOW`] of `x0` are its own
+/// (it is being left) and are skipped; for any other sphere a root that
+/// round-off put just before `x0` counts as `x0`.
+#[inline]
+pub(super) fn first_root(x_root: f64, x0: f64, in_contact: bool) -> f64 {
+    let d = rem_tau(x_root - x0);
+    if in_contact {
+        if !(ANGLE_WINDOW..=TAU - ANGLE_WINDOW).contains(&d) {
+            f64::INFINITY
+        } else {
+            x0 + d
+        }
+    } else if d > TAU - ANGLE_WINDOW {
+        x0
+    } else {
+        x0 + d
     }
 }
 
@@ -172,88 +192,6 @@ impl Path {
                 ))
             }
             Face::Two(_, _) => slide(),
-        }
-    }
-
-    /// Limits the path at the first wall of `all` it meets. `touching` are
-    /// the walls in contact at the start: along an arc, a root of one of
-    /// those within [`crate::tolerance::ANGLE_WINDOW`] of the start is its
-    /// own (the wall is being left); along a line such a wall is never met.
-    /// Kept walls are among them.
-    pub(super) fn limit_by_walls(&mut self, all: &[Wall], touching: &[WallContact]) {
-        if all.is_empty() {
-            return;
-        }
-        let touches = |k: usize| touching.iter().any(|w| w.index as usize == k);
-        match self {
-            Path::Fall(fall) => {
-                for (k, w) in all.iter().enumerate() {
-                    if w.normal.z > 0.0 && !touches(k) {
-                        let s = (w.gap(&fall.start, fall.radius) / w.normal.z).max(0.0);
-                        fall.limit = fall.limit.min(s);
-                    }
-                }
-            }
-            Path::Line(line) => {
-                for (k, w) in all.iter().enumerate() {
-                    let rate = w.normal.dot(&line.dir);
-                    if rate < 0.0 && !touches(k) {
-                        let s = (w.gap(&line.start, line.radius) / -rate).max(0.0);
-                        line.limit = line.limit.min(s);
-                    }
-                }
-            }
-            Path::Meridian(m) => {
-                let t0 = m.sin0.atan2(m.cos0);
-                let mut best = f64::INFINITY;
-                for (k, w) in all.iter().enumerate() {
-                    // Every point of the arc is within sigma of the centre:
-                    // a wall further than that from it is never met (the
-                    // one test most walls of a container take).
-                    if w.gap(&m.centre, m.base) > m.sigma {
-                        continue;
-                    }
-                    // gap = n.c - offset - r + sigma (A sin t + B cos t), zero
-                    // where R cos(t - alpha) = K, falling through it at
-                    // t = alpha + beta.
-                    let (a, b) = (w.normal.dot(&m.out), w.normal.z);
-                    let big_k = (w.offset + m.base - w.normal.dot(&m.centre)) / m.sigma;
-                    let amp = a.hypot(b);
-                    if amp <= 0.0 || big_k.abs() > amp {
-                        continue;
-                    }
-                    let root = a.atan2(b) + (big_k / amp).acos();
-                    let t = super::events::first_root(root, t0, touches(k));
-                    best = best.min(t);
-                }
-                if best < FRAC_PI_2 {
-                    m.wall = Some(best);
-                }
-            }
-            Path::Circle(c) => {
-                let mut best = f64::INFINITY;
-                for (k, w) in all.iter().enumerate() {
-                    // gap = G + rho R cos(phi - beta), falling through zero
-                    // (in the sense travelled) at phi = beta + sense gamma;
-                    // never zero where G > rho (R <= 1), as for most walls.
-                    let g = w.normal.dot(&c.centre) - w.offset - c.base;
-                    if g > c.radius {
-                        continue;
-                    }
-                    let (a, b) = (w.normal.dot(&c.to_lowest), w.normal.dot(&c.across));
-                    let amp = a.hypot(b);
-                    if amp <= 0.0 || g.abs() > c.radius * amp {
-                        continue;
-                    }
-                    let gamma = (-g / (c.radius * amp)).clamp(-1.0, 1.0).acos();
-                    let phi_root = b.atan2(a) + c.sense * gamma;
-                    let psi =
-                        super::events::first_root(c.sense * phi_root, c.sense * c.phi0, touches(k))
-                            - c.sense * c.phi0;
-                    best = best.min(psi * c.radius);
-                }
-                c.limit = c.limit.min(best);
-            }
         }
     }
 
@@ -592,5 +530,35 @@ mod tests {
         let c = Circle::new(&p, 0.5, &unit(0, a), &unit(1, b), &dir);
         assert_eq!(c.radius, 0.75f64.sqrt());
         assert_eq!(c.centre, Vec3::zeros());
+    }
+
+    /// The shortcut gives the library's answer to the bit, on the edges
+    /// (signed zeros, +-TAU and their neighbours, tiny negatives) and on a
+    /// sweep over several turns.
+    #[test]
+    fn rem_tau_is_rem_euclid() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            TAU,
+            -TAU,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            -1e-300,
+            1e300,
+            -1e300,
+        ];
+        for k in [-2.0, -1.0, 1.0, 2.0] {
+            let x: f64 = k * TAU;
+            xs.extend([x.next_up(), x.next_down()]);
+        }
+        xs.extend((-40_000..40_000).map(|i| i as f64 * 7.3e-4 + 1e-9));
+        for x in xs {
+            assert_eq!(
+                rem_tau(x).to_bits(),
+                x.rem_euclid(TAU).to_bits(),
+                "x = {x:e}"
+            );
+        }
     }
 }
