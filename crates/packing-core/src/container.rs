@@ -356,6 +356,13 @@ impl Container {
         self.solid.as_deref()
     }
 
+    /// The solid's side faces as parry3d triangles (none for the periodic
+    /// bed): what [`Container::boundary_distance`] measures from, and an
+    /// oracle's shapes.
+    pub fn side_faces(&self) -> &[Triangle] {
+        &self.sides
+    }
+
     /// The period of the box the container sits in (0 for the periodic bed,
     /// whose box the scene gives).
     pub fn period(&self) -> f64 {

@@ -208,3 +208,128 @@ fn a_sphere_slides_down_a_hopper_wall() {
     );
     assert!(out.segments >= 2, "fell, then slid: {out:?}");
 }
+
+fn v(p: Vec3) -> parry3d_f64::math::Vector {
+    parry3d_f64::math::Vector::new(p.x, p.y, p.z)
+}
+
+/// A fall inside a hopper ends where parry3d's linear cast of the ball
+/// first meets a side face (or on the base): the kernel's event against a
+/// slanted plane, solved analytically, against an independent shape cast.
+#[test]
+fn falls_meet_hopper_walls_where_parry_casts_say() {
+    use parry3d_f64::math::Pose;
+    use parry3d_f64::query::{ShapeCastOptions, cast_shapes};
+    use parry3d_f64::shape::Ball;
+    let mut rng = packing_core::test_util::lcg(5);
+    let mut on_walls = 0;
+    for _ in 0..300 {
+        let (mut p, mut g) = empty(hopper(), 1.0);
+        let [x0, y0] = p.container.origin();
+        let (a, s, z) = (
+            std::f64::consts::TAU * rng(),
+            3.3 * rng(),
+            1.0 + 2.5 * rng(),
+        );
+        let start = Vec3::new(x0 + s * a.cos(), y0 + s * a.sin(), z);
+        if !p.container.admits(&start, 0.5) {
+            continue;
+        }
+        let ball = Ball::new(0.5);
+        let toi = p
+            .container
+            .side_faces()
+            .iter()
+            .filter_map(|t| {
+                cast_shapes(
+                    &Pose::from_translation(v(start)),
+                    parry3d_f64::math::Vector::new(0.0, 0.0, -1.0),
+                    &ball,
+                    &Pose::IDENTITY,
+                    parry3d_f64::math::Vector::ZERO,
+                    t,
+                    ShapeCastOptions::with_max_time_of_impact(10.0),
+                )
+                .unwrap()
+                .map(|h| h.time_of_impact)
+            })
+            .fold(start.z - 0.5, f64::min);
+        let id = p.push(start, Support::None);
+        let mut s = Settler::new().with_trace();
+        let mut tie = || 0.5;
+        s.settle(&mut p, &mut g, id.index(), &mut tie).unwrap();
+        let kernel = start.z - s.trace()[0].z;
+        assert!(
+            (kernel - toi).abs() < 1e-7,
+            "fall from {start:?}: kernel {kernel}, parry {toi}"
+        );
+        on_walls += usize::from(toi < start.z - 0.5 - 1e-6);
+    }
+    assert!(on_walls > 50, "only {on_walls} falls met a wall");
+}
+
+/// A roll on a sphere beside a tube's wall ends where parry3d's nonlinear
+/// cast (a rotation about the sphere's centre) first meets a side face, or
+/// at the equator when no face is met before.
+#[test]
+fn rolls_towards_a_tube_wall_end_where_parry_casts_say() {
+    use parry3d_f64::math::Pose;
+    use parry3d_f64::query::{NonlinearRigidMotion, cast_shapes_nonlinear};
+    use parry3d_f64::shape::Ball;
+    let mut rng = packing_core::test_util::lcg(9);
+    let mut compared = 0;
+    for _ in 0..300 {
+        let (mut p, mut g) = empty(tube(6.0), 1.0);
+        let [x0, y0] = p.container.origin();
+        // Sphere a on the base, its gap to the wall in x (a face's middle
+        // lies on the +x axis) from 0.05 to 0.9; the drop just inside it.
+        let gap = 0.05 + 0.85 * rng();
+        let a = Vec3::new(x0 + 3.0 - 0.5 - gap, y0 + 0.4 * (rng() - 0.5), 0.5);
+        let below = p.push(a, Support::Base);
+        g.insert(below.0, &a, 0.5);
+        let off = 0.05 + 0.3 * rng();
+        let az = 0.6 * (rng() - 0.5);
+        let start = a + Vec3::new(off * az.cos(), off * az.sin(), 2.0);
+        if !p.container.admits(&start, 0.5) {
+            continue;
+        }
+        let id = p.push(start, Support::None);
+        let mut s = Settler::new().with_trace();
+        let mut tie = || 0.5;
+        s.settle(&mut p, &mut g, id.index(), &mut tie).unwrap();
+        let tr = s.trace();
+        let (q0, q1) = (tr[0], tr[1]);
+        if ((q0 - a).norm() - 1.0).abs() > 1e-12 || ((q1 - a).norm() - 1.0).abs() > 1e-12 {
+            continue; // the second segment was not a roll on a
+        }
+        let h = Vec3::new(q0.x - a.x, q0.y - a.y, 0.0).normalize();
+        let axis = Vec3::z().cross(&h);
+        let motion = NonlinearRigidMotion::new(
+            Pose::from_translation(v(q0)),
+            v(a - q0),
+            parry3d_f64::math::Vector::ZERO,
+            v(axis),
+        );
+        let th0 = (q0 - a).angle(&Vec3::z());
+        let end = std::f64::consts::FRAC_PI_2 - th0;
+        let ball = Ball::new(0.5);
+        let still = NonlinearRigidMotion::constant_position(Pose::IDENTITY);
+        let toi = p
+            .container
+            .side_faces()
+            .iter()
+            .filter_map(|t| {
+                cast_shapes_nonlinear(&motion, &ball, &still, t, 0.0, end, true)
+                    .unwrap()
+                    .map(|h| h.time_of_impact)
+            })
+            .fold(end, f64::min);
+        let kernel = (q0 - a).angle(&(q1 - a));
+        assert!(
+            (kernel - toi).abs() < 1e-6,
+            "roll by a wall at gap {gap}: kernel {kernel}, parry {toi}"
+        );
+        compared += usize::from(toi < end - 1e-6);
+    }
+    assert!(compared > 50, "only {compared} rolls met the wall");
+}
