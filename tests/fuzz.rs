@@ -136,6 +136,18 @@ const SIZE_KEYS: [(&str, &str); 14] = [
     ("system.sizes", "colour"),
 ];
 
+/// The keys of a container, over a base scene in a tube.
+const CONTAINER_KEYS: [(&str, &str); 8] = [
+    ("system.container", "kind"),
+    ("system.container", "width"),
+    ("system.container", "diameter"),
+    ("system.container", "sides"),
+    ("system.container", "angle"),
+    ("system.container", "height"),
+    ("system", "box"),
+    ("system.container", "colour"),
+];
+
 /// A scene of sections (header, keys) with `edits` made: each key of a
 /// section named `sec` (the `which`-th such) overridden, or removed.
 fn edited_scene(
@@ -217,6 +229,18 @@ fn scene_text() -> impl Strategy<Value = String> {
         ]
     };
     let sized = edits(SIZE_KEYS.to_vec()).prop_map(move |e| edited_scene(sized_base(), e));
+    let walled_base = || {
+        vec![
+            section("[system]", &[("n", "100")]),
+            section(
+                "[system.container]",
+                &[("kind", "\"tube\""), ("diameter", "6.0"), ("sides", "24")],
+            ),
+            section("[[stage]]", &[("eps", "0.3"), ("cycles", "3")]),
+        ]
+    };
+    let walled =
+        edits(CONTAINER_KEYS.to_vec()).prop_map(move |e| edited_scene(walled_base(), e));
     let header = prop::sample::select(vec![
         "[system]",
         "[initial]",
@@ -258,7 +282,7 @@ fn scene_text() -> impl Strategy<Value = String> {
         let text = std::fs::read(&files[i.index(files.len())]).unwrap();
         String::from_utf8_lossy(&apply_bytes(text, &e)).into_owned()
     });
-    prop_oneof![5 => overrides, 3 => sized, 3 => random, 2 => shipped]
+    prop_oneof![5 => overrides, 3 => sized, 3 => walled, 3 => random, 2 => shipped]
 }
 
 /// Scene files: parsed and validated, or refused in one line naming the
@@ -279,6 +303,10 @@ fn scene_toml() {
             Ok(s) => {
                 prop_assert!(s.n >= 1 && s.n <= u32::MAX as usize);
                 prop_assert!(s.box_length.is_finite() && s.box_length >= 3.0);
+                if !s.container.is_periodic() {
+                    let c = s.container.build(s.sizes.sizes().range().1);
+                    prop_assert!(c.is_ok_and(|c| c.period() == s.box_length));
+                }
                 prop_assert!(!s.stages.is_empty() && s.store_every >= 1);
                 for st in &s.stages {
                     prop_assert!(st.eps.is_finite() && st.eps > 0.0 && st.eps <= 100.0);
