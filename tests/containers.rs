@@ -116,6 +116,7 @@ fn a_tube_run_is_verified_analyzed_and_plotted() {
     );
     let p = ok(&powder(&["plot", "t"], d));
     assert!(d.join("t/figures/wall_profile.svg").exists(), "{p}");
+    assert!(d.join("t/figures/wall_centres.svg").exists(), "{p}");
 }
 
 /// A periodic frame file with a sphere moved outside the tube starts no run

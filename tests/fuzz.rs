@@ -239,8 +239,7 @@ fn scene_text() -> impl Strategy<Value = String> {
             section("[[stage]]", &[("eps", "0.3"), ("cycles", "3")]),
         ]
     };
-    let walled =
-        edits(CONTAINER_KEYS.to_vec()).prop_map(move |e| edited_scene(walled_base(), e));
+    let walled = edits(CONTAINER_KEYS.to_vec()).prop_map(move |e| edited_scene(walled_base(), e));
     let header = prop::sample::select(vec![
         "[system]",
         "[initial]",

@@ -1,6 +1,6 @@
 //! The figures of a bed in a container, from the walls pass's tables over
-//! the steady window: phi and the centres' density against the distance
-//! from the nearest wall (the layering against a flat wall).
+//! the steady window: phi, and apart the centres' density, against the
+//! distance from the nearest wall (the layering against a flat wall).
 
 use super::figure::{Figure, Series};
 use crate::store::Tab;
@@ -41,14 +41,24 @@ pub(super) fn run_figures(run: &Path, name: &str, from: f64) -> Result<Vec<Figur
             .map(|(&m, v)| (m as f64 / 1000.0, f(v) / v.2 as f64))
             .collect()
     };
-    Ok(vec![Figure::chart(
-        "wall_profile",
-        format!("{name}: volume fraction against the distance from the wall (steady window)"),
-        "distance of a centre from the nearest wall (diameters)",
-        "phi",
-        vec![
-            Series::line("phi (spheres' volume in each shell)", series(|v| v.0)),
-            Series::line("centres x pi/6 per unit volume", series(|v| v.1)),
-        ],
-    )])
+    Ok(vec![
+        Figure::chart(
+            "wall_profile",
+            format!("{name}: volume fraction against the distance from the wall (steady window)"),
+            "distance from the nearest wall (diameters)",
+            "phi in the shell",
+            vec![Series::line("", series(|v| v.0))],
+        ),
+        // Apart: the first layer's centres, all at the contact distance,
+        // make a peak some ten times the others.
+        Figure::chart(
+            "wall_centres",
+            format!(
+                "{name}: density of centres against the distance from the wall (steady window)"
+            ),
+            "distance of a centre from the nearest wall (diameters)",
+            "centres per unit volume x pi/6",
+            vec![Series::line("", series(|v| v.1))],
+        ),
+    ])
 }
