@@ -137,8 +137,9 @@ const SIZE_KEYS: [(&str, &str); 14] = [
 ];
 
 /// The keys of a container, over a base scene in a tube.
-const CONTAINER_KEYS: [(&str, &str); 8] = [
+const CONTAINER_KEYS: [(&str, &str); 9] = [
     ("system.container", "kind"),
+    ("system.container", "walls"),
     ("system.container", "width"),
     ("system.container", "diameter"),
     ("system.container", "sides"),
@@ -303,7 +304,7 @@ fn scene_toml() {
                 prop_assert!(s.n >= 1 && s.n <= u32::MAX as usize);
                 prop_assert!(s.box_length.is_finite() && s.box_length >= 3.0);
                 if !s.container.is_periodic() {
-                    let c = s.container.build(s.sizes.sizes().range().1);
+                    let c = s.container.build(s.sizes.sizes().range().1, s.box_length);
                     prop_assert!(c.is_ok_and(|c| c.period() == s.box_length));
                 }
                 prop_assert!(!s.stages.is_empty() && s.store_every >= 1);

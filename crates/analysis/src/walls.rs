@@ -61,6 +61,7 @@ pub struct WallContacts {
 fn inner_area(kind: ContainerKind, s: f64) -> Option<f64> {
     match kind {
         ContainerKind::Box { width } => Some((width - 2.0 * s).max(0.0).powi(2)),
+        ContainerKind::Slab { width, period } => Some((width - 2.0 * s).max(0.0) * period),
         ContainerKind::Tube { diameter, sides } => {
             let apothem = (0.5 * diameter - s).max(0.0);
             Some(sides as f64 * apothem * apothem * (PI / sides as f64).tan())
@@ -82,7 +83,7 @@ fn wall_distance(p: &Packing, i: usize) -> f64 {
 pub fn wall_profile(p: &Packing, slab: Slab) -> Vec<Shell> {
     let kind = p.container.kind();
     let across = match kind {
-        ContainerKind::Box { width } => width,
+        ContainerKind::Box { width } | ContainerKind::Slab { width, .. } => width,
         ContainerKind::Tube { diameter, .. } => diameter,
         ContainerKind::Periodic | ContainerKind::Hopper { .. } => return Vec::new(),
     };

@@ -74,6 +74,14 @@ pub enum ContainerKind {
         /// The inner side length.
         width: f64,
     },
+    /// Side walls at x = 0 and x = `width` of the container's own frame,
+    /// periodic in y with `period`, the box's period (a box periodic in y).
+    Slab {
+        /// The inner width between the two walls.
+        width: f64,
+        /// The period in y (and of the box).
+        period: f64,
+    },
     /// A regular `sides`-gon prism whose faces touch the circle of diameter
     /// `diameter` (the inner diameter at the faces' middles).
     Tube {
@@ -203,11 +211,13 @@ impl Container {
     /// [`Container::period`] with the margin [`Container::MARGIN`].
     pub fn new(kind: ContainerKind, largest_diameter: f64) -> Result<Self, ContainerError> {
         let extent = Self::extent(kind, largest_diameter)?;
-        Self::in_period(
-            kind,
-            Self::period_for(extent, largest_diameter),
-            largest_diameter,
-        )
+        // A slab is periodic in y with its own period; the others get the
+        // least that holds them.
+        let period = match kind {
+            ContainerKind::Slab { period, .. } => period,
+            _ => Self::period_for(extent, largest_diameter),
+        };
+        Self::in_period(kind, period, largest_diameter)
     }
 
     /// The container of `kind` centred in a box of period `period` (at
@@ -238,6 +248,15 @@ impl Container {
                     centre,
                 )
             }
+            // Unbounded in y for parry3d's queries: as long as the top is
+            // high, so that its y faces are never the nearest.
+            ContainerKind::Slab { width, .. } => {
+                let centre = Vec3::new(c, c, 0.5 * Self::TOP);
+                Solid::Cuboid(
+                    Cuboid::new(Vector::new(0.5 * width, Self::TOP, 0.5 * Self::TOP)),
+                    centre,
+                )
+            }
             ContainerKind::Tube { diameter, sides } => {
                 let corner = polygon_corner(diameter, sides);
                 stacked_rings(c, sides, &[(0.0, corner), (Self::TOP, corner)])
@@ -258,6 +277,7 @@ impl Container {
         };
         let origin = match kind {
             ContainerKind::Box { width } => [c - 0.5 * width, c - 0.5 * width],
+            ContainerKind::Slab { width, .. } => [c - 0.5 * width, c],
             _ => [c, c],
         };
         Ok(Self::from_solid(kind, solid, origin, period))
@@ -296,6 +316,16 @@ impl Container {
                 }
                 Ok(width)
             }
+            ContainerKind::Slab { width, .. } => {
+                positive("width", width)?;
+                if width < largest_diameter {
+                    return Err(ContainerError::BoxTooSmall {
+                        width,
+                        min: largest_diameter,
+                    });
+                }
+                Ok(width)
+            }
             ContainerKind::Tube { diameter, sides } => {
                 positive("diameter", diameter)?;
                 check_sides(sides)?;
@@ -322,8 +352,10 @@ impl Container {
     }
 
     fn from_solid(kind: ContainerKind, solid: Solid, origin: [f64; 2], period: f64) -> Self {
-        let walls = side_planes(&solid);
-        let sides = side_triangles(&solid);
+        // A slab's cuboid has faces across y too; they are not walls.
+        let y_walls = !matches!(kind, ContainerKind::Slab { .. });
+        let walls = side_planes(&solid, y_walls);
+        let sides = side_triangles(&solid, y_walls);
         Self {
             kind,
             walls: Arc::from(walls),
@@ -427,6 +459,7 @@ impl Container {
         match self.kind {
             ContainerKind::Periodic => l * l,
             ContainerKind::Box { width } => width * width,
+            ContainerKind::Slab { width, period } => width * period,
             ContainerKind::Tube { diameter, sides } => polygon_area(diameter, sides),
             ContainerKind::Hopper {
                 diameter,

@@ -111,7 +111,7 @@ proptest! {
     /// check, whose last test is parry3d's distance to the container.
     #[test]
     fn deposits_into_containers_keep_the_invariants(
-        kind in 0u8..4,
+        kind in 0u8..5,
         sizes in any::<bool>(),
         drops in prop::collection::vec((0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0), 1..80),
         ties in prop::collection::vec(0.0f64..1.0, 1..8),
@@ -120,7 +120,8 @@ proptest! {
             0 => ContainerKind::Box { width: 5.0 },
             1 => tube(4.0),
             2 => tube(6.5),
-            _ => hopper(),
+            3 => hopper(),
+            _ => ContainerKind::Slab { width: 4.0, period: 14.0 },
         };
         deposit(kind, &drops, &ties, sizes).map_err(TestCaseError::fail)?;
     }

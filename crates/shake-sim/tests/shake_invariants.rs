@@ -265,6 +265,13 @@ fn every_phase_keeps_the_invariants_in_containers() {
     let cases = [
         (ContainerKind::Box { width: 5.0 }, &unit),
         (
+            ContainerKind::Slab {
+                width: 4.0,
+                period: 12.0,
+            },
+            &unit,
+        ),
+        (
             ContainerKind::Tube {
                 diameter: 6.0,
                 sides: 48,
@@ -310,7 +317,11 @@ fn every_phase_keeps_the_invariants_in_containers() {
                     .run(&mut bed, &mut cycle_stream(7, c))
                     .unwrap_or_else(|e| panic!("{kind:?} {rule:?} cycle {c}: {e}"));
             }
-            assert!(bed.packing.image.iter().all(|i| *i == [0, 0]), "{kind:?}");
+            // Nothing wraps across a wall (a slab wraps in y only).
+            assert!(bed.packing.image.iter().all(|i| i[0] == 0), "{kind:?}");
+            if !matches!(kind, ContainerKind::Slab { .. }) {
+                assert!(bed.packing.image.iter().all(|i| i[1] == 0), "{kind:?}");
+            }
         }
     }
 }

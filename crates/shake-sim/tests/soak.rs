@@ -174,8 +174,9 @@ fn both_readings_keep_every_invariant_with_sizes() {
 }
 
 /// The soak with walls: both readings, three intensities, with and without
-/// lateral shifts and Monte Carlo, in a box, a tube and a hopper, and a
-/// 1 : 1.5 mixture in a tube: 3,072 cycles of 400 spheres, every one
+/// lateral shifts and Monte Carlo, in a box, a box with walls in x only, a
+/// tube and a hopper, and a 1 : 1.5 mixture in a tube: 3,840 cycles of 400
+/// spheres, every one
 /// checked (no overlap with a sphere or a wall, nothing outside by parry3d,
 /// every sphere stable).
 #[test]
@@ -197,6 +198,14 @@ fn both_readings_keep_every_invariant_in_containers() {
     };
     let beds = [
         ("box", ContainerKind::Box { width: 6.0 }, Sizes::default()),
+        (
+            "box with walls in x",
+            ContainerKind::Slab {
+                width: 5.0,
+                period: 14.0,
+            },
+            Sizes::default(),
+        ),
         ("tube", tube, Sizes::default()),
         (
             "hopper",

@@ -70,7 +70,7 @@ pub(super) fn stacked_rings(c: f64, sides: u32, rings: &[(f64, f64)]) -> Solid {
 
 /// The side faces of a solid (not its base or top) as triangles, fanned
 /// from each face's first corner.
-pub(super) fn side_triangles(solid: &Solid) -> Vec<Triangle> {
+pub(super) fn side_triangles(solid: &Solid, y_walls: bool) -> Vec<Triangle> {
     match solid {
         Solid::Cuboid(cuboid, centre) => {
             let h = cuboid.half_extents;
@@ -83,8 +83,12 @@ pub(super) fn side_triangles(solid: &Solid) -> Vec<Triangle> {
                 [(1.0, 1.0), (-1.0, 1.0)],
                 [(-1.0, 1.0), (-1.0, -1.0)],
             ];
+            // The faces across y are the first and the third.
             quads
                 .iter()
+                .enumerate()
+                .filter(|(k, _)| y_walls || k % 2 == 1)
+                .map(|(_, q)| q)
                 .flat_map(|[(ax, ay), (bx, by)]| {
                     let (a0, b0) = (corner(*ax, *ay, lo), corner(*bx, *by, lo));
                     let (a1, b1) = (corner(*ax, *ay, hi), corner(*bx, *by, hi));
@@ -111,12 +115,13 @@ pub(super) fn side_triangles(solid: &Solid) -> Vec<Triangle> {
 /// top (+z) are not walls. A normal component below round-off of the
 /// hull's cross products (1e-12) is set to 0, so that a vertical wall is
 /// exactly vertical and a fall never meets it.
-pub(super) fn side_planes(solid: &Solid) -> Vec<Wall> {
+pub(super) fn side_planes(solid: &Solid, y_walls: bool) -> Vec<Wall> {
     let faces: Vec<(Vec3, Vec3)> = match solid {
         Solid::Cuboid(cuboid, centre) => {
             let h = cuboid.half_extents;
             [Vec3::x(), -Vec3::x(), Vec3::y(), -Vec3::y()]
                 .into_iter()
+                .take(if y_walls { 4 } else { 2 })
                 .map(|n| {
                     let point = centre + n.component_mul(&Vec3::new(h.x, h.y, h.z));
                     (n, point)

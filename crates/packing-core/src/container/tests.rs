@@ -129,3 +129,40 @@ fn hostile_containers_are_refused_naming_the_key() {
             .starts_with("width = NaN")
     );
 }
+
+#[test]
+fn a_slab_has_two_walls_across_x_and_is_periodic_in_y() {
+    let kind = ContainerKind::Slab {
+        width: 4.0,
+        period: 12.0,
+    };
+    let c = Container::new(kind, 1.0).unwrap();
+    assert_eq!(c.walls().len(), 2);
+    assert_eq!(c.period(), 12.0);
+    assert!(
+        c.walls()
+            .iter()
+            .all(|w| w.normal.y == 0.0 && w.normal.z == 0.0)
+    );
+    let [x0, _] = c.origin();
+    assert_eq!(x0, 4.0);
+    // Anywhere in y, against the wall at x = 4.
+    for y in [0.0, 0.3, 6.0, 11.99] {
+        let p = Vec3::new(4.5, y, 3.0);
+        assert!(c.admits(&p, 0.5) && !c.admits(&Vec3::new(4.49, y, 3.0), 0.5));
+        assert!((c.boundary_distance(&p) - 0.5).abs() < 1e-12);
+    }
+    assert_eq!(c.area_at(2.0, 12.0), 48.0);
+    // Too small a period for the width: refused, naming the least.
+    let small = Container::new(
+        ContainerKind::Slab {
+            width: 4.0,
+            period: 11.0,
+        },
+        1.0,
+    );
+    assert!(
+        matches!(small, Err(ContainerError::Period { least, .. }) if least == 12.0),
+        "{small:?}"
+    );
+}

@@ -17,10 +17,14 @@ pub enum ContainerSpec {
     /// No side walls.
     #[default]
     Periodic,
-    /// Side walls at the four sides of a square of side `width`.
+    /// Side walls at the four sides of a square of side `width`, or (with
+    /// `walls = "x"`) at two sides only, periodic in y with the box's period.
     Box {
         /// The inner side.
         width: f64,
+        /// Which sides have walls (left out of the manifest for all four).
+        #[serde(default, skip_serializing_if = "BoxWalls::is_xy")]
+        walls: BoxWalls,
     },
     /// An n-gon prism about a cylinder of diameter `diameter`.
     Tube {
@@ -42,36 +46,78 @@ pub enum ContainerSpec {
     },
 }
 
+/// Which sides of a box have walls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BoxWalls {
+    /// All four: `walls = "xy"`.
+    #[default]
+    Xy,
+    /// Two, at the sides across x, periodic in y: `walls = "x"`.
+    X,
+}
+
+impl BoxWalls {
+    fn is_xy(&self) -> bool {
+        *self == BoxWalls::Xy
+    }
+}
+
 impl ContainerSpec {
     /// Whether the bed is periodic (no side walls).
     pub fn is_periodic(&self) -> bool {
         *self == ContainerSpec::Periodic
     }
 
-    /// The kind packing-core builds.
-    pub fn kind(&self) -> ContainerKind {
-        match *self {
+    /// Whether the scene gives the box's period (`system.box`): the
+    /// periodic bed, and a box with walls in x only (periodic in y).
+    pub fn takes_box(&self) -> bool {
+        match self {
+            ContainerSpec::Periodic => true,
+            ContainerSpec::Box { walls, .. } => *walls == BoxWalls::X,
+            _ => false,
+        }
+    }
+
+    /// The kind packing-core builds, in a box of period `box_length` (what
+    /// a box with walls in x only is periodic with in y).
+    pub fn kind(&self, box_length: f64) -> ContainerKind {
+        match self {
             ContainerSpec::Periodic => ContainerKind::Periodic,
-            ContainerSpec::Box { width } => ContainerKind::Box { width },
-            ContainerSpec::Tube { diameter, sides } => ContainerKind::Tube { diameter, sides },
+            ContainerSpec::Box { width, walls } if *walls == BoxWalls::X => ContainerKind::Slab {
+                width: *width,
+                period: box_length,
+            },
+            ContainerSpec::Box { width, .. } => ContainerKind::Box { width: *width },
+            ContainerSpec::Tube { diameter, sides } => ContainerKind::Tube {
+                diameter: *diameter,
+                sides: *sides,
+            },
             ContainerSpec::Hopper {
                 diameter,
                 sides,
                 angle,
                 height,
             } => ContainerKind::Hopper {
-                diameter,
-                sides,
-                angle,
-                height,
+                diameter: *diameter,
+                sides: *sides,
+                angle: *angle,
+                height: *height,
             },
         }
     }
 
-    /// The container for spheres of largest diameter `largest`, or the
-    /// one-line reason it cannot be built, naming the key.
-    pub fn build(&self, largest: f64) -> Result<Container, String> {
-        Container::new(self.kind(), largest).map_err(|e| format!("system.container.{e}"))
+    /// The container for spheres of largest diameter `largest` (in the box
+    /// of `box_length` where the scene gives it, see
+    /// [`ContainerSpec::takes_box`]), or the one-line reason it cannot be
+    /// built, naming the key.
+    pub fn build(&self, largest: f64, box_length: f64) -> Result<Container, String> {
+        Container::new(self.kind(box_length), largest).map_err(|e| match e {
+            packing_core::container::ContainerError::Period { period, least } => format!(
+                "system.box = {period}: a box with walls in x only is periodic in y with system.box, which must be at least {least} (twice its width and two largest diameters, so that no sphere meets an image across a wall)"
+            ),
+            e => format!("system.container.{e}"),
+        })
     }
 }
 
@@ -108,6 +154,7 @@ pub(super) fn spec_of(raw: &Option<RawContainer>) -> Result<ContainerSpec, Strin
     match c.kind.as_str() {
         "periodic" => {
             refuse_extra(&[
+                ("walls", c.walls.is_some()),
                 ("width", c.width.is_some()),
                 ("diameter", c.diameter.is_some()),
                 ("sides", c.sides.is_some()),
@@ -123,12 +170,24 @@ pub(super) fn spec_of(raw: &Option<RawContainer>) -> Result<ContainerSpec, Strin
                 ("angle", c.angle.is_some()),
                 ("height", c.height.is_some()),
             ])?;
+            let walls = match c.walls.as_deref() {
+                None | Some("xy") => BoxWalls::Xy,
+                Some("x") => BoxWalls::X,
+                Some(other) => {
+                    return Err(format!(
+                        "{} = {other:?}: must be \"xy\" (four walls) or \"x\" (two, periodic in y)",
+                        key("walls")
+                    ));
+                }
+            };
             Ok(ContainerSpec::Box {
                 width: need(c.width, "width")?,
+                walls,
             })
         }
         "tube" => {
             refuse_extra(&[
+                ("walls", c.walls.is_some()),
                 ("width", c.width.is_some()),
                 ("angle", c.angle.is_some()),
                 ("height", c.height.is_some()),
@@ -139,7 +198,7 @@ pub(super) fn spec_of(raw: &Option<RawContainer>) -> Result<ContainerSpec, Strin
             })
         }
         "hopper" => {
-            refuse_extra(&[("width", c.width.is_some())])?;
+            refuse_extra(&[("walls", c.walls.is_some()), ("width", c.width.is_some())])?;
             Ok(ContainerSpec::Hopper {
                 diameter: need(c.diameter, "diameter")?,
                 sides,

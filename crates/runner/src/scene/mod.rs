@@ -42,7 +42,7 @@ mod raw;
 mod rules;
 mod sizes;
 
-pub use container::ContainerSpec;
+pub use container::{BoxWalls, ContainerSpec};
 pub use raw::accepted_keys;
 pub use rules::{MAX_BATCH_SWEEPS, MIN_STEP};
 pub use sizes::{DistributionSpec, IntruderSpec, SizeSpec};
@@ -171,7 +171,9 @@ impl Scene {
             .map_err(|w| refused("box_length", &self.box_length, w))?;
         self.sizes.check(self.n, self.box_length)?;
         if !self.container.is_periodic() {
-            let built = self.container.build(self.sizes.sizes().range().1)?;
+            let built = self
+                .container
+                .build(self.sizes.sizes().range().1, self.box_length)?;
             if built.period() != self.box_length {
                 return Err(format!(
                     "box_length = {}: the container's box is {}",
@@ -254,17 +256,25 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
     let seed = rules::seed(seed.into()).map_err(|w| refused("system.seed", &seed, w))?;
     let sizes = sizes::spec_of(s).map_err(|e| anyhow!("{f}: {e}"))?;
     let container = container::spec_of(&s.container).map_err(|e| anyhow!("{f}: {e}"))?;
-    // A container sets its own box: its width with a margin on each side.
-    let box_length = match (container.is_periodic(), s.box_length) {
-        (true, Some(l)) => rules::box_length(l).map_err(|w| refused("system.box", &l, w))?,
-        (true, None) => {
-            bail!("{f}: system.box is required: the repeat length L of the periodic bed")
+    // A container sets its own box, twice its width and a margin, unless
+    // it is periodic in y (walls in x only), whose period is system.box.
+    let largest = sizes.sizes().range().1;
+    let box_length = match (container.takes_box(), s.box_length) {
+        (true, Some(l)) => {
+            let l = rules::box_length(l).map_err(|w| refused("system.box", &l, w))?;
+            container
+                .build(largest, l)
+                .map_err(|e| anyhow!("{f}: {e}"))?;
+            l
         }
+        (true, None) => bail!(
+            "{f}: system.box is required: the repeat length L of the periodic bed (in y, with walls in x only)"
+        ),
         (false, Some(l)) => bail!(
             "{f}: system.box = {l}: a container sets its own periodic box (its width and a margin); leave system.box out"
         ),
         (false, None) => container
-            .build(sizes.sizes().range().1)
+            .build(largest, 0.0)
             .map_err(|e| anyhow!("{f}: {e}"))?
             .period(),
     };

@@ -32,6 +32,7 @@ pub(super) struct RawSystem {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawContainer {
     pub(super) kind: String,
+    pub(super) walls: Option<String>,
     pub(super) width: Option<f64>,
     pub(super) diameter: Option<f64>,
     pub(super) sides: Option<i64>,

@@ -326,7 +326,7 @@ fn a_container_sets_the_box_and_is_kept_in_the_manifest() {
             sides: 48
         }
     );
-    let built = s.container.build(1.0).unwrap();
+    let built = s.container.build(1.0, s.box_length).unwrap();
     assert_eq!(s.box_length, built.period());
     let json = serde_json::to_string(&s).unwrap();
     assert!(json.contains("\"container\":{\"kind\":\"tube\""), "{json}");
@@ -398,4 +398,47 @@ fn hostile_containers_are_refused_naming_the_key() {
     ] {
         assert!(!e.contains('\n'), "{e}");
     }
+}
+
+/// A box with walls in x only is periodic in y with system.box, which it
+/// requires and holds to twice its width and two largest diameters.
+#[test]
+fn a_box_with_walls_in_x_only_takes_the_box_as_its_period_in_y() {
+    let slab = |l: &str| {
+        format!(
+            "[system]\nn = 100\n{l}[system.container]\nkind = \"box\"\nwidth = 5\nwalls = \"x\"\n[[stage]]\neps = 0.5\ncycles = 3\n"
+        )
+    };
+    let s = parse(&slab("box = 14\n"), Path::new("s.toml")).unwrap();
+    assert_eq!(s.box_length, 14.0);
+    assert_eq!(
+        s.container.kind(s.box_length),
+        packing_core::ContainerKind::Slab {
+            width: 5.0,
+            period: 14.0
+        }
+    );
+    let json = serde_json::to_string(&s).unwrap();
+    assert!(
+        json.contains(r#""container":{"kind":"box","width":5.0,"walls":"x"}"#),
+        "{json}"
+    );
+    let back: Scene = serde_json::from_str(&json).unwrap();
+    back.check().unwrap();
+    // Four walls: "walls" left out of the manifest.
+    let four = parse(
+        &slab("").replace("walls = \"x\"\n", ""),
+        Path::new("b.toml"),
+    )
+    .unwrap();
+    assert!(!serde_json::to_string(&four).unwrap().contains("walls"));
+    let missing = err(&slab(""));
+    assert!(missing.contains("system.box is required"), "{missing}");
+    let small = err(&slab("box = 12\n"));
+    assert!(
+        small.contains("system.box = 12: a box with walls in x only"),
+        "{small}"
+    );
+    let bad = err(&slab("box = 14\n").replace("\"x\"", "\"y\""));
+    assert!(bad.contains("system.container.walls = \"y\""), "{bad}");
 }

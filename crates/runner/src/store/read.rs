@@ -259,7 +259,7 @@ fn frame_container(
     })?;
     // Before the frames are read, the smallest sphere the keys admit.
     let largest = largest.unwrap_or(f64::MIN_POSITIVE);
-    packing_core::Container::in_period(spec.kind(), bbox.length(), largest)
+    packing_core::Container::in_period(spec.kind(bbox.length()), bbox.length(), largest)
         .map_err(|e| anyhow!("{f}: metadata field {}: {e}", keys::CONTAINER))
 }
 

@@ -207,7 +207,7 @@ pub(super) fn initial_packing(scene: &Scene, show_progress: bool) -> Result<Pack
             let p = deposit_in(
                 &params,
                 &scene.sizes.sizes(),
-                &scene.container.kind(),
+                &scene.container.kind(scene.box_length),
                 |k| {
                     if let Some(b) = &mut bar {
                         b.update(k as u64, None)
@@ -255,7 +255,7 @@ pub(super) fn initial_packing(scene: &Scene, show_progress: bool) -> Result<Pack
             // The scene's container holds the file's spheres: one outside
             // it is refused below, as an overlap is.
             let mut p = p;
-            if p.container.kind() != scene.container.kind() {
+            if p.container.kind() != scene.container.kind(scene.box_length) {
                 if p.container.is_walled() {
                     bail!(
                         "{}: its container {:?} differs from the scene's system.container",
@@ -264,7 +264,7 @@ pub(super) fn initial_packing(scene: &Scene, show_progress: bool) -> Result<Pack
                     );
                 }
                 p.container = packing_core::Container::in_period(
-                    scene.container.kind(),
+                    scene.container.kind(scene.box_length),
                     scene.box_length,
                     2.0 * p.largest_radius(),
                 )
