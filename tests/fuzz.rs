@@ -79,7 +79,11 @@ fn toml_value() -> impl Strategy<Value = String> {
             "\"checkerboard\"", "\"floored\"", "\"passes\"", "\"queue\"",
             "\"discrete\"", "\"lognormal\"", "\"uniform\"", "\"number\"", "\"volume\"",
             "\"base\"", "[1.0, 1.5]", "[0.5, 0.5]", "[0.5, 0.4]", "[1.0, 6.0]", "[0.0, 1.0]",
-            "[nan, 1.0]", "1.5", "2.5", "0.05", "-1.5",
+            "[nan, 1.0]", "1.5", "2.5", "0.05", "-1.5", "\"up-down\"", "\"log\"",
+            "{ from = 0.05, to = 3.0, steps = 20, spacing = \"log\" }",
+            "{ from = 0.5, to = 0.5, steps = 3 }", "{ from = 0.1, to = 1, steps = 0 }",
+            "{ from = -1, to = 1, steps = 4 }", "{ from = 0.1, to = 1e9, steps = 10000 }",
+            "[0.05, 0.5, 0.05]", "[0.1]",
         ])
         .prop_map(String::from),
         2 => hostile_i64().prop_map(|v| v.to_string()),
@@ -96,7 +100,8 @@ fn toml_value() -> impl Strategy<Value = String> {
     ]
 }
 
-const SCENE_KEYS: [(&str, &str); 19] = [
+const SCENE_KEYS: [(&str, &str); 20] = [
+    ("stage", "ramp"),
     ("system", "n"),
     ("system", "box"),
     ("system", "seed"),

@@ -40,6 +40,7 @@ mod choices;
 mod container;
 mod raw;
 mod rules;
+mod schedule;
 mod sizes;
 
 pub use container::{BoxWalls, ContainerSpec};
@@ -290,7 +291,10 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
         .into_iter()
         .enumerate()
         .map(|(k, r)| stage(k, r, n, box_length).map_err(|e| anyhow!("{f}: {e}")))
-        .collect::<Result<Vec<Stage>>>()?;
+        .collect::<Result<Vec<Vec<Stage>>>>()?
+        .into_iter()
+        .flatten()
+        .collect::<Vec<Stage>>();
     rules::total_cycles(stages.iter().map(|s| s.cycles))
         .map_err(|w| anyhow!("{f}: stage[].cycles: {w}"))?;
     let (store_every, store_pairs) = raw
@@ -353,18 +357,19 @@ fn initial(raw: Option<raw::RawInitial>) -> std::result::Result<Initial, String>
 }
 
 /// The `k`-th `[[stage]]` of a scene of `n` spheres in a box of
-/// `box_length`, its defaults filled in.
+/// `box_length`, its defaults filled in: one stage, or one per step of its
+/// eps schedule (`schedule`).
 fn stage(
     k: usize,
     r: raw::RawStage,
     n: usize,
     box_length: f64,
-) -> std::result::Result<Stage, String> {
+) -> std::result::Result<Vec<Stage>, String> {
     let key = |field: &str| format!("stage[{k}].{field}");
     let refused = |field: &str, v: &dyn std::fmt::Display, why: rules::Refusal| {
         format!("{} = {v}: {why}", key(field))
     };
-    let eps = rules::eps(r.eps).map_err(|w| refused("eps", &r.eps, w))?;
+    let steps = schedule::steps(&r.eps, r.ramp.as_deref(), &format!("stage[{k}]"))?;
     let cycles = rules::cycles(r.cycles.into()).map_err(|w| refused("cycles", &r.cycles, w))?;
     let d = r.d.unwrap_or(0.01);
     let d = rules::d(d).map_err(|w| refused("d", &format!("{d:?}"), w))?;
@@ -386,18 +391,22 @@ fn stage(
     };
     let mc =
         rules::scheme(mc, box_length).map_err(|w| refused("mc", &format!("{:?}", mc.name()), w))?;
-    Ok(Stage {
-        name: r.name.unwrap_or_else(|| format!("stage{k}")),
-        eps,
-        cycles,
-        d,
-        e,
-        batch,
-        lateral: r.lateral.unwrap_or(true),
-        monte_carlo: r.monte_carlo.unwrap_or(true),
-        stabilization,
-        mc,
-    })
+    let name = r.name.unwrap_or_else(|| format!("stage{k}"));
+    Ok(steps
+        .into_iter()
+        .map(|(step, eps)| Stage {
+            name: format!("{name}{step}"),
+            eps,
+            cycles,
+            d,
+            e,
+            batch,
+            lateral: r.lateral.unwrap_or(true),
+            monte_carlo: r.monte_carlo.unwrap_or(true),
+            stabilization,
+            mc,
+        })
+        .collect())
 }
 
 #[cfg(test)]

@@ -75,7 +75,9 @@ pub(super) struct RawInitial {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawStage {
     pub(super) name: Option<String>,
-    pub(super) eps: f64,
+    /// A number, a list, or a range table (`super::schedule`).
+    pub(super) eps: toml::Value,
+    pub(super) ramp: Option<String>,
     pub(super) cycles: i64,
     pub(super) d: Option<f64>,
     pub(super) e: Option<f64>,

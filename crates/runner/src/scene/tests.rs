@@ -442,3 +442,52 @@ fn a_box_with_walls_in_x_only_takes_the_box_as_its_period_in_y() {
     let bad = err(&slab("box = 14\n").replace("\"x\"", "\"y\""));
     assert!(bad.contains("system.container.walls = \"y\""), "{bad}");
 }
+
+/// A stage's eps schedule becomes one stage per step, named after the
+/// stage and the step, each with the stage's cycles and settings; the
+/// manifest holds the steps and reads back as the same scene.
+#[test]
+fn an_eps_schedule_becomes_one_stage_per_step() {
+    let text = "[system]\nn = 100\nbox = 5\n[[stage]]\nname = \"anneal\"\neps = { from = 0.1, to = 0.4, steps = 4 }\nramp = \"up-down\"\ncycles = 3\ne = 1e-3\n[[stage]]\neps = 0.2\ncycles = 2\n";
+    let s = parse(text, Path::new("a.toml")).unwrap();
+    let names: Vec<&str> = s.stages.iter().map(|st| st.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "anneal.up1",
+            "anneal.up2",
+            "anneal.up3",
+            "anneal.up4",
+            "anneal.down1",
+            "anneal.down2",
+            "anneal.down3",
+            "stage1"
+        ]
+    );
+    let eps: Vec<f64> = s.stages.iter().map(|st| st.eps).collect();
+    assert_eq!(
+        eps[..7],
+        [
+            0.1,
+            0.2,
+            0.30000000000000004,
+            0.4,
+            0.30000000000000004,
+            0.2,
+            0.1
+        ]
+    );
+    assert!(
+        s.stages[..7]
+            .iter()
+            .all(|st| st.cycles == 3 && st.e == 1e-3)
+    );
+    assert_eq!(s.total_cycles(), 7 * 3 + 2);
+    let back: Scene = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+    assert_eq!(back, s);
+    back.check().unwrap();
+    let zero = err(&text.replace("steps = 4", "steps = 0"));
+    assert!(zero.contains("stage[0].eps.steps = 0"), "{zero}");
+    let cycles = err(&text.replace("cycles = 3", "cycles = 0"));
+    assert!(cycles.contains("stage[0].cycles = 0"), "{cycles}");
+}
