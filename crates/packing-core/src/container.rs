@@ -306,17 +306,7 @@ impl Container {
         };
         match kind {
             ContainerKind::Periodic => Ok(0.0),
-            ContainerKind::Box { width } => {
-                positive("width", width)?;
-                if width < largest_diameter {
-                    return Err(ContainerError::BoxTooSmall {
-                        width,
-                        min: largest_diameter,
-                    });
-                }
-                Ok(width)
-            }
-            ContainerKind::Slab { width, .. } => {
+            ContainerKind::Box { width } | ContainerKind::Slab { width, .. } => {
                 positive("width", width)?;
                 if width < largest_diameter {
                     return Err(ContainerError::BoxTooSmall {

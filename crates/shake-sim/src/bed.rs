@@ -36,17 +36,8 @@ impl Bed {
     pub fn bed_volume_fraction(&self) -> f64 {
         let l = self.packing.bbox.length();
         let p = &self.packing;
-        if p.container.is_walled() {
-            let volume: f64 = p.radius.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).sum();
-            let top = p
-                .pos
-                .iter()
-                .zip(&p.radius)
-                .map(|(c, r)| c.z + r)
-                .fold(0.0, f64::max);
-            return volume / p.layer_volume(0.0, top);
-        }
-        if p.all_unit() {
+        let walled = p.container.is_walled();
+        if p.all_unit() && !walled {
             return p.len() as f64 * PI / 6.0 / (l * l * (p.max_height() + 0.5));
         }
         let volume: f64 = p.radius.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).sum();
@@ -56,6 +47,10 @@ impl Bed {
             .zip(&p.radius)
             .map(|(c, r)| c.z + r)
             .fold(0.0, f64::max);
-        volume / (l * l * top)
+        if walled {
+            volume / p.layer_volume(0.0, top)
+        } else {
+            volume / (l * l * top)
+        }
     }
 }
