@@ -372,7 +372,7 @@ mod tests {
         assert!(err(&format!("{BASE}[[zip]]\nd = [0.1]\ne = [0.1, 0.2]\n")).contains("zip[0].e"));
         let typed = err(&format!("{BASE}[axes]\neps = [0.1, \"x\"]\n"));
         assert!(
-            typed.contains("point 1 (eps = \"x\"): scene.stage[0].eps: invalid type")
+            typed.contains("point 1 (eps = \"x\"): scene.stage[0].eps = \"x\": must be a number")
                 && !typed.contains("line"),
             "{typed}"
         );
