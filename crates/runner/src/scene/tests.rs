@@ -491,3 +491,17 @@ fn an_eps_schedule_becomes_one_stage_per_step() {
     let cycles = err(&text.replace("cycles = 3", "cycles = 0"));
     assert!(cycles.contains("stage[0].cycles = 0"), "{cycles}");
 }
+
+/// A manifest of computed intensities (a log range) reads back as the same
+/// scene, to the bit: without serde_json's exact float parsing some came
+/// back one ulp off, and the run refused to resume as "a different scene".
+#[test]
+fn a_log_schedule_reads_back_from_its_manifest_to_the_bit() {
+    let text = "[system]\nn = 100\nbox = 5\n[[stage]]\nname = \"a\"\neps = { from = 0.05, to = 3.0, steps = 20, spacing = \"log\" }\nramp = \"up-down\"\ncycles = 2\n";
+    let s = parse(text, Path::new("a.toml")).unwrap();
+    let back: Scene = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+    for (a, b) in s.stages.iter().zip(&back.stages) {
+        assert_eq!(a.eps.to_bits(), b.eps.to_bits(), "{}", a.name);
+    }
+    assert_eq!(back, s);
+}
