@@ -459,3 +459,36 @@ fn plot_refuses_what_is_neither_a_run_nor_a_dataset() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("no such folder"));
 }
+
+/// A ramp up and down: one point per step on each branch of
+/// `phi_eps_steps` (4 up, 3 down), each the mean of phi over its step's
+/// steady window; a single-intensity run has no such figure.
+#[test]
+fn a_ramp_gives_phi_of_each_step_against_its_eps() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("ramp.toml");
+    std::fs::write(
+        &scene,
+        "[system]\nn = 300\nbox = 5.0\nseed = 2\n[[stage]]\nname = \"r\"\neps = [0.1, 0.3, 0.6, 1.0]\nramp = \"up-down\"\ncycles = 3\n",
+    )
+    .unwrap();
+    let run = dir.path().join("ramp");
+    ok(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    ok(&["plot", run.to_str().unwrap()]);
+    let svg = check_svg(
+        &run.join("figures/phi_eps_steps.svg"),
+        &["way up", "way down", "eps"],
+    );
+    assert_eq!(points(&svg), 7, "one point per step");
+    let cycles = read(&run.join("cycles.parquet"));
+    let stage: Vec<Option<f64>> = f64s(&cycles, "stage");
+    assert_eq!(stage.last().unwrap(), &Some(6.0), "seven stages");
+    let tiny = tiny_run(dir.path());
+    ok(&["plot", tiny.to_str().unwrap()]);
+    assert!(!tiny.join("figures/phi_eps_steps.svg").exists());
+}

@@ -14,6 +14,7 @@ use std::process::ExitCode;
 mod bridge_figures;
 pub mod figure;
 pub mod run_figures;
+mod schedule_figures;
 mod size_figures;
 pub mod sweep_figures;
 mod ticks;

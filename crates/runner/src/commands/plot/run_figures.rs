@@ -72,6 +72,8 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
         .extend(super::bridge_figures::run_figures(run, name, from)?);
     out.figures
         .extend(super::wall_figures::run_figures(run, name, from)?);
+    out.figures
+        .extend(super::schedule_figures::run_figures(run, name, &cycles)?);
     Ok(out)
 }
 
