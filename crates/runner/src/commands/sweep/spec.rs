@@ -28,13 +28,18 @@ use axes::{collect_axes, count_points, point_values};
 
 /// The keys an axis may vary, in the order points are enumerated (the last
 /// varies fastest): the system's, then every stage's.
-pub const AXIS_KEYS: [&str; 13] = [
+pub const AXIS_KEYS: [&str; 18] = [
     "n",
     "box",
     "seed",
     "intruder_diameter",
     "sizes_width",
     "eps",
+    "eps_from",
+    "eps_to",
+    "eps_steps",
+    "eps_spacing",
+    "ramp",
     "d",
     "e",
     "batch",
@@ -63,6 +68,36 @@ fn sizes_key(k: &str) -> Option<(&'static str, &'static str)> {
         "sizes_width" => Some(("sizes", "width")),
         _ => None,
     }
+}
+
+/// The key of a stage's eps range an axis of the schedule sets.
+fn schedule_key(k: &str) -> Option<&'static str> {
+    match k {
+        "eps_from" => Some("from"),
+        "eps_to" => Some("to"),
+        "eps_steps" => Some("steps"),
+        "eps_spacing" => Some("spacing"),
+        _ => None,
+    }
+}
+
+/// Sets `field` of the eps range of every `[[stage]]` of the base scene,
+/// each of which must have one.
+fn set_schedule_key(scene: &mut toml::Table, field: &str, v: toml::Value) -> Result<()> {
+    let Some(toml::Value::Array(stages)) = scene.get_mut("stage") else {
+        bail!("scene.stage: the base scene needs at least one [[scene.stage]] to vary eps_{field}");
+    };
+    for (k, st) in stages.iter_mut().enumerate() {
+        match st.get_mut("eps") {
+            Some(toml::Value::Table(range)) => {
+                range.insert(field.to_string(), v.clone());
+            }
+            _ => bail!(
+                "scene.stage[{k}].eps: not a range {{ from, to, steps, spacing }}, so there is no eps_{field} to vary"
+            ),
+        }
+    }
+    Ok(())
 }
 
 /// Sets `field` of the base scene's `[system.<table>]` (every one, for an
@@ -292,6 +327,9 @@ fn set_key(scene: &mut toml::Table, key: &str, v: toml::Value) -> Result<()> {
     if let Some((table, field)) = sizes_key(key) {
         return set_sizes_key(scene, table, field, v);
     }
+    if let Some(field) = schedule_key(key) {
+        return set_schedule_key(scene, field, v);
+    }
     if is_system_key(key) {
         let system = scene
             .entry("system")
@@ -357,6 +395,24 @@ mod tests {
         .unwrap();
         assert_eq!(alone.points[0].hash, p.hash);
         assert_eq!(p.run_id(), format!("p{}", p.hash));
+    }
+
+    /// Axes over a schedule's keys set every stage's eps range: the points
+    /// differ in their steps' eps, and a base scene without a range says so.
+    #[test]
+    fn axes_vary_the_keys_of_a_schedule() {
+        let ranged = "[scene.system]\nn = 100\nbox = 5.0\n[[scene.stage]]\neps = { from = 0.1, to = 1.0, steps = 3 }\ncycles = 2\n";
+        let sw = parse(
+            &format!("{ranged}[axes]\neps_to = [1.0, 2.0]\nramp = [\"up-down\"]\n"),
+            Path::new("x.toml"),
+        )
+        .unwrap();
+        assert_eq!(sw.points.len(), 2);
+        let tops: Vec<f64> = sw.points.iter().map(|p| p.scene.stages[2].eps).collect();
+        assert_eq!(tops, [1.0, 2.0]);
+        assert!(sw.points.iter().all(|p| p.scene.stages.len() == 5));
+        let none = err(&format!("{BASE}[axes]\neps_steps = [3, 4]\n"));
+        assert!(none.contains("scene.stage[0].eps: not a range"), "{none}");
     }
 
     #[test]
