@@ -114,6 +114,13 @@ fn a_tube_run_is_verified_analyzed_and_plotted() {
         at(0.5),
         at(0.8)
     );
+    // The export says the tube's sides are not periodic.
+    ok(&powder(
+        &["export", "t/frames.parquet", "--out", "t.extxyz"],
+        d,
+    ));
+    let xyz = std::fs::read_to_string(d.join("t.extxyz")).unwrap();
+    assert!(xyz.lines().nth(1).unwrap().contains("pbc=\"F F F\""));
     let p = ok(&powder(&["plot", "t"], d));
     assert!(d.join("t/figures/wall_profile.svg").exists(), "{p}");
     assert!(d.join("t/figures/wall_centres.svg").exists(), "{p}");

@@ -37,9 +37,15 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         let l = p.bbox.length();
         // The cell's height only frames the picture: pbc is off along z.
         let h = (p.max_height() + 2.0 * p.largest_radius()).ceil();
+        // A walled axis is not periodic for the viewer either.
+        let pbc = match p.container.kind() {
+            packing_core::ContainerKind::Periodic => "T T F",
+            packing_core::ContainerKind::Slab { .. } => "F T F",
+            _ => "F F F",
+        };
         text.push_str(&format!("{}\n", p.len()));
         text.push_str(&format!(
-            "Lattice=\"{l:?} 0.0 0.0 0.0 {l:?} 0.0 0.0 0.0 {h:?}\" Properties=species:S:1:pos:R:3:radius:R:1:id:I:1 pbc=\"T T F\" run=\"{run}\" cycle={cycle}\n"
+            "Lattice=\"{l:?} 0.0 0.0 0.0 {l:?} 0.0 0.0 0.0 {h:?}\" Properties=species:S:1:pos:R:3:radius:R:1:id:I:1 pbc=\"{pbc}\" run=\"{run}\" cycle={cycle}\n"
         ));
         // Each sphere's own radius (OVITO's `radius` property): 0.5 for a
         // unit sphere, as before sizes.
