@@ -72,6 +72,11 @@ impl WallLists {
     #[inline]
     pub(crate) fn admits(&mut self, i: usize, from: &Vec3, to: &Vec3, r: f64) -> bool {
         let step = (to - from).norm();
+        // A step longer than the reach (d above 0.2 / sqrt 3) could cross a
+        // wall the list leaves out: every wall decides it.
+        if step > REACH {
+            return self.walls.iter().all(|w| w.gap(to, r) >= 0.0);
+        }
         if self.travel[i] + step > REACH {
             self.make(i, from, r);
         }
@@ -134,7 +139,10 @@ mod tests {
         let mut accepted = 0;
         for t in 0..200_000 {
             let i = t % pos.len();
-            let step = Vec3::new(rng() - 0.5, rng() - 0.5, 0.0) * 0.04;
+            // Mostly steps of d = 0.02, one in ten of d = 0.5 (longer than
+            // the reach).
+            let d = if t % 10 == 0 { 1.0 } else { 0.04 };
+            let step = Vec3::new(rng() - 0.5, rng() - 0.5, 0.0) * d;
             let to = pos[i] + step;
             let want = c.admits(&to, 0.5);
             assert_eq!(lists.admits(i, &pos[i], &to, 0.5), want, "trial {t}");

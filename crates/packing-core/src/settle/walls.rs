@@ -7,6 +7,13 @@ use super::path::{Path, WallContact, first_root};
 use crate::container::Wall;
 use std::f64::consts::FRAC_PI_2;
 
+/// Below this, the plane of a roll's circle is parallel to a touching wall
+/// to round-off: it is the wall the roll keeps. Not a tolerance of the
+/// physics: any other wall a roll touches makes an angle with its circle's
+/// plane that no round-off comes near (its normal and the kept contacts'
+/// normals are independent).
+const KEPT_WALL: f64 = 1e-12;
+
 impl Path {
     /// Limits the path at the first wall of `all` it meets. `touching` are
     /// the walls in contact at the start: along an arc, a root of one of
@@ -75,7 +82,9 @@ impl Path {
                     }
                     let (a, b) = (w.normal.dot(&c.to_lowest), w.normal.dot(&c.across));
                     let amp = a.hypot(b);
-                    if amp <= 0.0 || g.abs() > c.radius * amp {
+                    // The wall a roll keeps (its circle lies in a plane
+                    // parallel to it: amp is round-off) has no root.
+                    if amp <= 0.0 || (touches(k) && amp < KEPT_WALL) || g.abs() > c.radius * amp {
                         continue;
                     }
                     let gamma = (-g / (c.radius * amp)).clamp(-1.0, 1.0).acos();
