@@ -63,6 +63,16 @@ pub const STORE_ALL_UP_TO: usize = 20_000;
 /// The default `store_every` of beds above [`STORE_ALL_UP_TO`] spheres.
 pub const LARGE_BED_STORE_EVERY: u64 = 10;
 
+/// Runs of more cycles than this store, by default, about
+/// [`LONG_RUN_FRAMES`] configurations (and the cycle before each), however
+/// long they are: 10^4 cycles of the paper's bed would otherwise take 0.5
+/// GB; the per-cycle rows are kept for every cycle.
+pub const LONG_RUN_CYCLES: u64 = 2000;
+
+/// The configurations a long run stores by default, pairs aside: 500
+/// frames and their pairs of the paper's bed take some 50 MB.
+pub const LONG_RUN_FRAMES: u64 = 500;
+
 /// Where the first configuration comes from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -300,8 +310,11 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene> {
     let (store_every, store_pairs) = raw
         .output
         .map_or((None, None), |o| (o.store_every, o.store_pairs));
+    let total: u64 = stages.iter().map(|s| s.cycles).sum();
     let default_every = if n > STORE_ALL_UP_TO {
         LARGE_BED_STORE_EVERY as i64
+    } else if total > LONG_RUN_CYCLES {
+        total.div_ceil(LONG_RUN_FRAMES) as i64
     } else {
         1
     };

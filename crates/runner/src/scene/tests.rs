@@ -505,3 +505,25 @@ fn a_log_schedule_reads_back_from_its_manifest_to_the_bit() {
     }
     assert_eq!(back, s);
 }
+
+/// A run of more than LONG_RUN_CYCLES cycles stores about LONG_RUN_FRAMES
+/// frames (and their pairs) by default; one of 2000 cycles every cycle.
+#[test]
+fn long_runs_store_about_500_frames_by_default() {
+    let at = |cycles: u64| {
+        let text =
+            format!("[system]\nn = 1300\nbox = 8\n[[stage]]\neps = 0.05\ncycles = {cycles}\n");
+        let s = parse(&text, Path::new("l.toml")).unwrap();
+        (s.store_every, s.store_pairs)
+    };
+    assert_eq!(at(LONG_RUN_CYCLES), (1, false));
+    assert_eq!(at(10_000), (20, true));
+    assert_eq!(at(3000), (6, true));
+    let stored = |cycles: u64| {
+        let text =
+            format!("[system]\nn = 1300\nbox = 8\n[[stage]]\neps = 0.05\ncycles = {cycles}\n");
+        let s = parse(&text, Path::new("l.toml")).unwrap();
+        (0..=cycles).filter(|&c| s.stores(c, cycles)).count()
+    };
+    assert_eq!(stored(10_000), 1001);
+}
