@@ -194,16 +194,28 @@ fn refuse_broken_cycle(
     check: &packing_core::check::CheckReport,
 ) -> Result<()> {
     if !check.is_ok() {
-        let o: Vec<String> = check
+        let mut faults: Vec<String> = check
             .overlaps
             .iter()
             .take(5)
-            .map(|o| format!("{}-{:?} by {:.2e}", o.i, o.j, o.depth))
+            .map(|o| o.to_string())
             .collect();
+        faults.extend(
+            check
+                .outside
+                .iter()
+                .take(5)
+                .map(|(i, d)| format!("sphere {i} lies {d:.2e} outside the container")),
+        );
         let u: Vec<u32> = check.unstable.iter().take(5).map(|x| x.0).collect();
         bail!(
-            "{}: cycle {cyc} broke the invariants (frame not written): overlaps {o:?}, unstable spheres {u:?}",
-            dir.display()
+            "{}: cycle {cyc} broke the invariants (frame not written): {}; unstable spheres {u:?}",
+            dir.display(),
+            if faults.is_empty() {
+                "no overlap".to_string()
+            } else {
+                faults.join(", ")
+            }
         );
     }
     Ok(())
