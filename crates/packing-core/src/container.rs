@@ -267,7 +267,7 @@ impl Container {
                 angle,
                 height,
             } => {
-                let top_diameter = diameter + 2.0 * height * (angle * PI / 180.0).tan();
+                let top_diameter = hopper_diameter_at(diameter, angle, height);
                 let (low, high) = (
                     polygon_corner(diameter, sides),
                     polygon_corner(top_diameter, sides),
@@ -335,7 +335,7 @@ impl Container {
                 if !(angle > 0.0 && angle < 90.0) {
                     return Err(ContainerError::Angle(angle));
                 }
-                let top_diameter = diameter + 2.0 * height * (angle * PI / 180.0).tan();
+                let top_diameter = hopper_diameter_at(diameter, angle, height);
                 Ok(2.0 * polygon_corner(top_diameter, sides))
             }
         }
@@ -458,7 +458,7 @@ impl Container {
                 height,
             } => {
                 let zc = z.clamp(0.0, height);
-                polygon_area(diameter + 2.0 * zc * (angle * PI / 180.0).tan(), sides)
+                polygon_area(hopper_diameter_at(diameter, angle, zc), sides)
             }
         }
     }
@@ -489,6 +489,13 @@ impl Container {
             .fold(c.z.abs(), f64::min);
         if inside { d } else { -d }
     }
+}
+
+/// A hopper's inner diameter (at its faces) at height `z` up to where its
+/// walls turn vertical: `diameter` at the base, widening by 2 tan(angle)
+/// per unit height.
+fn hopper_diameter_at(diameter: f64, angle: f64, z: f64) -> f64 {
+    diameter + 2.0 * z * (angle * PI / 180.0).tan()
 }
 
 fn check_sides(sides: u32) -> Result<(), ContainerError> {
