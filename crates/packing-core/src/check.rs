@@ -141,6 +141,7 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
                 depth: base_depth,
             });
         }
+        let sphere_contacts = normals.len();
         for (k, w) in packing.container.walls().iter().enumerate() {
             let gap = w.gap(&p, r);
             if -gap > OVERLAP_TOL {
@@ -166,7 +167,7 @@ fn check(packing: &Packing, stability_too: bool) -> CheckReport {
         if on_base {
             rep.on_base += 1;
         }
-        if stability_too && !stability::is_stable(&normals, on_base) {
+        if stability_too && !stability::is_stable(&normals, sphere_contacts, on_base) {
             rep.unstable.push((i as u32, normals.len()));
         }
     }

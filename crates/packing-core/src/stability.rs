@@ -63,6 +63,31 @@ fn allowed(d: &Vec3, normals: &[Vec3], skip: &[usize]) -> bool {
         .all(|(i, n)| skip.contains(&i) || d.dot(n) >= -DIRECTION_TOL)
 }
 
+/// Whether a roll on the sphere contact `a` alone along the unit direction
+/// `d` is allowed by every other contact, the sphere contacts being the
+/// first `spheres` normals. Outside the tangent band the first order decides,
+/// as for every face. Inside it, a sphere contact k whose normal makes an
+/// obtuse angle with `n_a` is curved away from: along the great circle about
+/// a the squared distance to k changes by 2 sigma_k e t + c t^2 (arc length
+/// t, e = d . n_k), with c = 1 - (sigma_k / sigma_a) n_k . n_a >= 1 whatever
+/// the radii, so the roll dips into k by at most sigma_k e^2 / 2, under
+/// sigma_k [`GRAZE_TOL`] / 2 when e^2 <= `GRAZE_TOL`. Such a roll is the way
+/// down of a sphere at the point where the reaction of k vanishes, where the
+/// first order says "into k" by round-off (2.8e-11 in the stored case of
+/// tests/issue_rescue_rolls_into_a_support.rs). Walls are judged to first
+/// order: a slide has no curvature to leave them by.
+#[inline]
+fn single_allowed(d: &Vec3, normals: &[Vec3], spheres: usize, a: usize) -> bool {
+    normals.iter().enumerate().all(|(k, n)| {
+        if k == a {
+            return true;
+        }
+        let e = d.dot(n);
+        e >= -DIRECTION_TOL
+            || (a < spheres && k < spheres && e * e <= GRAZE_TOL && n.dot(&normals[a]) <= 0.0)
+    })
+}
+
 /// Whether a roll on contacts `a` and `b` along the unit direction `d` is
 /// allowed by every other contact k. Clear of the tangent band
 /// (|d . n_k| >= [`TANGENT_TOL`]) the first order decides, as for the other
@@ -115,20 +140,23 @@ pub fn steepest_descent(normals: &[Vec3]) -> Option<Descent> {
     match normals.len() {
         1 => descent_among(
             <&[Vec3; 1]>::try_from(normals).expect("one normal"),
+            0,
             &[],
             false,
         ),
         2 => descent_among(
             <&[Vec3; 2]>::try_from(normals).expect("two normals"),
+            0,
             &[],
             false,
         ),
         3 => descent_among(
             <&[Vec3; 3]>::try_from(normals).expect("three normals"),
+            0,
             &[],
             false,
         ),
-        _ => descent_among(normals, &[], false),
+        _ => descent_among(normals, 0, &[], false),
     }
 }
 
@@ -143,12 +171,20 @@ pub fn steepest_descent(normals: &[Vec3]) -> Option<Descent> {
 /// rescue for a sphere caught there excludes the faces that led nowhere
 /// and asks this for the next way down; and a sphere for which this finds
 /// none (and no horizontal escape) is stable ([`is_stable`]).
-pub fn physical_descent(normals: &[Vec3], excluded: &[Face]) -> Option<Descent> {
-    descent_among(normals, excluded, true)
+pub fn physical_descent(normals: &[Vec3], spheres: usize, excluded: &[Face]) -> Option<Descent> {
+    descent_among(normals, spheres, excluded, true)
 }
 
+/// The search of [`steepest_descent`] and, with `physical`, of
+/// [`physical_descent`] (whose first `spheres` normals are sphere
+/// contacts, the rest walls).
 #[inline(always)]
-fn descent_among(normals: &[Vec3], excluded: &[Face], physical: bool) -> Option<Descent> {
+fn descent_among(
+    normals: &[Vec3],
+    spheres: usize,
+    excluded: &[Face],
+    physical: bool,
+) -> Option<Descent> {
     let g = Vec3::new(0.0, 0.0, -1.0);
     if allowed(&g, normals, &[]) && !excluded.contains(&Face::Free) {
         return Some(Descent {
@@ -158,24 +194,29 @@ fn descent_among(normals: &[Vec3], excluded: &[Face], physical: bool) -> Option<
         });
     }
     let mut best: Option<Descent> = None;
-    let consider = |face: Face, d: Vec3, skip: &[usize], best: &mut Option<Descent>| {
-        let rate = d.norm();
-        if rate <= REACTION_TOL || best.is_some_and(|b| b.rate >= rate) || excluded.contains(&face)
-        {
-            return;
-        }
-        let dir = d / rate;
-        if allowed(&dir, normals, skip) {
-            *best = Some(Descent { face, dir, rate });
-        }
-    };
     for (a, na) in normals.iter().enumerate() {
         // Keeping a contact only helps when gravity pushes into it.
         if na.z <= 0.0 {
             continue;
         }
         let d = g + na * na.z;
-        consider(Face::One(a), d, &[a], &mut best);
+        let face = Face::One(a);
+        let rate = d.norm();
+        if rate <= REACTION_TOL || best.is_some_and(|b| b.rate >= rate) || excluded.contains(&face)
+        {
+            continue;
+        }
+        let dir = d / rate;
+        // The physical reading takes the roll on a at the vanishing of a
+        // tangent contact's reaction (see single_allowed).
+        let ok = if physical {
+            single_allowed(&dir, normals, spheres, a)
+        } else {
+            allowed(&dir, normals, &[a])
+        };
+        if ok {
+            best = Some(Descent { face, dir, rate });
+        }
     }
     for a in 0..normals.len() {
         for b in a + 1..normals.len() {
@@ -273,12 +314,14 @@ pub fn horizontal_escapes_into(normals: &[Vec3], out: &mut Vec<Vec3>) {
     }
 }
 
-/// Whether a sphere with these contact normals is stable (docs/model.md section
-/// 2): touching the base, or `e_z` strictly inside the cone of the normals.
-pub fn is_stable(normals: &[Vec3], on_base: bool) -> bool {
+/// Whether a sphere with these contact normals (its sphere contacts' first,
+/// `spheres` of them, then its walls') is stable (docs/model.md section 2):
+/// touching the base, or `e_z` strictly inside the cone of the normals.
+pub fn is_stable(normals: &[Vec3], spheres: usize, on_base: bool) -> bool {
     on_base
         || clearly_stable_triple(normals)
-        || (physical_descent(normals, &[]).is_none() && horizontal_escapes(normals).is_empty())
+        || (physical_descent(normals, spheres, &[]).is_none()
+            && horizontal_escapes(normals).is_empty())
 }
 
 /// The reactions `lambda` with `lambda_a n_a + lambda_b n_b + lambda_c n_c =
@@ -401,12 +444,12 @@ mod tests {
             unit(-s / 2.0, s * 3f64.sqrt() / 2.0, 1.0 / 3.0),
             unit(-s / 2.0, -s * 3f64.sqrt() / 2.0, 1.0 / 3.0),
         ];
-        assert!(is_stable(&tri, false));
+        assert!(is_stable(&tri, tri.len(), false));
         assert_eq!(support_triple(&tri), Some([0, 1, 2]));
         let apex = [Vec3::z()];
         assert!(steepest_descent(&apex).is_none());
         assert_eq!(horizontal_escapes(&apex), vec![Vec3::zeros()]);
-        assert!(!is_stable(&apex, false));
+        assert!(!is_stable(&apex, apex.len(), false));
     }
 
     #[test]
@@ -426,7 +469,7 @@ mod tests {
         let e = horizontal_escapes(&edge);
         assert_eq!(e.len(), 1, "{e:?}");
         assert!(e[0].y > 0.99);
-        assert!(!is_stable(&edge, false));
+        assert!(!is_stable(&edge, edge.len(), false));
     }
 
     /// The shortcut agrees with the general tests on random triples,
@@ -469,7 +512,7 @@ mod tests {
             unit(0.0, c, c),
             unit(0.0, -c, c),
         ];
-        assert!(is_stable(&sq, false));
+        assert!(is_stable(&sq, sq.len(), false));
         assert!(support_triple(&sq).is_some());
     }
 }

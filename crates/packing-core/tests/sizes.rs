@@ -415,7 +415,7 @@ fn parry_check(p: &Packing, i: usize, depth: f64) -> Result<(), String> {
     if ri - ci.z > depth {
         return Err(format!("sphere {i} is {} into the base", ri - ci.z));
     }
-    if !is_stable(&normals, ci.z - ri <= CONTACT_TOL) {
+    if !is_stable(&normals, normals.len(), ci.z - ri <= CONTACT_TOL) {
         return Err(format!(
             "sphere {i} (r = {ri}) is not stable on {} contacts",
             normals.len()

@@ -278,7 +278,7 @@ impl Settler {
             let descent = if stalled.is_empty() {
                 stability::steepest_descent(&self.normals)
             } else {
-                stability::physical_descent(&self.normals, &stalled)
+                stability::physical_descent(&self.normals, self.contacts.len(), &stalled)
             };
             let (face, dir) = match descent {
                 Some(d) => (d.face, d.dir),
