@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod bridges;
+pub mod compaction;
 pub mod compute;
 pub mod contacts;
 pub mod coordination;

@@ -45,8 +45,9 @@ pub enum Command {
     /// Draw the figures of a run or of a sweep's dataset from its stored
     /// tables (SVG, or PNG on request) into its figures/ folder.
     Plot(commands::plot::Args),
-    /// Reports over a sweep's dataset: `powder report accuracy DATASET`
-    /// (the accuracy study: accuracy.parquet and its figures).
+    /// Reports over stored tables: `powder report accuracy DATASET` (the
+    /// accuracy study: accuracy.parquet and its figures), `powder report
+    /// compaction RUN|DATASET` (compaction laws fitted to phi(t)).
     Report(commands::report::Args),
 }
 

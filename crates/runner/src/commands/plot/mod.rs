@@ -34,6 +34,11 @@ pub struct Args {
     /// The file format.
     #[arg(long, value_enum, default_value = "svg")]
     pub format: Format,
+    /// A sweep's dataset over eps (e.g. data/sweeps/paper-intensity) whose
+    /// steady phi(eps) is drawn beside a run's phi of each step of an eps
+    /// schedule (figure phi_eps_steps).
+    #[arg(long)]
+    pub beside: Option<PathBuf>,
 }
 
 /// What the input folder is.
@@ -59,13 +64,17 @@ fn kind(input: &Path) -> Result<Input> {
 
 /// The figures of `input` (a run or a dataset), with the ones left out and
 /// why.
-pub fn figures(input: &Path) -> Result<run_figures::RunFigures> {
+pub fn figures(input: &Path, beside: Option<&Path>) -> Result<run_figures::RunFigures> {
     match kind(input)? {
         Input::Run => {
             let name =
                 crate::commands::run::read_manifest(input)?.map_or("run".to_string(), |m| m.run_id);
-            run_figures::run_figures(input, &name)
+            run_figures::run_figures(input, &name, beside)
         }
+        Input::Dataset if beside.is_some() => bail!(
+            "--beside: draws a dataset's phi(eps) beside a run's steps; {} is a dataset",
+            input.display()
+        ),
         Input::Dataset => sweep_figures::sweep_figures(input),
     }
 }
@@ -79,10 +88,11 @@ pub struct Drawn {
     pub skipped: Vec<(String, String)>,
 }
 
-/// Draws every figure of `input` into `out` in `format`. Each file is
-/// written whole or not at all (temporary file, rename).
-pub fn draw_all(input: &Path, out: &Path, format: Format) -> Result<Drawn> {
-    let figs = figures(input)?;
+/// Draws every figure of `input` into `out` in `format` (with `beside`, a
+/// dataset's steady phi(eps) beside a run's steps). Each file is written
+/// whole or not at all (temporary file, rename).
+pub fn draw_all(input: &Path, out: &Path, format: Format, beside: Option<&Path>) -> Result<Drawn> {
+    let figs = figures(input, beside)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut written = Vec::new();
     for f in &figs.figures {
@@ -103,7 +113,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         .out
         .clone()
         .unwrap_or_else(|| args.input.join(crate::store::FIGURES));
-    let Drawn { written, skipped } = draw_all(&args.input, &out, args.format)?;
+    let Drawn { written, skipped } =
+        draw_all(&args.input, &out, args.format, args.beside.as_deref())?;
     for (name, why) in &skipped {
         eprintln!("skipped {name}: {why}");
     }

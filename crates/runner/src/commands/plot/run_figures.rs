@@ -44,7 +44,7 @@ pub struct RunFigures {
 }
 
 /// The figures of the run in `run`, titled with `name`.
-pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
+pub fn run_figures(run: &Path, name: &str, beside: Option<&Path>) -> Result<RunFigures> {
     let cycles_path = crate::store::RunDir(run).cycles();
     let Some(cycles) = Tab::load(&cycles_path)? else {
         bail!(
@@ -72,8 +72,9 @@ pub fn run_figures(run: &Path, name: &str) -> Result<RunFigures> {
         .extend(super::bridge_figures::run_figures(run, name, from)?);
     out.figures
         .extend(super::wall_figures::run_figures(run, name, from)?);
-    out.figures
-        .extend(super::schedule_figures::run_figures(run, name, &cycles)?);
+    out.figures.extend(super::schedule_figures::run_figures(
+        run, name, &cycles, beside,
+    )?);
     Ok(out)
 }
 

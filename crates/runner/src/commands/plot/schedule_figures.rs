@@ -1,8 +1,9 @@
 //! The figure of a run whose stages step through intensities (an eps
 //! schedule, docs/scenes.md): each step's steady bulk phi against its eps,
-//! the steps of a ramp's way up and of its way down apart.
+//! the steps of a ramp's way up and of its way down apart, and, with
+//! `powder plot --beside DATASET`, a sweep's steady phi(eps) beside them.
 
-use super::figure::{Figure, Series};
+use super::figure::{Body, Figure, Series};
 use crate::store::Tab;
 use anyhow::Result;
 use std::path::Path;
@@ -10,7 +11,12 @@ use std::path::Path;
 /// The figure of a run of several stages at more than one intensity (none
 /// otherwise): per stage, the mean of phi over its steady window (the
 /// cycles after its transient, `analysis::steady::stage_windows`).
-pub(super) fn run_figures(run: &Path, name: &str, cycles: &Tab) -> Result<Vec<Figure>> {
+pub(super) fn run_figures(
+    run: &Path,
+    name: &str,
+    cycles: &Tab,
+    beside: Option<&Path>,
+) -> Result<Vec<Figure>> {
     let Some(m) = crate::commands::run::read_manifest(run)? else {
         return Ok(Vec::new());
     };
@@ -48,11 +54,23 @@ pub(super) fn run_figures(run: &Path, name: &str, cycles: &Tab) -> Result<Vec<Fi
             series.push(Series::line(label, points));
         }
     }
-    Ok(vec![Figure::chart(
+    if let Some(root) = beside {
+        series.push(super::sweep_figures::steady_phi_against_eps(root)?);
+    }
+    // Steps over a decade or more (a log-spaced ramp) read best on a log
+    // axis.
+    let (lo, hi) = stages.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), s| {
+        (lo.min(s.eps), hi.max(s.eps))
+    });
+    let mut fig = Figure::chart(
         "phi_eps_steps",
         format!("{name}: steady bulk phi of each step against its eps"),
-        "eps",
+        "intensity of vibration eps (diameters)",
         "phi (mean over the step's steady window)",
         series,
-    )])
+    );
+    if let Body::Chart { log_x, .. } = &mut fig.body {
+        *log_x = hi >= 10.0 * lo;
+    }
+    Ok(vec![fig])
 }

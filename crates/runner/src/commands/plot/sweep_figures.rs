@@ -12,7 +12,7 @@
 
 use super::figure::{Body, Figure, Series};
 use super::run_figures::{RunFigures, Tab};
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -104,6 +104,58 @@ pub fn sweep_figures(root: &Path) -> Result<RunFigures> {
     out.figures
         .extend(super::size_figures::rise_figures(&sweep.dataset, &name)?);
     Ok(out)
+}
+
+/// The steady phi of a sweep over eps against eps (the mean over seeds,
+/// with its error): the curve `powder plot --beside` draws beside a run's
+/// steps. An error unless the dataset sweeps eps alone (and seeds).
+pub(super) fn steady_phi_against_eps(root: &Path) -> Result<Series> {
+    let dataset = crate::store::DatasetDir(root);
+    let points = Tab::load(&dataset.points())?.with_context(|| {
+        format!(
+            "--beside {}: not a sweep's dataset (no points.parquet)",
+            root.display()
+        )
+    })?;
+    let summary = Tab::load(&dataset.summary())?.with_context(|| {
+        format!(
+            "--beside {}: no summary.parquet (the sweep did not finish)",
+            root.display()
+        )
+    })?;
+    let Some((axis, pts)) = complete_points(&points)? else {
+        bail!(
+            "--beside {}: the sweep varies no parameter but the seed",
+            root.display()
+        );
+    };
+    if axis != "eps" {
+        bail!(
+            "--beside {}: the sweep's axis is {axis}, not eps",
+            root.display()
+        );
+    }
+    let steady = Steady::of(&summary)?;
+    let by_run = steady.by_run("phi");
+    let mut series = curves(&pts, |p| by_run.get(p.run_id.as_str()).copied());
+    if series.len() != 1 {
+        bail!(
+            "--beside {}: the sweep varies more than eps (curves: {})",
+            root.display(),
+            series
+                .iter()
+                .map(|s| s.label.as_str())
+                .collect::<Vec<_>>()
+                .join("; ")
+        );
+    }
+    let mut s = series.remove(0);
+    s.label = format!(
+        "steady phi(eps), {} (mean over seeds)",
+        root.file_name()
+            .map_or("dataset".into(), |n| n.to_string_lossy().into_owned())
+    );
+    Ok(s)
 }
 
 /// The x axis of the sweep (the name of the parameter, without `param_`)

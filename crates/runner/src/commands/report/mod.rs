@@ -1,3 +1,6 @@
+//! `powder report compaction RUN|DATASET`: the compaction laws' fits
+//! ([`compaction`]).
+//!
 //! `powder report accuracy DATASET [--no-mc DATASET]`: the accuracy study
 //! (issue "what accuracy costs in time") as a pass over a sweep's dataset:
 //! per setting of the Monte Carlo (eps, d, e, batch), the steady phi, c,
@@ -6,6 +9,7 @@
 //! check that the transient is over; written to `accuracy.parquet` with
 //! its figures. It reads only stored tables.
 
+mod compaction;
 mod figures;
 mod measure;
 
@@ -50,6 +54,23 @@ pub enum Report {
         #[arg(long)]
         also: Vec<PathBuf>,
     },
+    /// Knight's law and the stretched exponential fitted to phi(t)
+    /// (docs/model.md section 7.12), for a run or for each point of a
+    /// dataset averaged over its seeds (pipelines/compaction.toml):
+    /// compaction.parquet, compaction_series.parquet,
+    /// compaction_decades.parquet and a figure per point.
+    Compaction {
+        /// A run folder or a sweep's dataset.
+        target: PathBuf,
+        /// The stage to fit, for runs of several stages (t counts from its
+        /// first cycle).
+        #[arg(long)]
+        stage: Option<String>,
+        /// The first cycle t of the stage to fit (0 is the initial bed of
+        /// the first stage, the deposit, which no shaking made).
+        #[arg(long, default_value_t = 1)]
+        from: u64,
+    },
 }
 
 /// Runs `powder report`.
@@ -64,6 +85,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             let extra: Vec<&Path> = no_mc.iter().chain(also).map(PathBuf::as_path).collect();
             accuracy(dataset, &extra, size.as_deref())
         }
+        Report::Compaction {
+            target,
+            stage,
+            from,
+        } => compaction::compaction(target, stage.as_deref(), *from),
     }
 }
 
