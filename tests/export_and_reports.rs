@@ -96,6 +96,7 @@ fn vtk_export_writes_a_file_set_per_frame_and_the_collections() {
         "bridge_id",
         "bridge_age",
         "bridge_age_known",
+        "bridge_base",
     ] {
         assert!(spheres.contains(&format!("Name=\"{array}\"")), "{array}");
     }

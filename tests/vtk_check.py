@@ -70,9 +70,12 @@ stored = sorted(by_cycle)
 row_of_cycle = {c: k for k, c in enumerate(cycles["cycle"])}
 coord_of_cycle = {c: k for k, c in enumerate(coordination["cycle"])}
 bridge_of = defaultdict(dict)
+base_of = defaultdict(lambda: defaultdict(int))
 for c, b, i, role in zip(members["cycle"], members["bridge"], members["id"], members["role"]):
     if role == "member":
         bridge_of[c][i] = b
+    else:
+        base_of[c][i] += 1
 age_of = {(c, b): (a, k) for c, b, a, k in zip(tracks["cycle"], tracks["bridge"], tracks["age"], tracks["age_known"])}
 
 # The collections list every stored frame, in order, at its cycle.
@@ -122,6 +125,11 @@ for c in stored:
     check(
         {i: int(b) for i, b in enumerate(bid) if b >= 0} == want,
         f"cycle {c}: bridge ids ({(bid >= 0).sum()} members against {len(want)})",
+    )
+    base = point_array(spheres, "bridge_base")
+    check(
+        {i: int(k) for i, k in enumerate(base) if k > 0} == dict(base_of.get(c, {})),
+        f"cycle {c}: bridge base spheres",
     )
     for i, b in want.items():
         a, kn = age_of[(c, b)]

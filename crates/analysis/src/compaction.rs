@@ -221,6 +221,12 @@ pub struct Fit {
     /// Whether the optimizer converged (otherwise: the lowest point it
     /// reached from any start, which the report flags).
     pub converged: bool,
+    /// Whether the data do not determine the law's parameters: a scale ran
+    /// off to its bound ([`Law::bounds`]), or the covariance is singular
+    /// (the law degenerates on these data, Knight's B and tau running off
+    /// together, and its parameters describe the data only through their
+    /// combinations).
+    pub degenerate: bool,
     /// The parameters as fitted (logarithms of the scales).
     internal: Vector4<f64>,
 }
@@ -386,7 +392,8 @@ fn summarize(
             let logged = law.logged();
             let natural = law.to_natural(&q);
             std::array::from_fn(|k| {
-                let e = (s2 * inv[(k, k)]).sqrt();
+                let v = s2 * inv[(k, k)];
+                let e = if v > 0.0 { v.sqrt() } else { f64::NAN };
                 if held[k] {
                     f64::NAN
                 } else if logged[k] {
@@ -421,6 +428,7 @@ fn summarize(
         aic: n as f64 * (ssr / n as f64).ln() + 8.0,
         chi2_reduced,
         converged: true,
+        degenerate: held.iter().any(|&h| h) || errors.iter().any(|e| !(*e > 0.0)),
         internal: q,
     }
 }

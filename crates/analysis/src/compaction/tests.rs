@@ -164,3 +164,19 @@ fn a_logarithmic_series_has_one_slope_in_every_decade() {
     let d = decade_slopes(&t, &phi);
     assert!(d.windows(2).skip(1).all(|w| w[1].2 < w[0].2), "{d:?}");
 }
+
+#[test]
+fn a_law_that_degenerates_on_the_data_says_so() {
+    let t = cycles(3000);
+    // A sigmoid in ln t (beta > 1): Knight's law can only follow it with B
+    // and tau running off together.
+    let sharp = [0.605, 0.587, 1200.0, 1.35];
+    let phi = noisy(Law::StretchedExponential, &sharp, &t, 5e-4, 5);
+    let knight = fit(Law::Knight, &t, &phi, None).unwrap();
+    assert!(knight.degenerate, "{knight:?}");
+    assert!(knight.errors[2].is_nan() || knight.errors[2] >= knight.params[2]);
+    let own = fit(Law::StretchedExponential, &t, &phi, None).unwrap();
+    assert!(!own.degenerate && own.converged, "{own:?}");
+    let phi = noisy(Law::Knight, &KNIGHT, &t, 5e-4, 5);
+    assert!(!fit(Law::Knight, &t, &phi, None).unwrap().degenerate);
+}

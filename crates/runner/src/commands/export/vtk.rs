@@ -31,9 +31,15 @@ use vtkio::model::{
     PolyDataPiece, Version, VertexNumbers, Vtk,
 };
 
-/// Per sphere of a frame: its bridge's id and age, and whether that age is
-/// known (the bridge's birth was seen).
-type BridgeOf = HashMap<u32, (i64, u32, bool)>;
+/// The bridges of a frame, per sphere: each member's bridge id and age and
+/// whether that age is known (the bridge's birth was seen), and how many
+/// bridges each sphere is a base sphere of (the `bridge_members` table's
+/// roles).
+#[derive(Debug, Clone, Default)]
+struct BridgeOf {
+    member: HashMap<u32, (i64, u32, bool)>,
+    base: HashMap<u32, u32>,
+}
 
 /// Writes the VTK files of `picked` (a subset of `all`, the stored frames
 /// in file order) into `out`.
@@ -111,10 +117,13 @@ fn follow_bridges(all: &[Frame], picked: &[&Frame]) -> Vec<BridgeOf> {
         .frames
         .into_iter()
         .map(|(cycle, tracked)| {
-            let mut of = BridgeOf::new();
+            let mut of = BridgeOf::default();
             for t in tracked {
                 for &m in &t.bridge.members {
-                    of.insert(m, (t.id as i64, t.age, t.age_known));
+                    of.member.insert(m, (t.id as i64, t.age, t.age_known));
+                }
+                for &b in &t.bridge.base {
+                    *of.base.entry(b).or_default() += 1;
                 }
             }
             (cycle, of)
@@ -159,7 +168,8 @@ fn scalars(name: &str, components: u32, data: IOBuffer) -> Attribute {
 /// centre lies in the bulk slab); `size_class` (`analysis::segregation`'s
 /// classes); `displacement` (unwrapped, since the previous stored frame;
 /// NaN for the first); `bridge_id` (-1 outside a bridge), `bridge_age`
-/// (cycles, 0 outside) and `bridge_age_known`.
+/// (cycles, 0 outside), `bridge_age_known` and `bridge_base` (the bridges
+/// the sphere supports from outside).
 fn spheres(p: &Packing, before: Option<&Packing>, bridges: &BridgeOf) -> Vtk {
     let n = p.len();
     let points: Vec<f64> = p.pos.iter().flat_map(|r| [r.x, r.y, r.z]).collect();
@@ -184,7 +194,7 @@ fn spheres(p: &Packing, before: Option<&Packing>, bridges: &BridgeOf) -> Vtk {
             _ => [f64::NAN; 3],
         })
         .collect();
-    let bridge = |i: usize| bridges.get(&(i as u32)).copied();
+    let bridge = |i: usize| bridges.member.get(&(i as u32)).copied();
     let point = vec![
         scalars("radius", 1, IOBuffer::F64(p.radius.clone())),
         scalars("id", 1, IOBuffer::U32((0..n as u32).collect())),
@@ -217,6 +227,15 @@ fn spheres(p: &Packing, before: Option<&Packing>, bridges: &BridgeOf) -> Vtk {
             IOBuffer::U8(
                 (0..n)
                     .map(|i| u8::from(bridge(i).is_some_and(|b| b.2)))
+                    .collect(),
+            ),
+        ),
+        scalars(
+            "bridge_base",
+            1,
+            IOBuffer::U32(
+                (0..n as u32)
+                    .map(|i| bridges.base.get(&i).copied().unwrap_or(0))
                     .collect(),
             ),
         ),
@@ -253,7 +272,7 @@ fn lines(p: &Packing, pairs: &[(u32, u32)], bridges: Option<&BridgeOf>) -> Vtk {
             IOBuffer::I64(
                 pairs
                     .iter()
-                    .map(|(i, _)| of.get(i).map_or(-1, |b| b.0))
+                    .map(|(i, _)| of.member.get(i).map_or(-1, |b| b.0))
                     .collect(),
             ),
         ));
