@@ -426,14 +426,22 @@ fn frames_file() {
             let file = dir.path().join("frames.parquet");
             spoil(&frame_base(deposit), &h, &file);
             let out = dir.path().join("frames.extxyz");
-            let (f, o) = (file.clone(), out.clone());
+            let vtk = dir.path().join("vtk");
+            let (f, o, v) = (file.clone(), out.clone(), vtk.clone());
             let r = guarded(move || {
                 let st = store::read_frames(&f)?;
                 verify::run(&f)?;
                 export::run(&export::Args {
                     file: f.clone(),
                     format: export::Format::Extxyz,
+                    cycles: None,
                     out: Some(o),
+                })?;
+                export::run(&export::Args {
+                    file: f.clone(),
+                    format: export::Format::Vtk,
+                    cycles: None,
+                    out: Some(v),
                 })?;
                 Ok(st)
             })?;
@@ -442,9 +450,10 @@ fn frames_file() {
                 Err(e) => {
                     one_line_naming(&e, &[&file])?;
                     prop_assert!(
-                        !out.exists(),
-                        "export left {} after an error",
-                        out.display()
+                        !out.exists() && !vtk.exists(),
+                        "export left {} or {} after an error",
+                        out.display(),
+                        vtk.display()
                     );
                 }
             }

@@ -222,10 +222,10 @@ pub struct Fit {
     /// reached from any start, which the report flags).
     pub converged: bool,
     /// Whether the data do not determine the law's parameters: a scale ran
-    /// off to its bound ([`Law::bounds`]), or the covariance is singular
-    /// (the law degenerates on these data, Knight's B and tau running off
-    /// together, and its parameters describe the data only through their
-    /// combinations).
+    /// off to its bound ([`Law::bounds`]), the covariance is singular, or a
+    /// parameter's error is as large as its value (the law degenerates on
+    /// these data, Knight's B and tau running off together, and its
+    /// parameters describe the data only through their combinations).
     pub degenerate: bool,
     /// The parameters as fitted (logarithms of the scales).
     internal: Vector4<f64>,
@@ -428,7 +428,11 @@ fn summarize(
         aic: n as f64 * (ssr / n as f64).ln() + 8.0,
         chi2_reduced,
         converged: true,
-        degenerate: held.iter().any(|&h| h) || errors.iter().any(|e| !(*e > 0.0)),
+        degenerate: held.iter().any(|&h| h)
+            || errors
+                .iter()
+                .zip(&params)
+                .any(|(e, p)| !(*e > 0.0 && *e < p.abs())),
         internal: q,
     }
 }
@@ -436,9 +440,12 @@ fn summarize(
 /// The bootstrap errors of `fit`'s parameters over seeds: `series` holds
 /// each seed's phi at the cycles `t` the fit was made on; each of
 /// [`BOOTSTRAP_RESAMPLES`] resamples draws as many seeds with replacement,
-/// averages them, and refits from `fit`'s minimum. The standard deviation of
-/// each parameter over the resamples that converged; NaN with fewer than two
-/// seeds. Deterministic: the draws come from a fixed seed.
+/// averages them, and refits from `fit`'s minimum. Each parameter's spread
+/// over the resamples that converged, as half the range between their 16th
+/// and 84th percentiles (one standard deviation for a normal spread, and
+/// not blown up by the few resamples on which a law degenerates and its
+/// scales run off); NaN with fewer than two seeds. Deterministic: the draws
+/// come from a fixed seed.
 pub fn bootstrap(fit: &Fit, t: &[f64], series: &[Vec<f64>]) -> [f64; 4] {
     let k = series.len();
     if k < 2 {
@@ -463,19 +470,39 @@ pub fn bootstrap(fit: &Fit, t: &[f64], series: &[Vec<f64>]) -> [f64; 4] {
         return [f64::NAN; 4];
     }
     std::array::from_fn(|p| {
-        let m = draws.iter().map(|d| d[p]).sum::<f64>() / draws.len() as f64;
-        let v = draws.iter().map(|d| (d[p] - m).powi(2)).sum::<f64>() / (draws.len() - 1) as f64;
-        v.sqrt()
+        let mut v: Vec<f64> = draws.iter().map(|d| d[p]).collect();
+        v.sort_by(f64::total_cmp);
+        0.5 * (quantile(&v, 0.8413) - quantile(&v, 0.1587))
     })
+}
+
+/// The `q` quantile of sorted values, interpolated linearly.
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let x = q * (sorted.len() - 1) as f64;
+    let (i, f) = (x.floor() as usize, x.fract());
+    let next = sorted[(i + 1).min(sorted.len() - 1)];
+    sorted[i] + f * (next - sorted[i])
+}
+
+/// The slope of phi against ln t over one decade of t.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decade {
+    /// The decade's first cycle in the series.
+    pub first: f64,
+    /// Its last.
+    pub last: f64,
+    /// d phi / d ln t, by least squares over its cycles.
+    pub slope: f64,
+    /// The slope's standard error, as if the cycles were independent.
+    pub error: f64,
 }
 
 /// The slope of phi against ln t over each decade the series covers (1-10,
 /// 10-100, ...; the last one partial if it holds at least a third of a
-/// decade): (first cycle, last cycle, slope, its standard error), by least
-/// squares of phi on ln t over the decade's cycles. A logarithmic
-/// compaction has one slope in every decade; Knight's law's slope falls
-/// from decade to decade as phi nears phi_f.
-pub fn decade_slopes(t: &[f64], phi: &[f64]) -> Vec<(f64, f64, f64, f64)> {
+/// decade), by least squares of phi on ln t over the decade's cycles. A
+/// logarithmic compaction has one slope in every decade; Knight's law's
+/// slope falls from decade to decade as phi nears phi_f.
+pub fn decade_slopes(t: &[f64], phi: &[f64]) -> Vec<Decade> {
     let mut out = Vec::new();
     let Some(&t_end) = t.last() else {
         return out;
@@ -502,12 +529,12 @@ pub fn decade_slopes(t: &[f64], phi: &[f64]) -> Vec<(f64, f64, f64, f64)> {
                 .map(|p| (p.1 - my - slope * (p.0 - mx)).powi(2))
                 .sum();
             let err = (ssr / (n - 2.0) / sxx).sqrt();
-            out.push((
-                sel[0].0.exp().round(),
-                sel[sel.len() - 1].0.exp().round(),
+            out.push(Decade {
+                first: sel[0].0.exp().round(),
+                last: sel[sel.len() - 1].0.exp().round(),
                 slope,
-                err,
-            ));
+                error: err,
+            });
         }
         lo = hi;
     }

@@ -55,15 +55,14 @@ fn known_parameters_come_back_within_their_errors() {
     ] {
         let phi = noisy(law, &p, &t, 5e-4, 7);
         let f = fit(law, &t, &phi, None).unwrap();
-        for k in 0..4 {
-            let pull = (f.params[k] - p[k]) / f.errors[k];
+        for (k, want) in p.iter().enumerate() {
+            let pull = (f.params[k] - want) / f.errors[k];
             assert!(
                 pull.abs() < 4.0,
-                "{law:?} {}: {} +/- {} against {} (pull {pull})",
+                "{law:?} {}: {} +/- {} against {want} (pull {pull})",
                 law.parameters()[k],
                 f.params[k],
                 f.errors[k],
-                p[k]
             );
         }
         // White noise of 5e-4: the residuals are the noise.
@@ -110,13 +109,12 @@ fn the_bootstrap_over_seeds_agrees_with_the_covariance_on_white_noise() {
         .collect();
     let f = fit(Law::StretchedExponential, &t, &mean, None).unwrap();
     let b = bootstrap(&f, &t, &seeds);
-    for k in 0..4 {
-        let ratio = b[k] / f.errors[k];
+    for (k, boot) in b.iter().enumerate() {
+        let ratio = boot / f.errors[k];
         assert!(
             (0.4..2.5).contains(&ratio),
-            "{}: bootstrap {} against covariance {}",
+            "{}: bootstrap {boot} against covariance {}",
             Law::StretchedExponential.parameters()[k],
-            b[k],
             f.errors[k]
         );
     }
@@ -154,15 +152,18 @@ fn a_logarithmic_series_has_one_slope_in_every_decade() {
     let phi: Vec<f64> = t.iter().map(|t| 0.58 + 0.004 * t.ln()).collect();
     let d = decade_slopes(&t, &phi);
     assert_eq!(d.len(), 4, "{d:?}");
-    assert_eq!((d[0].0, d[0].1), (1.0, 9.0));
-    assert_eq!((d[3].0, d[3].1), (1000.0, 3000.0));
-    for (_, _, s, _) in d {
-        assert!((s - 0.004).abs() < 1e-12, "{s}");
+    assert_eq!((d[0].first, d[0].last), (1.0, 9.0));
+    assert_eq!((d[3].first, d[3].last), (1000.0, 3000.0));
+    for x in d {
+        assert!((x.slope - 0.004).abs() < 1e-12, "{x:?}");
     }
     // Knight's law flattens: its slopes fall decade by decade once t >> tau.
     let phi: Vec<f64> = t.iter().map(|&t| Law::Knight.value(&KNIGHT, t)).collect();
     let d = decade_slopes(&t, &phi);
-    assert!(d.windows(2).skip(1).all(|w| w[1].2 < w[0].2), "{d:?}");
+    assert!(
+        d.windows(2).skip(1).all(|w| w[1].slope < w[0].slope),
+        "{d:?}"
+    );
 }
 
 #[test]

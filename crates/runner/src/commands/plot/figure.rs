@@ -301,16 +301,62 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure) -> Draw
                 && series.iter().all(|s| s.points.iter().all(|p| whole(p.0)))
                 && marks.iter().all(|m| whole(m.0));
             let ticks = super::ticks::ticks(xr.0, xr.1, *log_x, integer, 10);
+            let corner = legend_corner(series, xr, yr, *log_x);
             if *log_x {
                 let x = (xr.0..xr.1).log_scale().with_key_points(ticks);
-                chart(root, fig, series, marks, x, yr)
+                chart(root, fig, series, marks, x, yr, corner)
             } else {
                 let x = super::ticks::Ticked((xr.0..xr.1).with_key_points(ticks));
-                chart(root, fig, series, marks, x, yr)
+                chart(root, fig, series, marks, x, yr, corner)
             }
         }
         Body::Slice { width, discs } => slice(root, fig, *width, discs),
     }
+}
+
+/// The corner of the plot the legend covers: the upper right unless more
+/// data points lie there than in another corner (the third of the width
+/// and the quarter of the height at that corner, in the axes' scales).
+fn legend_corner(
+    series: &[Series],
+    x: (f64, f64),
+    y: (f64, f64),
+    log_x: bool,
+) -> SeriesLabelPosition {
+    let fx = |v: f64| {
+        if log_x {
+            (v.ln() - x.0.ln()) / (x.1.ln() - x.0.ln())
+        } else {
+            (v - x.0) / (x.1 - x.0)
+        }
+    };
+    let fy = |v: f64| (v - y.0) / (y.1 - y.0);
+    let corners = [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ];
+    let count = |right: bool, upper: bool| {
+        series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|(px, py)| px.is_finite() && py.is_finite())
+            .filter(|(px, py)| {
+                let (u, v) = (fx(*px), fy(*py));
+                (if right { u > 2.0 / 3.0 } else { u < 1.0 / 3.0 })
+                    && (if upper { v > 0.75 } else { v < 0.25 })
+            })
+            .count()
+    };
+    let mut best = (SeriesLabelPosition::UpperRight, usize::MAX);
+    for (corner, right, upper) in corners {
+        let n = count(right, upper);
+        if n < best.1 {
+            best = (corner, n);
+        }
+    }
+    best.0
 }
 
 /// The ranges of the axes: the data's, with a margin, error bars included;
@@ -363,6 +409,7 @@ fn chart<DB: DrawingBackend, X>(
     marks: &[(f64, String)],
     x_range: X,
     y: (f64, f64),
+    corner: SeriesLabelPosition,
 ) -> DrawResult<DB>
 where
     X: AsRangedCoord<Value = f64>,
@@ -437,7 +484,7 @@ where
             .label_font((FAMILY, 14))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK.mix(0.3))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(corner)
             .draw()?;
     }
     Ok(())

@@ -8,7 +8,7 @@
 
 use crate::commands::plot::figure::{self, Body, Figure, Format, Series};
 use crate::store::{self, DatasetDir, RunDir, Tab, batch_of, keys};
-use analysis::compaction::{self, Fit, FitError, Law};
+use analysis::compaction::{self, Decade, Fit, FitError, Law};
 use anyhow::{Context, Result, bail};
 use arrow::array::{ArrayRef, BooleanArray, Float64Array, StringArray, UInt64Array};
 use std::collections::BTreeMap;
@@ -30,7 +30,7 @@ struct Fitted {
     mean: Vec<f64>,
     error: Vec<f64>,
     fits: Vec<(Fit, [f64; 4])>,
-    decades: Vec<(f64, f64, f64, f64)>,
+    decades: Vec<Decade>,
 }
 
 /// Runs the report on `target` (a run folder or a dataset).
@@ -214,17 +214,28 @@ fn dataset_points(root: &Path, stage: Option<&str>, from: u64) -> Result<Vec<Poi
         .map(|c| points.display(c))
         .collect::<Result<_>>()?;
     let (run_ids, status) = (points.text("run_id")?, points.text("status")?);
+    // A point is named by the parameters the sweep varies (but the seed);
+    // a sweep over seeds alone has one point, named after the dataset.
+    let varied: Vec<usize> = (0..params.len())
+        .filter(|&k| columns[k].iter().any(|v| v != &columns[k][0]))
+        .collect();
+    let whole = root
+        .file_name()
+        .map_or("dataset".into(), |n| n.to_string_lossy().into_owned());
     let mut groups: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for r in 0..run_ids.len() {
         if status[r] != "complete" {
             continue;
         }
-        let label = params
-            .iter()
-            .zip(&columns)
-            .map(|(p, v)| format!("{}={}", &p["param_".len()..], v[r]))
-            .collect::<Vec<_>>()
-            .join(" ");
+        let label = if varied.is_empty() {
+            whole.clone()
+        } else {
+            varied
+                .iter()
+                .map(|&k| format!("{}={}", &params[k]["param_".len()..], columns[k][r]))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
         groups.entry(label).or_default().push(run_ids[r].clone());
     }
     if groups.is_empty() {
@@ -283,8 +294,8 @@ fn write(target: &Path, done: &[Fitted]) -> Result<()> {
     for d in done {
         let best = d.fits.iter().map(|f| f.0.aic).fold(f64::INFINITY, f64::min);
         for (f, b) in &d.fits {
-            for k in 0..4 {
-                rows.push((d, f, k, b[k], f.aic == best));
+            for (k, boot) in b.iter().enumerate() {
+                rows.push((d, f, k, *boot, f.aic == best));
             }
         }
     }
@@ -343,34 +354,36 @@ fn write(target: &Path, done: &[Fitted]) -> Result<()> {
     )?;
 
     // The series: one row per point and cycle.
-    let mut s: (Vec<&str>, Vec<f64>, Vec<f64>, Vec<f64>, [Vec<f64>; 2]) = Default::default();
+    let (mut point, mut t_col, mut phi, mut phi_error) = (vec![], vec![], vec![], vec![]);
+    let mut curve: [Vec<f64>; 2] = Default::default();
     for d in done {
         for (i, &t) in d.point.t.iter().enumerate() {
-            s.0.push(&d.point.label);
-            s.1.push(t);
-            s.2.push(d.mean[i]);
-            s.3.push(d.error[i]);
+            point.push(d.point.label.as_str());
+            t_col.push(t);
+            phi.push(d.mean[i]);
+            phi_error.push(d.error[i]);
             for (k, law) in Law::ALL.iter().enumerate() {
                 let f = d.fits.iter().find(|f| f.0.law == *law);
-                s.4[k].push(f.map_or(f64::NAN, |f| f.0.value(t)));
+                curve[k].push(f.map_or(f64::NAN, |f| f.0.value(t)));
             }
         }
     }
     let resid = |fit: &[f64]| {
         fit.iter()
-            .zip(&s.2)
+            .zip(&phi)
             .map(|(f, y)| y - f)
             .collect::<Vec<f64>>()
     };
-    let (rk, rs) = (resid(&s.4[0]), resid(&s.4[1]));
+    let (rk, rs) = (resid(&curve[0]), resid(&curve[1]));
+    let [knight, stretched] = curve;
     let batch = batch_of(
         vec![
-            ("point", text(s.0)),
-            ("t", num(s.1)),
-            ("phi", num(s.2)),
-            ("phi_error", num(s.3)),
-            ("knight", num(s.4[0].clone())),
-            ("stretched_exponential", num(s.4[1].clone())),
+            ("point", text(point)),
+            ("t", num(t_col)),
+            ("phi", num(phi)),
+            ("phi_error", num(phi_error)),
+            ("knight", num(knight)),
+            ("stretched_exponential", num(stretched)),
             ("residual_knight", num(rk)),
             ("residual_stretched_exponential", num(rs)),
         ],
@@ -384,17 +397,17 @@ fn write(target: &Path, done: &[Fitted]) -> Result<()> {
     )?;
 
     // The decades: one row per point and decade.
-    let dec: Vec<(&str, &(f64, f64, f64, f64))> = done
+    let dec: Vec<(&str, &Decade)> = done
         .iter()
         .flat_map(|d| d.decades.iter().map(|x| (d.point.label.as_str(), x)))
         .collect();
     let batch = batch_of(
         vec![
             ("point", text(dec.iter().map(|d| d.0).collect())),
-            ("t_first", num(dec.iter().map(|d| d.1.0).collect())),
-            ("t_last", num(dec.iter().map(|d| d.1.1).collect())),
-            ("slope", num(dec.iter().map(|d| d.1.2).collect())),
-            ("error", num(dec.iter().map(|d| d.1.3).collect())),
+            ("t_first", num(dec.iter().map(|d| d.1.first).collect())),
+            ("t_last", num(dec.iter().map(|d| d.1.last).collect())),
+            ("slope", num(dec.iter().map(|d| d.1.slope).collect())),
+            ("error", num(dec.iter().map(|d| d.1.error).collect())),
         ],
         &[],
     );
@@ -522,8 +535,11 @@ fn print(done: &[Fitted]) {
                 params.join(", ")
             );
         }
-        for (a, b, s, e) in &d.decades {
-            println!("  dphi/dln t over cycles {a}-{b}: {s:.5} +/- {e:.5}");
+        for x in &d.decades {
+            println!(
+                "  dphi/dln t over cycles {}-{}: {:.5} +/- {:.5}",
+                x.first, x.last, x.slope, x.error
+            );
         }
     }
 }
