@@ -222,7 +222,7 @@ pub struct Fit {
     /// reached from any start, which the report flags).
     pub converged: bool,
     /// Whether the data do not determine the law's parameters: a scale ran
-    /// off to its bound ([`Law::bounds`]), the covariance is singular, or a
+    /// off to its bound (e^30 for B and tau), the covariance is singular, or a
     /// parameter's error is as large as its value (the law degenerates on
     /// these data, Knight's B and tau running off together, and its
     /// parameters describe the data only through their combinations).

@@ -3,7 +3,7 @@
 //!
 //! Per stored frame of cycle C, in the output folder:
 //! - `spheres_C.vtp`: a point (and a vertex cell) per sphere at its stored
-//!   centre, with the per-sphere arrays of [`sphere_arrays`];
+//!   centre, with the per-sphere arrays of [`spheres`];
 //! - `contacts_C.vtp`: a line per contact between two spheres, from the
 //!   centre of the lower id to the nearest image of the other (so that no
 //!   line crosses the periodic box), with the two ids as cell data;
