@@ -1,6 +1,6 @@
 //! `powder export RUN_DIR|FILE --format extxyz|vtk [--cycles A..B]`: the
 //! stored frames for viewers. Extended XYZ for OVITO (one file, a block per
-//! frame); VTK for ParaView ([`vtk`]: a folder of `.vtp` files per frame
+//! frame); VTK for ParaView (`vtk.rs`: a folder of `.vtp` files per frame
 //! and `.pvd` collections that play them as a time series).
 
 mod vtk;

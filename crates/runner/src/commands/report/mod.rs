@@ -1,5 +1,5 @@
 //! `powder report compaction RUN|DATASET`: the compaction laws' fits
-//! ([`compaction`]).
+//! (`compaction.rs`).
 //!
 //! `powder report accuracy DATASET [--no-mc DATASET]`: the accuracy study
 //! (issue "what accuracy costs in time") as a pass over a sweep's dataset:
