@@ -69,6 +69,11 @@ pub fn figures(input: &Path, beside: Option<&Path>) -> Result<run_figures::RunFi
         Input::Run => {
             let name =
                 crate::commands::run::read_manifest(input)?.map_or("run".to_string(), |m| m.run_id);
+            // A sweep's phi(eps) to draw beside the run's steps, read here
+            // so that the run's figures know nothing of datasets.
+            let beside = beside
+                .map(sweep_figures::steady_phi_against_eps)
+                .transpose()?;
             run_figures::run_figures(input, &name, beside)
         }
         Input::Dataset if beside.is_some() => bail!(

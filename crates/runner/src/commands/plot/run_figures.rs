@@ -44,7 +44,7 @@ pub struct RunFigures {
 }
 
 /// The figures of the run in `run`, titled with `name`.
-pub fn run_figures(run: &Path, name: &str, beside: Option<&Path>) -> Result<RunFigures> {
+pub fn run_figures(run: &Path, name: &str, beside: Option<Series>) -> Result<RunFigures> {
     let cycles_path = crate::store::RunDir(run).cycles();
     let Some(cycles) = Tab::load(&cycles_path)? else {
         bail!(

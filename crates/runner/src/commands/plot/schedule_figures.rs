@@ -1,7 +1,8 @@
 //! The figure of a run whose stages step through intensities (an eps
 //! schedule, docs/scenes.md): each step's steady bulk phi against its eps,
 //! the steps of a ramp's way up and of its way down apart, and, with
-//! `powder plot --beside DATASET`, a sweep's steady phi(eps) beside them.
+//! `powder plot --beside DATASET`, a sweep's steady phi(eps) beside them
+//! (the curve `sweep_figures::steady_phi_against_eps` reads).
 
 use super::figure::{Body, Figure, Series};
 use crate::store::Tab;
@@ -15,7 +16,7 @@ pub(super) fn run_figures(
     run: &Path,
     name: &str,
     cycles: &Tab,
-    beside: Option<&Path>,
+    beside: Option<Series>,
 ) -> Result<Vec<Figure>> {
     let Some(m) = crate::commands::run::read_manifest(run)? else {
         return Ok(Vec::new());
@@ -54,9 +55,7 @@ pub(super) fn run_figures(
             series.push(Series::line(label, points));
         }
     }
-    if let Some(root) = beside {
-        series.push(super::sweep_figures::steady_phi_against_eps(root)?);
-    }
+    series.extend(beside);
     // Steps over a decade or more (a log-spaced ramp) read best on a log
     // axis.
     let (lo, hi) = stages.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), s| {
