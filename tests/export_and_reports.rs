@@ -188,3 +188,22 @@ fn the_compaction_report_fits_a_run_and_refuses_a_short_one() {
         "neither a run folder",
     );
 }
+
+#[test]
+fn plot_beside_needs_a_sweep_over_eps() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = small_run(dir.path(), 100, 3, 2);
+    let r = run.to_str().unwrap();
+    // A run is not a dataset, and a dataset is not what gets the curve.
+    assert_one_line_error(
+        &powder(&["plot", r, "--beside", r]),
+        "not a sweep's dataset",
+    );
+    let fake = dir.path().join("dataset");
+    std::fs::create_dir_all(&fake).unwrap();
+    std::fs::write(fake.join("sweep.toml"), "name = \"x\"\n").unwrap();
+    assert_one_line_error(
+        &powder(&["plot", fake.to_str().unwrap(), "--beside", r]),
+        "is a dataset",
+    );
+}
